@@ -1,0 +1,18 @@
+// bvhforge: compile-time configuration shared by host and device code.
+#pragma once
+
+/// BVHF_HD marks functions compiled for both the host and, under nvcc, the device.
+/// The per-element algorithms in src/core/ use it so the CPU backend runs exactly the
+/// code the CUDA kernels run.
+#if defined(__CUDACC__)
+#define BVHF_HD __host__ __device__ __forceinline__
+#else
+#define BVHF_HD inline
+#endif
+
+/// True while compiling device code (nvcc's device pass).
+#if defined(__CUDA_ARCH__)
+#define BVHF_DEVICE_PASS 1
+#else
+#define BVHF_DEVICE_PASS 0
+#endif

@@ -1,0 +1,110 @@
+// Ambient occlusion exactly as course-task.md specifies ("Ambient occlusion"): geometric normal
+// facing the camera, origin pushed off the surface, a tangent frame, 8 uniform hemisphere
+// samples from a per-pixel LCG. Every step is explicitly rounded (fp.h) and the trigonometry is
+// our own polynomial, so the CPU and the GPU produce the same rays bit for bit.
+#pragma once
+
+#include <cstdint>
+
+#include "bvhforge/bvh.h"
+#include "core/math/vec.h"
+
+namespace bvhforge::core {
+
+inline constexpr float kPrimaryTmin = 1e-6f;
+inline constexpr float kAoTmin = 1e-4f;
+inline constexpr float kFltMax = 3.402823466e+38f;
+
+/// The course's LCG: s = s * 1664525 + 1013904223, sample = (s >> 8) / 2^24.
+BVHF_HD float lcg_next(uint32_t& s) {
+    s = s * 1664525u + 1013904223u;
+    return fmul(static_cast<float>(s >> 8), 1.0f / 16777216.0f);
+}
+
+/// Per-pixel seed: 0x9E3779B9 ^ pixel_index ^ float_bits(t_best).
+BVHF_HD uint32_t ao_seed(uint32_t pixel_index, float t_best) {
+    return 0x9E3779B9u ^ pixel_index ^ float_bits(t_best);
+}
+
+/// sin and cos of x for x in [0, 2*pi], within a couple of ulp: reduction by quarter turns with
+/// a three-part pi/2 (Cody-Waite), then the single-precision minimax polynomials of Cephes'
+/// sinf/cosf on [-pi/4, pi/4]. Written with fp.h operations, so identical on host and device.
+BVHF_HD void sincos_det(float x, float& s, float& c) {
+    const float q = static_cast<float>(static_cast<int>(fadd(fmul(x, 0.636619772f), 0.5f)));
+    float r = fsub(x, fmul(q, 1.5703125f));
+    r = fsub(r, fmul(q, 4.837512969970703125e-4f));
+    r = fsub(r, fmul(q, 7.549789954891882e-8f));
+    const float r2 = fmul(r, r);
+    const float sp = fadd(fmul(fadd(fmul(fadd(fmul(-1.9515295891e-4f, r2), 8.3321608736e-3f), r2),
+                                    -1.6666654611e-1f),
+                               fmul(r2, r)),
+                          r);
+    const float cp = fadd(fsub(1.0f, fmul(0.5f, r2)),
+                          fmul(fmul(r2, r2), fadd(fmul(fadd(fmul(2.443315711809948e-5f, r2),
+                                                                -1.388731625493765e-3f),
+                                                           r2),
+                                                      4.166664568298827e-2f)));
+    switch (static_cast<int>(q) & 3) {
+        case 0: s = sp; c = cp; break;
+        case 1: s = cp; c = -sp; break;
+        case 2: s = -sp; c = -cp; break;
+        default: s = -cp; c = sp; break;
+    }
+}
+
+/// The frame AO rays leave from.
+struct AoFrame {
+    Vec3 origin;   ///< P + n * eps
+    Vec3 n, t, b;  ///< normal facing the camera, tangent, bitangent
+};
+
+/// Builds the AO frame at the closest hit t of the ray (origin, dir) on triangle (a, b, c).
+BVHF_HD AoFrame ao_frame(Vec3 origin, Vec3 dir, float t, Vec3 a, Vec3 b, Vec3 c) {
+    const Vec3 e1 = b - a;
+    const Vec3 e2 = c - a;
+    Vec3 n = normalize(cross(e1, e2));
+    if (dot(n, dir) > 0.0f) n = -n;
+    const Vec3 p = origin + dir * t;
+    // The course takes both edges from vertex a: eps = 1e-3 * max(1, |b - a|, |c - a|).
+    const float eps = fmul(1e-3f, fmax_nn(1.0f, fmax_nn(length(e1), length(e2))));
+    AoFrame f;
+    f.origin = p + n * eps;
+    f.n = n;
+    const Vec3 up = fabs_(n.z) < 0.999f ? Vec3{0.0f, 0.0f, 1.0f} : Vec3{0.0f, 1.0f, 0.0f};
+    f.t = normalize(cross(up, n));
+    f.b = cross(n, f.t);
+    return f;
+}
+
+/// Direction of one AO sample: uniform over the hemisphere (not cosine-weighted), z = u1,
+/// phi = 2*pi*u2, r = sqrt(1 - z^2), d = T r cos(phi) + B r sin(phi) + n z.
+BVHF_HD Vec3 ao_direction(const AoFrame& f, float u1, float u2) {
+    const float z = u1;
+    const float phi = fmul(6.28318530718f, u2);
+    const float r = fsqrt(fmax_nn(fsub(1.0f, fmul(z, z)), 0.0f));
+    float s, c;
+    sincos_det(phi, s, c);
+    const float lx = fmul(r, c), ly = fmul(r, s);
+    return Vec3{fadd(fadd(fmul(f.t.x, lx), fmul(f.b.x, ly)), fmul(f.n.x, z)),
+                fadd(fadd(fmul(f.t.y, lx), fmul(f.b.y, ly)), fmul(f.n.y, z)),
+                fadd(fadd(fmul(f.t.z, lx), fmul(f.b.z, ly)), fmul(f.n.z, z))};
+}
+
+/// AO of one pixel given its primary hit, with `AnyHit(origin, dir, ignore_id) -> bool` the
+/// occlusion query of the backend. Background pixels (prim == kNoHit) get 1.
+template <class AnyHit>
+BVHF_HD float ambient_occlusion(uint32_t pixel_index, Vec3 origin, Vec3 dir, const Hit& hit,
+                                const PackedTriangle& tri, uint32_t samples, AnyHit&& any_hit) {
+    if (hit.prim == kNoHit) return 1.0f;
+    const AoFrame f = ao_frame(origin, dir, hit.t, tri.v0, tri.v1, tri.v2);
+    uint32_t rng = ao_seed(pixel_index, hit.t);
+    uint32_t hits = 0;
+    for (uint32_t s = 0; s < samples; ++s) {
+        const float u1 = lcg_next(rng);
+        const float u2 = lcg_next(rng);
+        if (any_hit(f.origin, ao_direction(f, u1, u2), hit.prim)) ++hits;
+    }
+    return fsub(1.0f, fdiv(static_cast<float>(hits), static_cast<float>(samples)));
+}
+
+}  // namespace bvhforge::core

@@ -1,0 +1,58 @@
+// Binned SAH split search (Wald, "On fast Construction of SAH-based Bounding Volume
+// Hierarchies", IRT 2007, section 3): centroids are binned per axis, and a sweep over the bin
+// boundaries evaluates A_L * N_L + A_R * N_R for each.
+#pragma once
+
+#include <cstdint>
+
+#include "core/math/vec.h"
+
+namespace bvhforge::core {
+
+inline constexpr uint32_t kMaxSahBins = 64;
+
+struct SahBin {
+    Aabb bounds;
+    uint32_t count;
+};
+
+/// Bin of centroid coordinate c on an axis with centroid range [lo, lo + extent), K bins:
+/// floor(K * (c - lo) / extent), clamped to K - 1 (Wald 2007, eq. 2).
+BVHF_HD uint32_t sah_bin_index(float c, float lo, float scale, uint32_t bins) {
+    const int b = static_cast<int>((c - lo) * scale);
+    return b < 0 ? 0u : (static_cast<uint32_t>(b) >= bins ? bins - 1 : static_cast<uint32_t>(b));
+}
+
+/// Result of the sweep over one axis: split after bin `split_bin`, cost A_L*N_L + A_R*N_R.
+struct SahSplit {
+    float cost;
+    uint32_t split_bin;  ///< left side holds bins [0, split_bin]
+    uint32_t left_count;
+};
+
+/// Sweeps `bins` (count K) and returns the cheapest boundary; cost is +inf when every
+/// primitive is in one bin. `right_area` is scratch of K floats.
+BVHF_HD SahSplit sah_sweep(const SahBin* bins, uint32_t K, float* right_area, uint32_t* right_count) {
+    Aabb acc = empty_aabb();
+    uint32_t count = 0;
+    for (uint32_t b = K - 1; b > 0; --b) {
+        acc = merge(acc, bins[b].bounds);
+        count += bins[b].count;
+        right_area[b] = surface_area(acc);
+        right_count[b] = count;
+    }
+    SahSplit best{bits_float(0x7f800000u), 0, 0};
+    acc = empty_aabb();
+    count = 0;
+    for (uint32_t b = 0; b + 1 < K; ++b) {
+        acc = merge(acc, bins[b].bounds);
+        count += bins[b].count;
+        if (count == 0 || right_count[b + 1] == 0) continue;
+        const float cost = surface_area(acc) * static_cast<float>(count) +
+                           right_area[b + 1] * static_cast<float>(right_count[b + 1]);
+        if (cost < best.cost) best = SahSplit{cost, b, count};
+    }
+    return best;
+}
+
+}  // namespace bvhforge::core

@@ -1,0 +1,171 @@
+// The one stack-based BVH2 traversal loop (no recursion), shared by closest-hit and any-hit
+// queries on the CPU and the GPU. Nearest child first: both children's boxes are tested, the
+// nearer is entered and the farther pushed with its entry distance, so a popped node whose entry
+// lies beyond the best hit so far is skipped. Each push is one level deeper, so a stack of
+// `kStackSize` entries never overflows on a tree of depth <= kStackSize.
+#pragma once
+
+#include <cstdint>
+
+#include "bvhforge/bvh.h"
+#include "core/intersect/moller_trumbore.h"
+#include "core/intersect/watertight.h"
+#include "core/ray.h"
+
+namespace bvhforge::core {
+
+/// Outcome flags of one traversal.
+struct TraversalStatus {
+    bool stack_overflow = false;
+};
+
+/// `leaf(first_slot, count, tmax)` intersects a leaf's triangles, may lower tmax, and returns
+/// true to stop the traversal (any-hit). Returns true if a leaf stopped it.
+template <int kStackSize, bool kAnyHit, class LeafFn>
+BVHF_HD bool traverse_bvh2(const BvhNode* nodes, const RayData& ray, float& tmax, LeafFn&& leaf,
+                           TraversalStatus& status) {
+    struct Entry {
+        uint32_t node;
+        float t;
+    };
+    Entry stack[kStackSize];
+    int sp = 0;
+    float t_root;
+    if (!intersect_box(nodes[0].bounds, ray, tmax, t_root)) return false;
+    uint32_t node = 0;
+    for (;;) {
+        const BvhNode n = nodes[node];
+        if (n.is_leaf()) {
+            if (leaf(n.first_slot(), n.leaf_count(), tmax)) return true;
+        } else {
+            float t_left, t_right;
+            const bool hit_left = intersect_box(nodes[n.left()].bounds, ray, tmax, t_left);
+            const bool hit_right = intersect_box(nodes[n.right()].bounds, ray, tmax, t_right);
+            if (hit_left && hit_right) {
+                const bool right_first = t_right < t_left;
+                if (sp == kStackSize) {
+                    status.stack_overflow = true;
+                    return false;
+                }
+                stack[sp++] = Entry{right_first ? n.left() : n.right(), right_first ? t_left : t_right};
+                node = right_first ? n.right() : n.left();
+                continue;
+            }
+            if (hit_left || hit_right) {
+                node = hit_left ? n.left() : n.right();
+                continue;
+            }
+        }
+        // Pop the next subtree that can still hold a hit no farther than tmax.
+        for (;;) {
+            if (sp == 0) return false;
+            const Entry e = stack[--sp];
+            if (kAnyHit || e.t <= tmax) {
+                node = e.node;
+                break;
+            }
+        }
+    }
+}
+
+/// Which triangle test a query uses, as a compile-time tag.
+enum class TestKind { watertight, moller_trumbore };
+
+template <TestKind kTest>
+BVHF_HD bool intersect_triangle(const RayData& ray, const PackedTriangle& tri, float tmin, float tmax,
+                                TriangleHit& hit) {
+    if constexpr (kTest == TestKind::watertight) {
+        return intersect_watertight(ray.origin, ray.woop, tri.v0, tri.v1, tri.v2, tmin, tmax, hit);
+    } else {
+        return intersect_moller_trumbore(ray.origin, ray.dir, tri.v0, tri.v1, tri.v2, tmin, tmax, hit);
+    }
+}
+
+/// The hit-ordering rule of every closest-hit query: nearer wins, equal t goes to the lower id.
+BVHF_HD bool hit_precedes(float t, uint32_t id, float best_t, uint32_t best_id) {
+    return t < best_t || (t == best_t && id < best_id);
+}
+
+/// Leaf callback of closest-hit queries over packed triangles.
+template <TestKind kTest>
+struct ClosestHitLeaf {
+    const PackedTriangle* tris;
+    const RayData* ray;
+    Hit best;
+    uint32_t best_slot;  ///< slot of the best hit in tris (valid when best.prim != kNoHit)
+
+    BVHF_HD bool operator()(uint32_t first, uint32_t count, float& tmax) {
+        for (uint32_t s = first; s < first + count; ++s) {
+            const PackedTriangle tri = tris[s];
+            TriangleHit h;
+            if (intersect_triangle<kTest>(*ray, tri, ray->tmin, tmax, h) &&
+                hit_precedes(h.t, tri.id, best.t, best.prim)) {
+                best = Hit{h.t, h.u, h.v, tri.id};
+                best_slot = s;
+                tmax = h.t;
+            }
+        }
+        return false;
+    }
+};
+
+/// Leaf callback of any-hit queries; `ignore` is a triangle id to skip (kNoHit for none).
+template <TestKind kTest>
+struct AnyHitLeaf {
+    const PackedTriangle* tris;
+    const RayData* ray;
+    uint32_t ignore;
+
+    BVHF_HD bool operator()(uint32_t first, uint32_t count, float& tmax) {
+        for (uint32_t s = first; s < first + count; ++s) {
+            const PackedTriangle tri = tris[s];
+            TriangleHit h;
+            if (tri.id != ignore && intersect_triangle<kTest>(*ray, tri, ray->tmin, tmax, h)) return true;
+        }
+        return false;
+    }
+};
+
+/// A closest hit and the slot (index into the packed triangles) it came from.
+struct SlotHit {
+    Hit hit;
+    uint32_t slot;
+};
+
+/// Closest hit through a BVH2: the query both backends run per ray.
+template <int kStackSize, TestKind kTest>
+BVHF_HD SlotHit closest_hit_bvh2(const BvhNode* nodes, const PackedTriangle* tris, const RayData& ray,
+                                 TraversalStatus& status) {
+    ClosestHitLeaf<kTest> leaf{tris, &ray, Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
+    float tmax = ray.tmax;
+    traverse_bvh2<kStackSize, false>(nodes, ray, tmax, leaf, status);
+    return SlotHit{leaf.best, leaf.best_slot};
+}
+
+/// Any hit through a BVH2.
+template <int kStackSize, TestKind kTest>
+BVHF_HD bool any_hit_bvh2(const BvhNode* nodes, const PackedTriangle* tris, const RayData& ray,
+                          uint32_t ignore, TraversalStatus& status) {
+    AnyHitLeaf<kTest> leaf{tris, &ray, ignore};
+    float tmax = ray.tmax;
+    return traverse_bvh2<kStackSize, true>(nodes, ray, tmax, leaf, status);
+}
+
+/// Brute force over all triangles in id order: the oracle. tris[i].id must be i.
+template <TestKind kTest>
+BVHF_HD SlotHit closest_hit_brute_force(const PackedTriangle* tris, uint32_t count, const RayData& ray) {
+    ClosestHitLeaf<kTest> leaf{tris, &ray, Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
+    float tmax = ray.tmax;
+    leaf(0, count, tmax);
+    return SlotHit{leaf.best, leaf.best_slot};
+}
+
+template <TestKind kTest>
+BVHF_HD bool any_hit_brute_force(const PackedTriangle* tris, uint32_t count, const RayData& ray,
+                                 uint32_t ignore) {
+    AnyHitLeaf<kTest> leaf{tris, &ray, ignore};
+    float tmax = ray.tmax;
+    return leaf(0, count, tmax);
+}
+
+}  // namespace bvhforge::core

@@ -1,0 +1,148 @@
+// CPU LBVH (Karras 2012), one OpenMP loop per phase around the shared per-element core.
+#include <atomic>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "core/fit.h"
+#include "core/karras.h"
+#include "core/morton.h"
+#include "core/pack.h"
+#include "cpu/builders_cpu.h"
+#include "cpu/parallel_sort.h"
+#include "util/timer.h"
+
+namespace bvhforge::cpu {
+namespace {
+
+/// Host memory model for the fit climb: the acq_rel counter orders the plain box accesses.
+struct HostFitSync {
+    uint32_t arrive(uint32_t* counter) {
+        return std::atomic_ref<uint32_t>(*counter).fetch_add(1, std::memory_order_acq_rel);
+    }
+    Aabb load(const BvhNode& n) { return n.bounds; }
+    void store(BvhNode& n, Aabb box) { n.bounds = box; }
+};
+
+/// Sorts (code, triangle id) by code, then id; returns the sorted codes and ids.
+void sort_codes(std::vector<uint32_t>& codes, std::vector<uint32_t>& ids) {
+    const int64_t n = static_cast<int64_t>(codes.size());
+    std::vector<uint64_t> keys(codes.size());
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) keys[i] = (static_cast<uint64_t>(codes[i]) << 32) | static_cast<uint64_t>(i);
+    parallel_sort(keys);
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) {
+        codes[i] = static_cast<uint32_t>(keys[i] >> 32);
+        ids[i] = static_cast<uint32_t>(keys[i]);
+    }
+}
+
+void sort_codes(std::vector<uint64_t>& codes, std::vector<uint32_t>& ids) {
+    const int64_t n = static_cast<int64_t>(codes.size());
+    std::vector<std::pair<uint64_t, uint32_t>> keys(codes.size());
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) keys[i] = {codes[i], static_cast<uint32_t>(i)};
+    parallel_sort(keys);
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) {
+        codes[i] = keys[i].first;
+        ids[i] = keys[i].second;
+    }
+}
+
+template <class Code>
+void build_lbvh_with(const Mesh& mesh, Bvh& out) {
+    const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
+    const Vec3* vertices = mesh.vertices.data();
+    const TriangleIndices* triangles = mesh.triangles.data();
+    PhaseTimer timer(out.phases);
+
+    // 1. Centroid bounds.
+    const core::MortonFrame frame = core::morton_frame(centroid_bounds(mesh));
+    timer.end("bounds");
+
+    // 2. Morton codes of the centroids.
+    std::vector<Code> codes(n);
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) {
+        const TriangleIndices t = triangles[i];
+        codes[i] = core::triangle_morton<Code>(frame, vertices[t.v0], vertices[t.v1], vertices[t.v2]);
+    }
+    timer.end("morton");
+
+    // 3. Sort by (code, id): the same order a stable GPU radix sort of (code, id) pairs gives.
+    std::vector<uint32_t> ids(n);
+    sort_codes(codes, ids);
+    timer.end("sort");
+
+    // 4. Hierarchy: one task per internal node, parent links for the fit.
+    out.nodes.resize(2 * static_cast<size_t>(n) - 1);
+    std::vector<uint32_t> parents(out.nodes.size(), core::kNoParent);
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < static_cast<int64_t>(n) - 1; ++i) {
+        const core::KarrasNode k = core::karras_node(codes.data(), n, static_cast<uint32_t>(i));
+        out.nodes[i].a = k.left;
+        out.nodes[i].b = k.right;
+        parents[k.left] = static_cast<uint32_t>(i);
+        parents[k.right] = static_cast<uint32_t>(i);
+    }
+    timer.end("hierarchy");
+
+    // 5. Leaves in Morton order (node N-1+k, slot k) and the packed triangles.
+    out.prim_ids = std::move(ids);
+    out.triangles.resize(n);
+#pragma omp parallel for schedule(static)
+    for (int64_t k = 0; k < n; ++k) {
+        out.triangles[k] = core::pack_triangle(vertices, triangles, out.prim_ids[k]);
+        out.nodes[n - 1 + k] = core::single_leaf(out.triangles[k], static_cast<uint32_t>(k));
+    }
+    timer.end("leaves");
+
+    // 6. Bottom-up fit with atomic visit counters.
+    if (n > 1) {
+        std::vector<uint32_t> visits(n - 1, 0);
+#pragma omp parallel
+        {
+            HostFitSync sync;
+#pragma omp for schedule(static)
+            for (int64_t k = 0; k < n; ++k) {
+                core::fit_climb_from_leaf(n - 1 + static_cast<uint32_t>(k), out.nodes.data(),
+                                          parents.data(), visits.data(), sync);
+            }
+        }
+    }
+    timer.end("fit");
+}
+
+}  // namespace
+
+Aabb centroid_bounds(const Mesh& mesh) {
+    const int64_t n = static_cast<int64_t>(mesh.triangles.size());
+    Aabb bounds = core::empty_aabb();
+#pragma omp parallel
+    {
+        Aabb local = core::empty_aabb();
+#pragma omp for schedule(static) nowait
+        for (int64_t i = 0; i < n; ++i) {
+            const TriangleIndices t = mesh.triangles[i];
+            local = core::grow(local, core::triangle_centroid(mesh.vertices[t.v0], mesh.vertices[t.v1],
+                                                              mesh.vertices[t.v2]));
+        }
+#pragma omp critical(bvhf_centroid_bounds)
+        bounds = core::merge(bounds, local);
+    }
+    return bounds;
+}
+
+void build_lbvh(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
+    if (options.morton == MortonBits::bits30) {
+        build_lbvh_with<uint32_t>(mesh, out);
+        out.depth_bound = 60;
+    } else {
+        build_lbvh_with<uint64_t>(mesh, out);
+        out.depth_bound = 93;
+    }
+}
+
+}  // namespace bvhforge::cpu

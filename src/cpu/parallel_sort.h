@@ -1,0 +1,23 @@
+// Multi-threaded sort of unique keys on the CPU: libstdc++'s parallel mode (OpenMP) where it is
+// available, std::sort otherwise. Keys are unique, so every correct sort gives the same order.
+#pragma once
+
+#include <algorithm>
+#include <vector>
+
+#if defined(__GLIBCXX__) && defined(_OPENMP)
+#include <parallel/algorithm>
+#endif
+
+namespace bvhforge::cpu {
+
+template <class T, class Less = std::less<T>>
+void parallel_sort(std::vector<T>& values, Less less = {}) {
+#if defined(__GLIBCXX__) && defined(_OPENMP)
+    __gnu_parallel::sort(values.begin(), values.end(), less);
+#else
+    std::sort(values.begin(), values.end(), less);
+#endif
+}
+
+}  // namespace bvhforge::cpu

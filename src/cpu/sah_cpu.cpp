@@ -1,0 +1,180 @@
+// CPU binned-SAH builder, the quality reference. Top-down; each node bins its centroids on all
+// three axes, takes the cheapest boundary, and becomes a leaf where that is cheaper (SAH leaf
+// termination). Subtrees run as OpenMP tasks. Node positions are fixed in advance (a node over n
+// triangles owns 2n-1 slots: left child right after it, right child 2*n_left-1 slots later), so
+// the result is the same whatever the thread schedule; a final pass compacts the slots left
+// unused by multi-triangle leaves.
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include "bvhforge/error.h"
+#include "core/pack.h"
+#include "core/sah.h"
+#include "cpu/builders_cpu.h"
+#include "util/timer.h"
+
+namespace bvhforge::cpu {
+namespace {
+
+inline constexpr uint32_t kSahMaxDepth = 64;       // deeper nodes become leaves (stack bound)
+inline constexpr uint32_t kTaskThreshold = 4096;   // smaller subtrees run in their parent's task
+
+struct SahContext {
+    const std::vector<Aabb>& boxes;
+    const std::vector<Vec3>& centroids;
+    std::vector<uint32_t>& order;  // slot -> triangle id, partitioned in place
+    std::vector<BvhNode>& nodes;   // 2N-1 positions
+    std::vector<uint8_t>& used;
+    uint32_t bins;
+    uint32_t max_leaf;
+};
+
+void make_leaf(SahContext& ctx, uint32_t pos, Aabb bounds, uint32_t begin, uint32_t end) {
+    ctx.nodes[pos] = BvhNode{bounds, begin, kLeafFlag | (end - begin)};
+    ctx.used[pos] = 1;
+}
+
+void build_node(SahContext& ctx, uint32_t pos, uint32_t begin, uint32_t end, uint32_t depth) {
+    const uint32_t n = end - begin;
+    Aabb bounds = core::empty_aabb();
+    Aabb cbounds = core::empty_aabb();
+    for (uint32_t s = begin; s < end; ++s) {
+        const uint32_t id = ctx.order[s];
+        bounds = core::merge(bounds, ctx.boxes[id]);
+        cbounds = core::grow(cbounds, ctx.centroids[id]);
+    }
+    if (n == 1 || depth + 1 >= kSahMaxDepth) return make_leaf(ctx, pos, bounds, begin, end);
+
+    // Bin on every axis with a non-zero centroid extent.
+    const uint32_t K = ctx.bins;
+    core::SahBin bins[3][core::kMaxSahBins];
+    float scale[3];
+    bool active[3];
+    for (int axis = 0; axis < 3; ++axis) {
+        const float extent = core::get(cbounds.hi, axis) - core::get(cbounds.lo, axis);
+        active[axis] = extent > 0.0f;
+        scale[axis] = active[axis] ? static_cast<float>(K) / extent : 0.0f;
+        for (uint32_t b = 0; b < K; ++b) bins[axis][b] = core::SahBin{core::empty_aabb(), 0};
+    }
+    for (uint32_t s = begin; s < end; ++s) {
+        const uint32_t id = ctx.order[s];
+        for (int axis = 0; axis < 3; ++axis) {
+            if (!active[axis]) continue;
+            const uint32_t b = core::sah_bin_index(core::get(ctx.centroids[id], axis),
+                                                   core::get(cbounds.lo, axis), scale[axis], K);
+            bins[axis][b].bounds = core::merge(bins[axis][b].bounds, ctx.boxes[id]);
+            bins[axis][b].count++;
+        }
+    }
+    float right_area[core::kMaxSahBins];
+    uint32_t right_count[core::kMaxSahBins];
+    core::SahSplit best{core::bits_float(0x7f800000u), 0, 0};
+    int best_axis = -1;
+    for (int axis = 0; axis < 3; ++axis) {
+        if (!active[axis]) continue;
+        const core::SahSplit split = core::sah_sweep(bins[axis], K, right_area, right_count);
+        if (split.cost < best.cost) {
+            best = split;
+            best_axis = axis;
+        }
+    }
+
+    // SAH termination, relative to the node's area: leaf C_t * N vs split C_i + C_t * cost / A.
+    const float area = core::surface_area(bounds);
+    const double leaf_cost = kSahCostTriangle * n;
+    const double split_cost = best_axis < 0 ? 1e30
+                              : area > 0.0f ? kSahCostInternal + kSahCostTriangle * best.cost / area
+                                            : kSahCostInternal + kSahCostTriangle * 0.5 * n;
+    if (n <= ctx.max_leaf && leaf_cost <= split_cost) return make_leaf(ctx, pos, bounds, begin, end);
+
+    uint32_t mid;
+    if (best_axis >= 0) {
+        const float lo = core::get(cbounds.lo, best_axis);
+        const auto first_right = std::partition(
+            ctx.order.begin() + begin, ctx.order.begin() + end, [&](uint32_t id) {
+                return core::sah_bin_index(core::get(ctx.centroids[id], best_axis), lo,
+                                           scale[best_axis], K) <= best.split_bin;
+            });
+        mid = static_cast<uint32_t>(first_right - ctx.order.begin());
+    } else {
+        // All centroids coincide: any split is as good; halve by position (deterministic).
+        mid = begin + n / 2;
+    }
+
+    const uint32_t left_pos = pos + 1;
+    const uint32_t right_pos = pos + 2 * (mid - begin);
+    ctx.nodes[pos] = BvhNode{bounds, left_pos, right_pos};
+    ctx.used[pos] = 1;
+    if (n >= kTaskThreshold) {
+#pragma omp task default(shared) firstprivate(left_pos, begin, mid, depth)
+        build_node(ctx, left_pos, begin, mid, depth + 1);
+#pragma omp task default(shared) firstprivate(right_pos, mid, end, depth)
+        build_node(ctx, right_pos, mid, end, depth + 1);
+#pragma omp taskwait
+    } else {
+        build_node(ctx, left_pos, begin, mid, depth + 1);
+        build_node(ctx, right_pos, mid, end, depth + 1);
+    }
+}
+
+}  // namespace
+
+void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
+    if (options.sah_bins < 2 || options.sah_bins > core::kMaxSahBins) {
+        throw Error("sah_bins must be in [2, 64], got " + std::to_string(options.sah_bins));
+    }
+    if (options.max_leaf_size < 1) throw Error("max_leaf_size must be at least 1");
+    const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
+    PhaseTimer timer(out.phases);
+
+    std::vector<Aabb> boxes(n);
+    std::vector<Vec3> centroids(n);
+    std::vector<uint32_t> order(n);
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) {
+        const TriangleIndices t = mesh.triangles[i];
+        const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1], c = mesh.vertices[t.v2];
+        boxes[i] = core::triangle_bounds(a, b, c);
+        centroids[i] = core::triangle_centroid(a, b, c);
+        order[i] = static_cast<uint32_t>(i);
+    }
+    timer.end("references");
+
+    std::vector<BvhNode> positions(2 * static_cast<size_t>(n) - 1);
+    std::vector<uint8_t> used(positions.size(), 0);
+    SahContext ctx{boxes, centroids, order, positions, used, options.sah_bins, options.max_leaf_size};
+#pragma omp parallel
+#pragma omp single
+    build_node(ctx, 0, 0, n, 0);
+    timer.end("binned_sah");
+
+    // Compact: drop unused positions, keeping depth-first order (root stays at 0).
+    std::vector<uint32_t> remap(positions.size());
+    uint32_t count = 0;
+    for (size_t p = 0; p < positions.size(); ++p) {
+        remap[p] = count;
+        count += used[p];
+    }
+    out.nodes.resize(count);
+#pragma omp parallel for schedule(static)
+    for (int64_t p = 0; p < static_cast<int64_t>(positions.size()); ++p) {
+        if (!used[p]) continue;
+        BvhNode node = positions[p];
+        if (!node.is_leaf()) {
+            node.a = remap[node.a];
+            node.b = remap[node.b];
+        }
+        out.nodes[remap[p]] = node;
+    }
+    out.prim_ids = std::move(order);
+    out.triangles.resize(n);
+#pragma omp parallel for schedule(static)
+    for (int64_t s = 0; s < n; ++s) {
+        out.triangles[s] = core::pack_triangle(mesh.vertices.data(), mesh.triangles.data(), out.prim_ids[s]);
+    }
+    out.depth_bound = kSahMaxDepth;
+    timer.end("compact");
+}
+
+}  // namespace bvhforge::cpu

@@ -1,0 +1,177 @@
+// MeshLab ViewState cameras, look-at cameras and automatic framing.
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bvhforge/camera.h"
+#include "bvhforge/error.h"
+#include "core/math/vec.h"
+
+namespace bvhforge {
+namespace {
+
+std::string read_text(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(located(path, 0, "cannot open camera file"));
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+/// The numbers of attribute `name` inside the tag text, exactly `count` of them.
+std::vector<double> attribute_numbers(const std::string& path, const std::string& tag, const std::string& name,
+                                      size_t count) {
+    size_t pos = 0;
+    for (;;) {
+        pos = tag.find(name, pos);
+        if (pos == std::string::npos) throw Error(located(path, 0, "VCGCamera has no attribute " + name));
+        const bool starts = pos == 0 || std::isspace(static_cast<unsigned char>(tag[pos - 1]));
+        size_t eq = pos + name.size();
+        while (eq < tag.size() && std::isspace(static_cast<unsigned char>(tag[eq]))) ++eq;
+        if (starts && eq < tag.size() && tag[eq] == '=') {
+            pos = eq + 1;
+            break;
+        }
+        pos += name.size();
+    }
+    while (pos < tag.size() && std::isspace(static_cast<unsigned char>(tag[pos]))) ++pos;
+    if (pos >= tag.size() || (tag[pos] != '"' && tag[pos] != '\'')) {
+        throw Error(located(path, 0, "attribute " + name + " is not quoted"));
+    }
+    const char quote = tag[pos];
+    const size_t end = tag.find(quote, pos + 1);
+    if (end == std::string::npos) throw Error(located(path, 0, "attribute " + name + " is not terminated"));
+    std::istringstream values(tag.substr(pos + 1, end - pos - 1));
+    std::vector<double> out;
+    std::string token;
+    while (values >> token) {
+        char* stop = nullptr;
+        const double v = std::strtod(token.c_str(), &stop);
+        if (stop == token.c_str() || *stop != '\0' || !std::isfinite(v)) {
+            throw Error(located(path, 0, "attribute " + name + ": '" + token + "' is not a finite number"));
+        }
+        out.push_back(v);
+    }
+    if (out.size() < count) {
+        throw Error(located(path, 0, "attribute " + name + " has " + std::to_string(out.size()) +
+                                         " numbers, expected " + std::to_string(count)));
+    }
+    out.resize(count);
+    return out;
+}
+
+double vlen(Vec3 v) { return std::sqrt(double(v.x) * v.x + double(v.y) * v.y + double(v.z) * v.z); }
+
+}  // namespace
+
+Camera load_meshlab_camera(const std::string& path) {
+    const std::string text = read_text(path);
+    const size_t start = text.find("<VCGCamera");
+    if (start == std::string::npos) throw Error(located(path, 0, "no <VCGCamera> element (not a MeshLab camera file)"));
+    const size_t end = text.find('>', start);
+    if (end == std::string::npos) throw Error(located(path, 0, "<VCGCamera> element is not closed"));
+    const std::string tag = text.substr(start + 10, end - start - 10);
+
+    const double focal = attribute_numbers(path, tag, "FocalMm", 1)[0];
+    const std::vector<double> pixel = attribute_numbers(path, tag, "PixelSizeMm", 2);
+    const std::vector<double> centre_px = attribute_numbers(path, tag, "CenterPx", 2);
+    const std::vector<double> viewport = attribute_numbers(path, tag, "ViewportPx", 2);
+    const std::vector<double> translation = attribute_numbers(path, tag, "TranslationVector", 3);
+    const std::vector<double> rotation = attribute_numbers(path, tag, "RotationMatrix", 16);
+
+    if (!(focal > 0) || !(pixel[0] > 0) || !(pixel[1] > 0)) {
+        throw Error(located(path, 0, "FocalMm and PixelSizeMm must be positive"));
+    }
+    for (double v : viewport) {
+        if (!(v >= 1 && v <= 1 << 20) || v != std::floor(v)) {
+            throw Error(located(path, 0, "ViewportPx must hold two positive integers up to 2^20"));
+        }
+    }
+    Camera cam;
+    cam.width = static_cast<uint32_t>(viewport[0]);
+    cam.height = static_cast<uint32_t>(viewport[1]);
+    cam.fx = static_cast<float>(focal / pixel[0]);
+    cam.fy = static_cast<float>(focal / pixel[1]);
+    cam.cx = static_cast<float>(centre_px[0]);
+    cam.cy = static_cast<float>(centre_px[1]);
+    cam.centre = Vec3{float(-translation[0]), float(-translation[1]), float(-translation[2])};
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) cam.rot[3 * r + c] = static_cast<float>(rotation[4 * r + c]);
+    }
+    // The rotation must be one: rows of unit length (a typo in a file would skew every ray).
+    for (int r = 0; r < 3; ++r) {
+        const double len = vlen(Vec3{cam.rot[3 * r], cam.rot[3 * r + 1], cam.rot[3 * r + 2]});
+        if (std::fabs(len - 1.0) > 1e-3) {
+            throw Error(located(path, 0, "RotationMatrix row " + std::to_string(r) + " has length " +
+                                             std::to_string(len) + ", not 1"));
+        }
+    }
+    return cam;
+}
+
+Camera camera_from_look_at(const LookAt& look, uint32_t width, uint32_t height) {
+    if (width == 0 || height == 0) throw Error("camera viewport must be at least 1 x 1");
+    if (!(look.vfov_deg > 0.0f && look.vfov_deg < 179.0f)) throw Error("vertical field of view must be in (0, 179) degrees");
+    const Vec3 f = core::normalize(look.target - look.eye);
+    if (vlen(f) == 0) throw Error("look-at camera: eye and target coincide");
+    const Vec3 r = core::normalize(core::cross(f, look.up));
+    if (!(vlen(r) > 0.5)) throw Error("look-at camera: view direction is parallel to up");
+    const Vec3 u = core::cross(r, f);
+    Camera cam;
+    cam.width = width;
+    cam.height = height;
+    cam.fy = static_cast<float>(0.5 * height / std::tan(0.5 * look.vfov_deg * M_PI / 180.0));
+    cam.fx = cam.fy;
+    cam.cx = 0.5f * static_cast<float>(width);
+    cam.cy = 0.5f * static_cast<float>(height);
+    cam.centre = look.eye;
+    const Vec3 rows[3] = {r, u, -f};
+    for (int k = 0; k < 3; ++k) {
+        cam.rot[3 * k + 0] = rows[k].x;
+        cam.rot[3 * k + 1] = rows[k].y;
+        cam.rot[3 * k + 2] = rows[k].z;
+    }
+    return cam;
+}
+
+Camera camera_framing(const Aabb& bounds, uint32_t width, uint32_t height, Vec3 up, Vec3 from, float vfov_deg) {
+    const Vec3 centre{0.5f * (bounds.lo.x + bounds.hi.x), 0.5f * (bounds.lo.y + bounds.hi.y),
+                      0.5f * (bounds.lo.z + bounds.hi.z)};
+    double radius = 0.5 * vlen(bounds.hi - bounds.lo);
+    if (!(radius > 0)) radius = 1.0;
+    const double vfov = vfov_deg * M_PI / 180.0;
+    const double hfov = 2.0 * std::atan(std::tan(0.5 * vfov) * double(width) / double(height));
+    const double half = 0.5 * std::min(vfov, hfov);
+    const double dist = radius / std::sin(half) * 1.02;
+    const Vec3 dir = core::normalize(from);
+    if (vlen(dir) == 0) throw Error("camera_framing: zero view direction");
+    LookAt look;
+    look.target = centre;
+    look.eye = Vec3{float(centre.x + dir.x * dist), float(centre.y + dir.y * dist), float(centre.z + dir.z * dist)};
+    look.up = up;
+    look.vfov_deg = vfov_deg;
+    return camera_from_look_at(look, width, height);
+}
+
+void save_meshlab_camera(const Camera& cam, const std::string& path) {
+    const double pixel = 0.0369161;  // MeshLab's default pixel size in mm
+    const double focal = double(cam.fx) * pixel;
+    const double pixel_y = focal / double(cam.fy);
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    if (!f) throw Error(located(path, 0, "cannot write camera file"));
+    std::fprintf(f, "<!DOCTYPE ViewState>\n<project>\n <VCGCamera BinaryData=\"0\" FocalMm=\"%.17g\" RotationMatrix=\"", focal);
+    for (int r = 0; r < 3; ++r) {
+        std::fprintf(f, "%.17g %.17g %.17g 0 ", cam.rot[3 * r], cam.rot[3 * r + 1], cam.rot[3 * r + 2]);
+    }
+    std::fprintf(f, "0 0 0 1 \" TranslationVector=\"%.17g %.17g %.17g 1\" LensDistortion=\"0 0\" "
+                    "PixelSizeMm=\"%.17g %.17g\" ViewportPx=\"%u %u\" CenterPx=\"%.17g %.17g\" CameraType=\"0\"/>\n",
+                 -double(cam.centre.x), -double(cam.centre.y), -double(cam.centre.z), pixel, pixel_y, cam.width,
+                 cam.height, double(cam.cx), double(cam.cy));
+    std::fprintf(f, " <ViewSettings TrackScale=\"1\" FarPlane=\"100\" NearPlane=\"0.1\"/>\n</project>\n");
+    if (std::fclose(f) != 0) throw Error(located(path, 0, "error writing camera file"));
+}
+
+}  // namespace bvhforge

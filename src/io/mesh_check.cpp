@@ -1,0 +1,58 @@
+// Mesh validation and statistics shared by every loader and builder.
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "bvhforge/error.h"
+#include "bvhforge/mesh.h"
+#include "core/math/vec.h"
+
+namespace bvhforge {
+
+std::string located(const std::string& file, uint64_t line, const std::string& message) {
+    std::string out = file.empty() ? std::string("<input>") : file;
+    if (line) out += ":" + std::to_string(line);
+    return out + ": " + message;
+}
+
+void validate_mesh(const Mesh& mesh) {
+    const std::string name = mesh.name.empty() ? "mesh" : mesh.name;
+    if (mesh.triangles.empty()) throw Error(name + ": the mesh has no triangles");
+    if (mesh.triangles.size() > kMaxTriangles) {
+        throw Error(name + ": " + std::to_string(mesh.triangles.size()) + " triangles exceed the limit of " +
+                    std::to_string(kMaxTriangles));
+    }
+    if (mesh.vertices.size() > 0xFFFFFFFFull) throw Error(name + ": more than 2^32 - 1 vertices");
+    for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+        const Vec3 v = mesh.vertices[i];
+        if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) {
+            throw Error(name + ": vertex " + std::to_string(i) + " has a non-finite coordinate");
+        }
+    }
+    const uint64_t nv = mesh.vertices.size();
+    for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+        const TriangleIndices t = mesh.triangles[i];
+        if (t.v0 >= nv || t.v1 >= nv || t.v2 >= nv) {
+            throw Error(name + ": triangle " + std::to_string(i) + " indexes vertex " +
+                        std::to_string(std::max({t.v0, t.v1, t.v2})) + " of " + std::to_string(nv));
+        }
+    }
+}
+
+MeshStats mesh_stats(const Mesh& mesh) {
+    MeshStats s;
+    s.vertices = mesh.vertices.size();
+    s.triangles = mesh.triangles.size();
+    s.bounds = core::empty_aabb();
+    s.centroid_bounds = core::empty_aabb();
+    for (const TriangleIndices& t : mesh.triangles) {
+        const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1], c = mesh.vertices[t.v2];
+        s.bounds = core::merge(s.bounds, core::triangle_bounds(a, b, c));
+        s.centroid_bounds = core::grow(s.centroid_bounds, core::triangle_centroid(a, b, c));
+        const Vec3 n = core::cross(b - a, c - a);
+        if (n.x == 0.0f && n.y == 0.0f && n.z == 0.0f) s.degenerate++;
+    }
+    return s;
+}
+
+}  // namespace bvhforge

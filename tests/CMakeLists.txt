@@ -1,0 +1,41 @@
+# One test executable per layer; every gtest case is its own ctest test.
+find_package(GTest QUIET)
+if(NOT GTest_FOUND)
+  # Debian's googletest package ships sources only on some releases; build them.
+  set(BVHF_GTEST_SOURCE_DIR "/usr/src/googletest" CACHE PATH "GoogleTest sources")
+  if(NOT EXISTS "${BVHF_GTEST_SOURCE_DIR}/CMakeLists.txt")
+    message(FATAL_ERROR "GoogleTest not found: install libgtest-dev (scripts/install-deps.sh) "
+                        "or set BVHF_GTEST_SOURCE_DIR")
+  endif()
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+  add_subdirectory(${BVHF_GTEST_SOURCE_DIR} ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+  add_library(GTest::gtest ALIAS gtest)
+  add_library(GTest::gtest_main ALIAS gtest_main)
+endif()
+include(GoogleTest)
+
+# Tests read the shared meshes from ../shared (BVHF_SHARED_DIR at run time overrides it) and skip,
+# saying so, where they are absent.
+get_filename_component(BVHF_SHARED_DEFAULT "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+
+add_library(bvhf_test_support STATIC support/test_support.cpp)
+target_link_libraries(bvhf_test_support PUBLIC bvhforge GTest::gtest)
+target_include_directories(bvhf_test_support PUBLIC ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(bvhf_test_support PUBLIC
+  BVHF_SHARED_DEFAULT="${BVHF_SHARED_DEFAULT}"
+  BVHF_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  BVHF_CLI_PATH="$<TARGET_FILE:bvhforge_cli>")
+target_compile_options(bvhf_test_support PUBLIC ${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS})
+
+foreach(layer core cpu io scene render cli cuda)
+  file(GLOB layer_sources CONFIGURE_DEPENDS ${layer}/*.cpp)
+  if(layer_sources)
+    add_executable(test_${layer} ${layer_sources})
+    target_link_libraries(test_${layer} PRIVATE bvhf_test_support GTest::gtest_main)
+    gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${layer})
+  endif()
+endforeach()
+if(TARGET test_cli)
+  add_dependencies(test_cli bvhforge_cli)
+endif()

@@ -1,0 +1,43 @@
+#include "support/test_support.h"
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include <unistd.h>
+
+namespace bvhf_test {
+
+std::string shared_dir() {
+    if (const char* env = std::getenv("BVHF_SHARED_DIR"); env && *env) return env;
+    return BVHF_SHARED_DEFAULT;
+}
+
+std::string shared_file(const std::string& relative) {
+    std::filesystem::path path = std::filesystem::path(shared_dir()) / relative;
+    return std::filesystem::exists(path) ? path.string() : std::string();
+}
+
+std::string scratch_dir(const std::string& tag) {
+    static std::atomic<int> counter{0};
+    std::filesystem::path path = std::filesystem::temp_directory_path() /
+                                 ("bvhforge-test-" + tag + "-" + std::to_string(::getpid()) + "-" +
+                                  std::to_string(counter++));
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+    return path.string();
+}
+
+std::string test_data(const std::string& relative) {
+    return (std::filesystem::path(BVHF_TEST_DATA_DIR) / relative).string();
+}
+
+void write_file(const std::string& path, const std::string& bytes) {
+    std::ofstream out(path, std::ios::binary);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!out) throw std::runtime_error("cannot write " + path);
+}
+
+}  // namespace bvhf_test

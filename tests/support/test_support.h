@@ -1,0 +1,33 @@
+// Shared helpers of the test suite: where the shared meshes are, scratch folders.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace bvhf_test {
+
+/// The shared data folder: $BVHF_SHARED_DIR if set, else ../shared beside the checkout.
+std::string shared_dir();
+
+/// Absolute path of a file under the shared folder, or "" when it is not there.
+std::string shared_file(const std::string& relative);
+
+/// A fresh empty folder under the system temp dir, unique per call.
+std::string scratch_dir(const std::string& tag);
+
+/// Path of a file in tests/data.
+std::string test_data(const std::string& relative);
+
+/// Writes bytes to a file (creating it), for corpora built inside tests.
+void write_file(const std::string& path, const std::string& bytes);
+
+}  // namespace bvhf_test
+
+/// Skips the current test, saying why, when a shared file is missing; else sets `var` to its path.
+#define BVHF_SHARED_OR_SKIP(var, relative)                                                   \
+    const std::string var = ::bvhf_test::shared_file(relative);                             \
+    if (var.empty()) {                                                                       \
+        GTEST_SKIP() << "shared data not found: " << (relative) << " under "                 \
+                     << ::bvhf_test::shared_dir() << " (set BVHF_SHARED_DIR)";               \
+    }
