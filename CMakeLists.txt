@@ -69,10 +69,20 @@ if(BVHF_HAVE_CUDA)
     $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr -Xcompiler=-ffp-contract=off,-fopenmp -lineinfo>)
 endif()
 
-add_executable(bvhforge_cli apps/cli/main.cpp apps/cli/commands.cpp apps/cli/progress.cpp)
+# The commit the binaries were built from, refreshed on every build (for benchmark records).
+set(BVHF_VERSION_HEADER ${CMAKE_BINARY_DIR}/generated/bvhf_git_version.h)
+add_custom_target(bvhf_git_version
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${BVHF_VERSION_HEADER} -P ${PROJECT_SOURCE_DIR}/cmake/git_version.cmake
+  BYPRODUCTS ${BVHF_VERSION_HEADER} COMMENT "Recording the git commit")
+
+file(GLOB BVHF_CLI_SOURCES CONFIGURE_DEPENDS apps/cli/*.cpp)
+add_executable(bvhforge_cli ${BVHF_CLI_SOURCES})
 set_target_properties(bvhforge_cli PROPERTIES OUTPUT_NAME bvhforge)
 target_link_libraries(bvhforge_cli PRIVATE bvhforge)
-target_include_directories(bvhforge_cli PRIVATE ${PROJECT_SOURCE_DIR}/src)
+add_dependencies(bvhforge_cli bvhf_git_version)
+target_include_directories(bvhforge_cli PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/apps ${CMAKE_BINARY_DIR}/generated)
+target_compile_definitions(bvhforge_cli PRIVATE BVHF_VERSION="${PROJECT_VERSION}"
+  BVHF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_options(bvhforge_cli PRIVATE ${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS})
 
 if(BVHF_BUILD_TESTS)

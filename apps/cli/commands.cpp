@@ -1,1 +1,305 @@
+// bvhforge render | bench | info.
+#include "cli/commands.h"
 
+#include <algorithm>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "bvhf_git_version.h"
+#include "bvhforge/error.h"
+#include "bvhforge/scene.h"
+#include "cli/backend.h"
+#include "cli/progress.h"
+#include "cli/scene_setup.h"
+#include "report/json.h"
+#include "util/timer.h"
+
+namespace bvhforge::cli {
+namespace {
+
+double median(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    const size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+BuildOptions build_options_from(Args& args, const std::string& builder) {
+    BuildOptions o;
+    o.builder = parse_builder(builder);
+    const std::string morton = args.option_or("--morton", "30");
+    if (morton == "30") o.morton = MortonBits::bits30;
+    else if (morton == "63") o.morton = MortonBits::bits63;
+    else throw UsageError("--morton must be 30 or 63");
+    o.sah_bins = static_cast<uint32_t>(args.uint_option("--sah-bins", 2, 64).value_or(o.sah_bins));
+    o.max_leaf_size = static_cast<uint32_t>(args.uint_option("--max-leaf", 1, 64).value_or(o.max_leaf_size));
+    return o;
+}
+
+RenderOptions render_options_from(Args& args) {
+    RenderOptions o;
+    o.test = parse_triangle_test(args.option_or("--test", "watertight"));
+    o.ao_samples = static_cast<uint32_t>(args.uint_option("--ao-samples", 0, 1024).value_or(8));
+    return o;
+}
+
+std::string phases_text(const std::vector<Phase>& phases) {
+    std::string out;
+    for (const Phase& p : phases) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%s%s %.3f", out.empty() ? "" : ", ", p.name.c_str(), p.ms);
+        out += buf;
+    }
+    return out + " ms";
+}
+
+struct FrameSummary {
+    double hit_fraction = 0, mean_ao = 0;
+};
+
+FrameSummary summarize(const Frame& f) {
+    FrameSummary s;
+    size_t hits = 0;
+    double ao = 0;
+    for (size_t p = 0; p < f.face_ids.size(); ++p) {
+        hits += f.face_ids[p] >= 0;
+        if (!f.ao.empty()) ao += f.ao[p];
+    }
+    s.hit_fraction = f.face_ids.empty() ? 0 : double(hits) / double(f.face_ids.size());
+    s.mean_ao = f.ao.empty() ? 0 : ao / double(f.ao.size());
+    return s;
+}
+
+std::string today() {
+    const std::time_t now = std::time(nullptr);
+    char buf[32];
+    std::strftime(buf, sizeof buf, "%Y-%m-%d", std::gmtime(&now));
+    return buf;
+}
+
+}  // namespace
+
+int run_info(Args& args) {
+    const std::string shared = shared_dir_from(args);
+    const std::vector<std::string> scenes = args.positionals();
+    if (scenes.empty()) throw UsageError("info needs at least one SCENE");
+    for (const std::string& spec : scenes) {
+        const LoadedScene s = load_scene_arg(spec, shared);
+        const MeshStats st = mesh_stats(s.scene.mesh);
+        std::printf("%s\n", s.name.c_str());
+        std::printf("  vertices      %llu\n", (unsigned long long)st.vertices);
+        std::printf("  triangles     %llu\n", (unsigned long long)st.triangles);
+        std::printf("  degenerate    %llu (zero area)\n", (unsigned long long)st.degenerate);
+        std::printf("  bounds        (%g, %g, %g) - (%g, %g, %g)\n", st.bounds.lo.x, st.bounds.lo.y, st.bounds.lo.z,
+                    st.bounds.hi.x, st.bounds.hi.y, st.bounds.hi.z);
+        std::printf("  centroids     (%g, %g, %g) - (%g, %g, %g)\n", st.centroid_bounds.lo.x, st.centroid_bounds.lo.y,
+                    st.centroid_bounds.lo.z, st.centroid_bounds.hi.x, st.centroid_bounds.hi.y, st.centroid_bounds.hi.z);
+        std::printf("  load time     %.1f ms\n", s.load_ms);
+    }
+    return 0;
+}
+
+int run_render(Args& args) {
+    const std::string shared = shared_dir_from(args);
+    const CameraOptions cam_opts = camera_options_from(args);
+    const BuildOptions build_opts = build_options_from(args, args.option_or("--builder", "lbvh"));
+    const RenderOptions render_opts = render_options_from(args);
+    const std::string out_dir = args.option_or("--out", "out");
+    const std::string device = args.option_or("--device", "auto");
+    const std::string save_camera = args.option_or("--save-camera", "");
+    const std::vector<std::string> pos = args.positionals();
+    if (pos.size() > 1) throw UsageError("render takes at most one SCENE");
+    const std::string spec = pos.empty() ? "procedural" : pos[0];
+
+    const LoadedScene scene = load_scene_arg(spec, shared);
+    std::string camera_source;
+    const Camera camera = choose_camera(cam_opts, scene, camera_source);
+    std::unique_ptr<Backend> backend = make_backend(device);
+    std::printf("scene     %s: %zu triangles, %zu vertices (loaded in %.1f ms)\n", scene.name.c_str(),
+                scene.scene.mesh.triangles.size(), scene.scene.mesh.vertices.size(), scene.load_ms);
+    std::printf("device    %s: %s\n", backend->kind().c_str(), backend->device_name().c_str());
+    backend->set_mesh(scene.scene.mesh);
+    std::vector<Phase> phases;
+    {
+        Progress progress(std::string("building ") + builder_name(build_opts.builder));
+        phases = backend->build(build_opts);
+    }
+    double build_ms = 0;
+    for (const Phase& p : phases) build_ms += p.ms;
+    const BvhStats stats = bvh_stats(backend->tree());
+    std::printf("build     %s: %.2f ms (%.1f MTris/s) [%s]\n", builder_name(build_opts.builder), build_ms,
+                build_ms > 0 ? scene.scene.mesh.triangles.size() / build_ms / 1e3 : 0.0, phases_text(phases).c_str());
+    std::printf("tree      SAH %.2f (C_i = %.1f, C_t = %.1f), %llu nodes, depth %u, %.1f MB\n", stats.sah_cost,
+                kSahCostInternal, kSahCostTriangle, (unsigned long long)stats.nodes, stats.max_depth,
+                stats.bytes / 1e6);
+    std::printf("camera    %u x %u from %s\n", camera.width, camera.height, camera_source.c_str());
+    Frame frame;
+    double frame_ms = 0;
+    {
+        Progress progress("rendering");
+        Stopwatch watch;
+        frame = backend->render(camera, render_opts);
+        frame_ms = watch.elapsed_ms();
+    }
+    const FrameSummary sum = summarize(frame);
+    const double ao_rays = double(camera.width) * camera.height * render_opts.ao_samples;
+    std::printf("frame     %.1f ms (%.1f MRays/s AO metric, %s test), %.1f%% pixels hit, mean AO %.4f\n", frame_ms,
+                frame_ms > 0 ? ao_rays / frame_ms / 1e3 : 0.0, triangle_test_name(render_opts.test),
+                100 * sum.hit_fraction, sum.mean_ao);
+    std::filesystem::create_directories(out_dir);
+    const std::filesystem::path dir(out_dir);
+    write_face_id_png(frame, (dir / "face_ids.png").string());
+    write_ao_png(frame, (dir / "ao.png").string());
+    write_face_id_npy(frame, (dir / "face_ids.npy").string());
+    write_ao_npy(frame, (dir / "ao.npy").string());
+    if (!save_camera.empty()) save_meshlab_camera(camera, save_camera);
+    std::printf("wrote     %s/{face_ids.png, ao.png, face_ids.npy, ao.npy}\n", out_dir.c_str());
+    return 0;
+}
+
+int run_bench(Args& args) {
+    const std::string shared = shared_dir_from(args);
+    const CameraOptions cam_opts = camera_options_from(args);
+    const RenderOptions render_opts = render_options_from(args);
+    const std::vector<std::string> builders = split_list(args.option_or("--builder", "lbvh,sah"));
+    const std::string device = args.option_or("--device", "auto");
+    const std::string json_path = args.option_or("--json", "");
+    const uint32_t builds = static_cast<uint32_t>(args.uint_option("--builds", 1, 10000).value_or(10));
+    const uint32_t frames = static_cast<uint32_t>(args.uint_option("--frames", 0, 10000).value_or(10));
+    const bool standard = args.flag("--standard");
+    std::map<std::string, BuildOptions> build_opts;
+    for (const std::string& b : builders) build_opts[b] = build_options_from(args, b);
+    std::vector<std::string> scenes = args.positionals();
+    if (standard) {
+        for (const WorkloadScene& ws : standard_workload()) scenes.push_back(ws.name);
+    }
+    if (scenes.empty()) throw UsageError("bench needs SCENE arguments or --standard");
+
+    std::unique_ptr<Backend> backend = make_backend(device);
+    const std::string hardware = backend->device_name();
+    std::printf("bvhforge %s (%s), %s, device %s: %s\n", BVHF_VERSION, BVHF_GIT_COMMIT, today().c_str(),
+                backend->kind().c_str(), hardware.c_str());
+    std::printf("median of %u builds and %u frames after one warm-up each; frame metric = W*H*%u AO rays / frame time\n",
+                builds, frames, render_opts.ao_samples);
+
+    JsonWriter json;
+    json.begin_object();
+    json.value("tool", "bvhforge bench").value("version", BVHF_VERSION).value("commit", BVHF_GIT_COMMIT);
+    json.value("date", today()).value("device", backend->kind()).value("hardware", hardware);
+    json.value("triangle_test", triangle_test_name(render_opts.test)).value("ao_samples", uint64_t(render_opts.ao_samples));
+    json.value("builds", uint64_t(builds)).value("frames", uint64_t(frames));
+    json.begin_array("results");
+
+    struct Row {
+        std::string scene, builder;
+        uint64_t tris;
+        double build_ms, sah, frame_ms, frame_mrays, primary_mrays, hit;
+    };
+    std::vector<Row> rows;
+    for (const std::string& spec : scenes) {
+        const LoadedScene scene = load_scene_arg(spec, shared);
+        std::string camera_source;
+        const Camera camera = choose_camera(cam_opts, scene, camera_source);
+        const uint64_t tris = scene.scene.mesh.triangles.size();
+        backend->set_mesh(scene.scene.mesh);
+        std::printf("\n%s: %llu triangles, camera %u x %u from %s\n", scene.name.c_str(), (unsigned long long)tris,
+                    camera.width, camera.height, camera_source.c_str());
+        for (const std::string& builder : builders) {
+            const BuildOptions& bo = build_opts[builder];
+            std::vector<double> totals;
+            std::map<std::string, std::vector<double>> phase_ms;
+            std::vector<std::string> phase_order;
+            {
+                Progress progress("building " + builder + " on " + scene.name);
+                backend->build(bo);  // warm-up
+                validate_bvh(backend->tree(), scene.scene.mesh);
+                for (uint32_t k = 0; k < builds; ++k) {
+                    progress.detail(std::to_string(k + 1) + "/" + std::to_string(builds));
+                    const std::vector<Phase> phases = backend->build(bo);
+                    double total = 0;
+                    for (const Phase& p : phases) {
+                        if (phase_ms.find(p.name) == phase_ms.end()) phase_order.push_back(p.name);
+                        phase_ms[p.name].push_back(p.ms);
+                        total += p.ms;
+                    }
+                    totals.push_back(total);
+                }
+            }
+            const BvhStats stats = bvh_stats(backend->tree());
+            const double build_ms = median(totals);
+            Row row{scene.name, builder, tris, build_ms, stats.sah_cost, 0, 0, 0, 0};
+            std::vector<double> frame_times, primary_times;
+            FrameSummary fs;
+            if (frames > 0) {
+                Progress progress("tracing " + scene.name + " with " + builder);
+                fs = summarize(backend->render(camera, render_opts));  // warm-up, and the frame's figures
+                for (uint32_t k = 0; k < frames; ++k) {
+                    progress.detail("frame " + std::to_string(k + 1) + "/" + std::to_string(frames));
+                    frame_times.push_back(backend->time_frame(camera, render_opts));
+                }
+                backend->time_primary(camera, render_opts);
+                for (uint32_t k = 0; k < frames; ++k) {
+                    progress.detail("primary " + std::to_string(k + 1) + "/" + std::to_string(frames));
+                    primary_times.push_back(backend->time_primary(camera, render_opts));
+                }
+                const double pixels = double(camera.width) * camera.height;
+                row.frame_ms = median(frame_times);
+                row.frame_mrays = pixels * render_opts.ao_samples / row.frame_ms / 1e3;
+                row.primary_mrays = pixels / median(primary_times) / 1e3;
+                row.hit = fs.hit_fraction;
+            }
+            rows.push_back(row);
+            std::printf("  %-5s build %9.3f ms %8.1f MTris/s  SAH %7.2f  depth %3u  %7.1f MB", builder.c_str(), build_ms,
+                        tris / build_ms / 1e3, stats.sah_cost, stats.max_depth, stats.bytes / 1e6);
+            if (frames > 0) {
+                std::printf("  frame %9.2f ms %8.1f MRays/s  primary %8.1f MRays/s  hit %.1f%%  AO %.4f", row.frame_ms,
+                            row.frame_mrays, row.primary_mrays, 100 * fs.hit_fraction, fs.mean_ao);
+            }
+            std::printf("\n        phases (median ms):");
+            for (const std::string& name : phase_order) std::printf(" %s %.3f", name.c_str(), median(phase_ms[name]));
+            std::printf("\n");
+            std::fflush(stdout);
+
+            json.begin_object();
+            json.value("scene", scene.name).value("triangles", tris).value("builder", builder);
+            json.value("morton_bits", uint64_t(static_cast<int>(bo.morton)));
+            json.value("build_ms_median", build_ms).value("build_mtris_per_s", tris / build_ms / 1e3);
+            json.begin_object("phases_ms_median");
+            for (const std::string& name : phase_order) json.value(name.c_str(), median(phase_ms[name]));
+            json.end_object();
+            json.value("sah_cost", stats.sah_cost).value("sah_c_inner", kSahCostInternal).value("sah_c_triangle", kSahCostTriangle);
+            json.value("nodes", stats.nodes).value("leaves", stats.leaves).value("max_depth", uint64_t(stats.max_depth));
+            json.value("bvh_bytes", stats.bytes);
+            if (frames > 0) {
+                json.value("width", uint64_t(camera.width)).value("height", uint64_t(camera.height));
+                json.value("camera", camera_source);
+                json.value("frame_ms_median", row.frame_ms).value("frame_mrays_per_s", row.frame_mrays);
+                json.value("primary_ms_median", median(primary_times)).value("primary_mrays_per_s", row.primary_mrays);
+                json.value("hit_fraction", fs.hit_fraction).value("mean_ao", fs.mean_ao);
+            }
+            json.end_object();
+        }
+    }
+    json.end_array();
+    json.end_object();
+
+    std::printf("\n%-16s %10s %-6s %11s %10s %8s %11s %10s %10s %6s\n", "scene", "triangles", "build", "build ms",
+                "MTris/s", "SAH", "frame ms", "MRays/s", "prim MR/s", "hit %");
+    for (const Row& r : rows) {
+        std::printf("%-16s %10llu %-6s %11.3f %10.1f %8.2f %11.2f %10.1f %10.1f %6.1f\n", r.scene.c_str(),
+                    (unsigned long long)r.tris, r.builder.c_str(), r.build_ms, r.tris / r.build_ms / 1e3, r.sah,
+                    r.frame_ms, r.frame_mrays, r.primary_mrays, 100 * r.hit);
+    }
+    if (!json_path.empty()) {
+        std::ofstream out(json_path);
+        out << json.str() << "\n";
+        if (!out) throw Error(located(json_path, 0, "cannot write JSON"));
+        std::printf("wrote %s\n", json_path.c_str());
+    }
+    return 0;
+}
+
+}  // namespace bvhforge::cli

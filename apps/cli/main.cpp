@@ -1,1 +1,71 @@
-int main() { return 0; }
+// bvhforge: command-line entry point.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "bvhforge/error.h"
+#include "cli/args.h"
+#include "cli/commands.h"
+
+namespace {
+
+const char* kUsage = R"(usage: bvhforge <command> [options]
+
+commands:
+  render [SCENE]   build a BVH and write face_ids.png, ao.png, face_ids.npy, ao.npy
+  bench SCENE...   build and trace timings (median of repeated runs) as a table and JSON
+  info SCENE...    counts, bounds, degenerate triangles, load time
+
+SCENE is a mesh file (.obj, .ply, optionally .gz), a procedural spec
+("procedural", "procedural:triangles=10M,seed=2"; the default), or a name of the
+standard workload (gnome, sponza, bunny, sanfrancisco, dragon, dragon9,
+procedural-10M, procedural-30M), read from the shared folder with its camera.
+
+common options:
+  --device cpu|cuda|auto     where to build and trace (auto: the GPU when present)
+  --builder lbvh|sah         tree builder (bench: a list, default lbvh,sah)
+  --morton 30|63             Morton code bits of the LBVH (default 30)
+  --sah-bins N, --max-leaf N binned-SAH builder settings (defaults 32, 8)
+  --test watertight|moller-trumbore   triangle test (default watertight)
+  --ao-samples N             AO rays per hit pixel (default 8, as the course)
+  --camera FILE              MeshLab camera file (ViewState XML)
+  --look-at ex,ey,ez,tx,ty,tz[,ux,uy,uz]  look-at camera; --fov DEG (vertical, 45)
+  --up x|y|z                 up axis of the automatic camera (default y)
+  --width W --height H       viewport (rescales a camera file; default 1920x1080)
+  --shared DIR               the shared data folder (default ../shared, or $BVHF_SHARED_DIR)
+
+render:  --out DIR (default out), --save-camera FILE
+bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing),
+         --standard (every scene of the standard workload), --json FILE
+)";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    using namespace bvhforge;
+    if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "help")) {
+        std::fputs(kUsage, argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    const std::string command = argv[1];
+    try {
+        cli::Args args(argc, argv, 2);
+        if (command == "render") return cli::run_render(args);
+        if (command == "bench") return cli::run_bench(args);
+        if (command == "info") return cli::run_info(args);
+        throw cli::UsageError("unknown command '" + command + "'");
+    } catch (const cli::UsageError& e) {
+        std::fprintf(stderr, "bvhforge: %s\n\n%s", e.what(), kUsage);
+        return 2;
+    } catch (const Error& e) {
+        std::fprintf(stderr, "bvhforge: error: %s\n", e.what());
+        return 1;
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "bvhforge: error: out of memory\n");
+        return 1;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "bvhforge: internal error: %s\n", e.what());
+        return 3;
+    }
+}

@@ -35,6 +35,10 @@ Frame render_brute_force_cpu(const Mesh& mesh, const Camera& camera,
 /// Primary rays only (closest hit), for the primary-ray metric; fills face_ids, leaves ao empty.
 Frame render_primary_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options = {});
 
+/// The camera's primary rays (pixel (i, j) at j * width + i), t in [1e-6, FLT_MAX], exactly the
+/// rays the renderers trace.
+std::vector<Ray> primary_rays(const Camera& camera);
+
 /// Writes face_ids.png (a random colour per id, fixed seed; background one fixed colour).
 void write_face_id_png(const Frame& frame, const std::string& path);
 /// Writes ao.png (greyscale, 0 = fully occluded).

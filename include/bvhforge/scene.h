@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "bvhforge/camera.h"
 #include "bvhforge/mesh.h"
@@ -36,5 +37,27 @@ bool is_procedural_spec(const std::string& spec);
 /// Loads a scene: the procedural scene for a procedural spec, else the mesh file at `spec`.
 /// The mesh is validated (validate_mesh) before it is returned.
 Scene load_scene(const std::string& spec);
+
+/// Copies of `mesh` on an nx x nz grid in the XZ plane, copy (a, b) offset by
+/// (a * spacing * extent.x, 0, b * spacing * extent.z), a the outer loop; triangles of copy
+/// k = nz * a + b index vertices shifted by k * vertex count (../shared/bench/README.md, dragon9).
+Mesh tile_mesh(const Mesh& mesh, uint32_t nx, uint32_t nz, float spacing = 1.05f);
+
+/// A scene of the standard benchmark workload (../shared/bench/README.md).
+struct WorkloadScene {
+    std::string name;         ///< gnome, sponza, bunny, sanfrancisco, dragon, dragon9, procedural-10M, ...
+    std::string mesh;         ///< path relative to the shared folder, or a procedural spec
+    std::string camera;       ///< path relative to the shared folder, "" = automatic framing
+    uint32_t tile = 1;        ///< the mesh tiled tile x tile (dragon9: 3)
+};
+
+/// The standard workload in its published order.
+const std::vector<WorkloadScene>& standard_workload();
+
+/// The workload scene of that name, or nullptr.
+const WorkloadScene* find_workload_scene(const std::string& name);
+
+/// Loads a workload scene from the shared folder (tiling applied, mesh validated).
+Scene load_workload_scene(const WorkloadScene& scene, const std::string& shared_dir);
 
 }  // namespace bvhforge

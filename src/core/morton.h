@@ -23,6 +23,19 @@ BVHF_HD uint32_t expand_bits_10(uint32_t v) {
     return v;
 }
 
+/// The 2-D form of the same spreading (one zero bit after each; bit k -> bit 2k), as in the
+/// lecture's 2-D Z-curve examples: morton2d(x, y) puts x in the higher interleaved position.
+BVHF_HD uint32_t expand_bits_2d(uint32_t v) {
+    v &= 0xFFFFu;
+    v = (v | (v << 8)) & 0x00FF00FFu;
+    v = (v | (v << 4)) & 0x0F0F0F0Fu;
+    v = (v | (v << 2)) & 0x33333333u;
+    v = (v | (v << 1)) & 0x55555555u;
+    return v;
+}
+
+BVHF_HD uint32_t morton2d(uint32_t x, uint32_t y) { return (expand_bits_2d(x) << 1) | expand_bits_2d(y); }
+
 /// Spreads the low 21 bits of v (bit k -> bit 3k).
 BVHF_HD uint64_t expand_bits_21(uint64_t v) {
     v &= 0x1fffffull;

@@ -9,7 +9,7 @@
 #include "core/morton.h"
 #include "core/pack.h"
 #include "cpu/builders_cpu.h"
-#include "cpu/parallel_sort.h"
+#include "cpu/parallel.h"
 #include "util/timer.h"
 
 namespace bvhforge::cpu {
@@ -28,10 +28,10 @@ struct HostFitSync {
 void sort_codes(std::vector<uint32_t>& codes, std::vector<uint32_t>& ids) {
     const int64_t n = static_cast<int64_t>(codes.size());
     std::vector<uint64_t> keys(codes.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) keys[i] = (static_cast<uint64_t>(codes[i]) << 32) | static_cast<uint64_t>(i);
     parallel_sort(keys);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) {
         codes[i] = static_cast<uint32_t>(keys[i] >> 32);
         ids[i] = static_cast<uint32_t>(keys[i]);
@@ -41,10 +41,10 @@ void sort_codes(std::vector<uint32_t>& codes, std::vector<uint32_t>& ids) {
 void sort_codes(std::vector<uint64_t>& codes, std::vector<uint32_t>& ids) {
     const int64_t n = static_cast<int64_t>(codes.size());
     std::vector<std::pair<uint64_t, uint32_t>> keys(codes.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) keys[i] = {codes[i], static_cast<uint32_t>(i)};
     parallel_sort(keys);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) {
         codes[i] = keys[i].first;
         ids[i] = keys[i].second;
@@ -64,7 +64,7 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
 
     // 2. Morton codes of the centroids.
     std::vector<Code> codes(n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) {
         const TriangleIndices t = triangles[i];
         codes[i] = core::triangle_morton<Code>(frame, vertices[t.v0], vertices[t.v1], vertices[t.v2]);
@@ -79,7 +79,7 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
     // 4. Hierarchy: one task per internal node, parent links for the fit.
     out.nodes.resize(2 * static_cast<size_t>(n) - 1);
     std::vector<uint32_t> parents(out.nodes.size(), core::kNoParent);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (static_cast<int64_t>(n) - 1 > kMinParallelWork)
     for (int64_t i = 0; i < static_cast<int64_t>(n) - 1; ++i) {
         const core::KarrasNode k = core::karras_node(codes.data(), n, static_cast<uint32_t>(i));
         out.nodes[i].a = k.left;
@@ -92,7 +92,7 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
     // 5. Leaves in Morton order (node N-1+k, slot k) and the packed triangles.
     out.prim_ids = std::move(ids);
     out.triangles.resize(n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t k = 0; k < n; ++k) {
         out.triangles[k] = core::pack_triangle(vertices, triangles, out.prim_ids[k]);
         out.nodes[n - 1 + k] = core::single_leaf(out.triangles[k], static_cast<uint32_t>(k));
@@ -102,7 +102,7 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
     // 6. Bottom-up fit with atomic visit counters.
     if (n > 1) {
         std::vector<uint32_t> visits(n - 1, 0);
-#pragma omp parallel
+#pragma omp parallel if (n > kMinParallelWork)
         {
             HostFitSync sync;
 #pragma omp for schedule(static)
@@ -120,7 +120,7 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
 Aabb centroid_bounds(const Mesh& mesh) {
     const int64_t n = static_cast<int64_t>(mesh.triangles.size());
     Aabb bounds = core::empty_aabb();
-#pragma omp parallel
+#pragma omp parallel if (n > kMinParallelWork)
     {
         Aabb local = core::empty_aabb();
 #pragma omp for schedule(static) nowait

@@ -8,6 +8,7 @@
 #include "bvhforge/query.h"
 #include "core/pack.h"
 #include "core/traverse.h"
+#include "cpu/parallel.h"
 
 namespace bvhforge::cpu {
 
@@ -61,7 +62,7 @@ void with_brute_force_query(const std::vector<PackedTriangle>& tris, TriangleTes
 inline std::vector<PackedTriangle> pack_in_id_order(const Mesh& mesh) {
     std::vector<PackedTriangle> tris(mesh.triangles.size());
     const int64_t n = static_cast<int64_t>(tris.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) {
         tris[i] = core::pack_triangle(mesh.vertices.data(), mesh.triangles.data(), static_cast<uint32_t>(i));
     }

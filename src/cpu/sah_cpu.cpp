@@ -12,6 +12,7 @@
 #include "core/pack.h"
 #include "core/sah.h"
 #include "cpu/builders_cpu.h"
+#include "cpu/parallel.h"
 #include "util/timer.h"
 
 namespace bvhforge::cpu {
@@ -131,7 +132,7 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     std::vector<Aabb> boxes(n);
     std::vector<Vec3> centroids(n);
     std::vector<uint32_t> order(n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) {
         const TriangleIndices t = mesh.triangles[i];
         const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1], c = mesh.vertices[t.v2];
@@ -144,7 +145,7 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     std::vector<BvhNode> positions(2 * static_cast<size_t>(n) - 1);
     std::vector<uint8_t> used(positions.size(), 0);
     SahContext ctx{boxes, centroids, order, positions, used, options.sah_bins, options.max_leaf_size};
-#pragma omp parallel
+#pragma omp parallel if (n > kTaskThreshold)
 #pragma omp single
     build_node(ctx, 0, 0, n, 0);
     timer.end("binned_sah");
@@ -157,7 +158,7 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
         count += used[p];
     }
     out.nodes.resize(count);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (static_cast<int64_t>(positions.size()) > kMinParallelWork)
     for (int64_t p = 0; p < static_cast<int64_t>(positions.size()); ++p) {
         if (!used[p]) continue;
         BvhNode node = positions[p];
@@ -169,7 +170,7 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     }
     out.prim_ids = std::move(order);
     out.triangles.resize(n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t s = 0; s < n; ++s) {
         out.triangles[s] = core::pack_triangle(mesh.vertices.data(), mesh.triangles.data(), out.prim_ids[s]);
     }

@@ -10,9 +10,12 @@
 namespace bvhforge {
 
 std::string located(const std::string& file, uint64_t line, const std::string& message) {
-    std::string out = file.empty() ? std::string("<input>") : file;
-    if (line) out += ":" + std::to_string(line);
-    return out + ": " + message;
+    std::string out;
+    out.reserve(file.size() + message.size() + 24);
+    out.append(file.empty() ? "<input>" : file.c_str());
+    if (line) out.append(":").append(std::to_string(line));
+    out.append(": ").append(message);
+    return out;
 }
 
 void validate_mesh(const Mesh& mesh) {

@@ -48,6 +48,20 @@ Frame render_with(const Query& query, const PackedTriangle* tris, const Camera& 
 
 }  // namespace
 
+std::vector<Ray> primary_rays(const Camera& camera) {
+    check_camera(camera);
+    std::vector<Ray> rays(size_t(camera.width) * camera.height);
+    const int64_t rows = camera.height;
+#pragma omp parallel for schedule(static)
+    for (int64_t j = 0; j < rows; ++j) {
+        for (uint32_t i = 0; i < camera.width; ++i) {
+            rays[size_t(j) * camera.width + i] =
+                Ray{camera.centre, core::kPrimaryTmin, core::primary_ray_direction(camera, i, uint32_t(j)), core::kFltMax};
+        }
+    }
+    return rays;
+}
+
 Frame render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options) {
     Frame frame;
     cpu::with_bvh_query(bvh, options.test, [&](auto query) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdint>
 #include <vector>
 
 #if defined(__GLIBCXX__) && defined(_OPENMP)
@@ -10,6 +11,9 @@
 #endif
 
 namespace bvhforge::cpu {
+
+/// Loops over fewer elements run on one thread: waking the team costs more than it saves.
+inline constexpr int64_t kMinParallelWork = 1 << 14;
 
 template <class T, class Less = std::less<T>>
 void parallel_sort(std::vector<T>& values, Less less = {}) {

@@ -1,0 +1,178 @@
+// Ray/box and ray/triangle tests, the deterministic trigonometry and the AO frame.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "core/ao.h"
+#include "core/intersect/moller_trumbore.h"
+#include "core/intersect/watertight.h"
+#include "core/ray.h"
+
+using namespace bvhforge;
+using namespace bvhforge::core;
+
+namespace {
+
+const Aabb kUnitBox{{0, 0, 0}, {1, 1, 1}};
+
+bool box_hit(Vec3 o, Vec3 d, const Aabb& box = kUnitBox, float tmin = 0.0f, float tmax = 1e30f) {
+    const RayData r = make_ray_data(o, d, tmin, tmax);
+    float t;
+    return intersect_box(box, r, tmax, t);
+}
+
+}  // namespace
+
+TEST(Slab, BasicHitsAndMisses) {
+    EXPECT_TRUE(box_hit({-1, 0.5f, 0.5f}, {1, 0, 0}));
+    EXPECT_FALSE(box_hit({-1, 2.0f, 0.5f}, {1, 0, 0}));
+    EXPECT_FALSE(box_hit({-1, 0.5f, 0.5f}, {-1, 0, 0}));  // box behind the ray
+    EXPECT_TRUE(box_hit({0.5f, 0.5f, 0.5f}, {0.3f, -0.2f, 0.9f}));  // origin inside
+    EXPECT_FALSE(box_hit({-1, 0.5f, 0.5f}, {1, 0, 0}, kUnitBox, 0.0f, 0.5f));  // segment too short
+}
+
+TEST(Slab, RayInAFacePlaneCountsAsInside) {
+    // Origin exactly on the y = 0 and y = 1 planes, direction with zero (and negative zero) y.
+    EXPECT_TRUE(box_hit({-1, 0.0f, 0.5f}, {1, 0.0f, 0}));
+    EXPECT_TRUE(box_hit({-1, 1.0f, 0.5f}, {1, 0.0f, 0}));
+    EXPECT_TRUE(box_hit({-1, 0.0f, 0.5f}, {1, -0.0f, 0}));
+    EXPECT_TRUE(box_hit({-1, 1.0f, 0.5f}, {1, -0.0f, 0}));
+    // Just outside the plane: a miss.
+    EXPECT_FALSE(box_hit({-1, std::nextafter(1.0f, 2.0f), 0.5f}, {1, 0.0f, 0}));
+}
+
+TEST(Slab, FlatBoxOfAnAxisAlignedTriangleIsHit) {
+    const Aabb flat{{0, 0, 2}, {1, 1, 2}};
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(0.01f, 0.99f);
+    for (int k = 0; k < 10000; ++k) {
+        const Vec3 target{u(rng), u(rng), 2.0f};
+        const Vec3 o{u(rng) * 4 - 2, u(rng) * 4 - 2, -3.0f};
+        ASSERT_TRUE(box_hit(o, target - o, flat)) << k;
+    }
+}
+
+TEST(Triangles, WatertightAndMollerTrumboreAgreeAwayFromEdges) {
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    int compared = 0;
+    for (int k = 0; k < 20000; ++k) {
+        const Vec3 a{u(rng), u(rng), u(rng)}, b{u(rng), u(rng), u(rng)}, c{u(rng), u(rng), u(rng)};
+        const Vec3 o{u(rng) * 3, u(rng) * 3, 3.0f};
+        // Aim at a random point of the triangle's plane near it (most rays hit, some miss).
+        const float w1 = 0.6f * (u(rng) + 1), w2 = 0.6f * (u(rng) + 1);
+        const Vec3 d = normalize(a + (b - a) * w1 + (c - a) * w2 - o);
+        // Compare on well-conditioned cases only: no sliver triangles, no grazing rays.
+        const Vec3 n = cross(b - a, c - a);
+        const float longest = std::max({length(b - a), length(c - b), length(a - c)});
+        if (length(n) < 0.2f * longest * longest || std::fabs(dot(normalize(n), d)) < 0.3f) continue;
+        TriangleHit mt{}, wt{};
+        const bool hit_mt = intersect_moller_trumbore(o, d, a, b, c, 0.0f, 1e30f, mt);
+        const bool hit_wt = intersect_watertight(o, watertight_setup(d), a, b, c, 0.0f, 1e30f, wt);
+        if (hit_mt && hit_wt) {
+            EXPECT_NEAR(mt.t, wt.t, 1e-4f * std::max(1.0f, mt.t));
+            EXPECT_NEAR(mt.u, wt.u, 1e-4f);
+            EXPECT_NEAR(mt.v, wt.v, 1e-4f);
+            ++compared;
+        } else if (hit_mt != hit_wt) {
+            // They may disagree only for hits on (or within rounding of) an edge.
+            const float bary = hit_mt ? std::min({mt.u, mt.v, 1 - mt.u - mt.v}) : std::min({wt.u, wt.v, 1 - wt.u - wt.v});
+            EXPECT_LT(bary, 1e-4f) << k;
+        }
+    }
+    EXPECT_GT(compared, 1500);
+}
+
+TEST(Triangles, WatertightNeverLeaksThroughSharedEdgesAndVertices) {
+    // A fan of 8 triangles around a shared centre vertex, tilted; rays aimed exactly at the
+    // shared vertex and at points on the shared edges must hit at least one triangle.
+    const Vec3 centre{0.1f, -0.2f, 0.3f};
+    Vec3 rim[8];
+    for (int k = 0; k < 8; ++k) {
+        const double a = k * M_PI / 4;
+        rim[k] = Vec3{float(centre.x + std::cos(a)), float(centre.y + std::sin(a)), float(centre.z + 0.3 * std::cos(a))};
+    }
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    int leaks_mt = 0;
+    for (int k = 0; k < 4000; ++k) {
+        Vec3 target = centre;
+        if (k % 4 != 0) {  // a point on shared edge (centre, rim[e])
+            const int e = k % 8;
+            target = centre + (rim[e] - centre) * u(rng);
+        }
+        const Vec3 o{u(rng) * 4 - 2, u(rng) * 4 - 2, 5.0f};
+        const Vec3 d = target - o;
+        const WatertightRay wr = watertight_setup(d);
+        bool any_wt = false, any_mt = false;
+        for (int t = 0; t < 8; ++t) {
+            TriangleHit h;
+            any_wt |= intersect_watertight(o, wr, centre, rim[t], rim[(t + 1) % 8], 0.0f, 1e30f, h);
+            any_mt |= intersect_moller_trumbore(o, d, centre, rim[t], rim[(t + 1) % 8], 0.0f, 1e30f, h);
+        }
+        ASSERT_TRUE(any_wt) << "watertight leak at ray " << k;
+        leaks_mt += !any_mt;
+    }
+    // Informational: Moller-Trumbore is allowed to leak here (the point of the watertight test).
+    RecordProperty("moller_trumbore_leaks", leaks_mt);
+}
+
+TEST(Triangles, TRangeAndDegenerates) {
+    const Vec3 a{0, 0, 0}, b{1, 0, 0}, c{0, 1, 0};
+    const Vec3 o{0.25f, 0.25f, 1.0f}, d{0, 0, -1};
+    TriangleHit h;
+    EXPECT_TRUE(intersect_watertight(o, watertight_setup(d), a, b, c, 0.0f, 2.0f, h));
+    EXPECT_FLOAT_EQ(h.t, 1.0f);
+    EXPECT_FLOAT_EQ(h.u, 0.25f);
+    EXPECT_FLOAT_EQ(h.v, 0.25f);
+    EXPECT_TRUE(intersect_watertight(o, watertight_setup(d), a, b, c, 1.0f, 1.0f, h));  // closed range
+    EXPECT_FALSE(intersect_watertight(o, watertight_setup(d), a, b, c, 0.0f, 0.999f, h));
+    EXPECT_FALSE(intersect_moller_trumbore(o, d, a, b, c, 1.001f, 2.0f, h));
+    // Degenerate triangles are never hit.
+    EXPECT_FALSE(intersect_watertight(o, watertight_setup(d), a, b, Vec3{2, 0, 0}, 0.0f, 2.0f, h));
+    EXPECT_FALSE(intersect_moller_trumbore(o, d, a, a, a, 0.0f, 2.0f, h));
+}
+
+TEST(Trig, DeterministicSinCosIsAccurate) {
+    double worst = 0;
+    for (int k = 0; k <= 200000; ++k) {
+        const float x = float(2 * M_PI * k / 200000.0);
+        float s, c;
+        sincos_det(x, s, c);
+        worst = std::max({worst, std::fabs(s - std::sin(double(x))), std::fabs(c - std::cos(double(x)))});
+    }
+    EXPECT_LT(worst, 3e-7);
+}
+
+TEST(Ao, SamplesAreUnitAndInTheHemisphere) {
+    std::mt19937 rng(9);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    for (int k = 0; k < 2000; ++k) {
+        const Vec3 a{u(rng), u(rng), u(rng)}, b{u(rng), u(rng), u(rng)}, c{u(rng), u(rng), u(rng)};
+        const Vec3 dir = normalize(Vec3{u(rng), u(rng), u(rng)});
+        const AoFrame f = ao_frame(Vec3{0, 0, 0}, dir, 1.0f, a, b, c);
+        if (length(cross(b - a, c - a)) < 1e-3f) continue;
+        EXPECT_LE(dot(f.n, dir), 0.0f);  // faces the camera
+        EXPECT_NEAR(dot(f.n, f.t), 0.0f, 1e-5f);
+        EXPECT_NEAR(dot(f.n, f.b), 0.0f, 1e-5f);
+        uint32_t s = ao_seed(k, 1.0f);
+        for (int j = 0; j < 8; ++j) {
+            const float u1 = lcg_next(s), u2 = lcg_next(s);
+            ASSERT_GE(u1, 0.0f);
+            ASSERT_LT(u1, 1.0f);
+            const Vec3 d = ao_direction(f, u1, u2);
+            EXPECT_NEAR(length(d), 1.0f, 1e-5f);
+            EXPECT_GE(dot(d, f.n), -1e-6f);
+        }
+    }
+}
+
+TEST(Ao, LcgAndSeedAreTheCourses) {
+    uint32_t s = 1;
+    const float x = lcg_next(s);
+    EXPECT_EQ(s, 1u * 1664525u + 1013904223u);
+    EXPECT_EQ(x, float(s >> 8) / 16777216.0f);
+    EXPECT_EQ(ao_seed(7, 2.0f), 0x9E3779B9u ^ 7u ^ 0x40000000u);
+}

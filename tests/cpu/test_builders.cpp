@@ -1,0 +1,197 @@
+// CPU builders: structure, boxes, the course layout, Morton order and determinism, on
+// synthetic and adversarial inputs.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <vector>
+
+#include "bvhforge/bvh.h"
+#include "bvhforge/error.h"
+#include "core/math/vec.h"
+#include "core/morton.h"
+#include "support/synthetic.h"
+
+using namespace bvhforge;
+
+namespace {
+
+struct Config {
+    const char* name;
+    BuildOptions options;
+};
+
+std::vector<Config> all_configs() {
+    BuildOptions lbvh30, lbvh63, sah, sah_small_leaves;
+    lbvh63.morton = MortonBits::bits63;
+    sah.builder = Builder::sah;
+    sah_small_leaves.builder = Builder::sah;
+    sah_small_leaves.max_leaf_size = 1;
+    sah_small_leaves.sah_bins = 8;
+    return {{"lbvh30", lbvh30}, {"lbvh63", lbvh63}, {"sah", sah}, {"sah leaf1 bins8", sah_small_leaves}};
+}
+
+bool same_box(const Aabb& a, const Aabb& b) { return std::memcmp(&a, &b, sizeof(Aabb)) == 0; }
+
+/// Every internal box is exactly the union of its children, every leaf box exactly its triangles'.
+void expect_tight_boxes(const Bvh& bvh, const std::string& what) {
+    for (size_t id = 0; id < bvh.nodes.size(); ++id) {
+        const BvhNode& n = bvh.nodes[id];
+        Aabb expected = core::empty_aabb();
+        if (n.is_leaf()) {
+            for (uint32_t s = n.first_slot(); s < n.first_slot() + n.leaf_count(); ++s) {
+                const PackedTriangle& t = bvh.triangles[s];
+                expected = core::merge(expected, core::triangle_bounds(t.v0, t.v1, t.v2));
+            }
+        } else {
+            expected = core::merge(bvh.nodes[n.left()].bounds, bvh.nodes[n.right()].bounds);
+        }
+        ASSERT_TRUE(same_box(n.bounds, expected)) << what << ": node " << id;
+    }
+}
+
+}  // namespace
+
+TEST(Builders, AdversarialCorpusValidates) {
+    for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
+        for (const Config& c : all_configs()) {
+            const std::string what = m.name + " / " + c.name;
+            Bvh bvh;
+            ASSERT_NO_THROW(bvh = build_bvh_cpu(m.mesh, c.options)) << what;
+            ASSERT_NO_THROW(validate_bvh(bvh, m.mesh)) << what;
+            expect_tight_boxes(bvh, what);
+            const BvhStats s = bvh_stats(bvh);
+            ASSERT_LE(s.max_depth, bvh.depth_bound) << what;
+            ASSERT_EQ(s.leaves + s.internal_nodes, bvh.nodes.size()) << what;
+            ASSERT_EQ(s.internal_nodes + 1, s.leaves) << what << ": a binary tree has one more leaf than inner nodes";
+            if (c.options.builder == Builder::lbvh) {
+                ASSERT_EQ(bvh.nodes.size(), 2 * m.mesh.triangles.size() - 1) << what;
+            }
+        }
+    }
+}
+
+TEST(Builders, LbvhLeavesAreInCodeThenIdOrder) {
+    // The sort phase, checked against codes computed here from scratch.
+    for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
+        const Mesh& mesh = m.mesh;
+        Aabb cb = core::empty_aabb();
+        for (const auto& t : mesh.triangles) {
+            cb = core::grow(cb, core::triangle_centroid(mesh.vertices[t.v0], mesh.vertices[t.v1], mesh.vertices[t.v2]));
+        }
+        const core::MortonFrame frame = core::morton_frame(cb);
+        std::vector<std::pair<uint32_t, uint32_t>> expected;
+        for (uint32_t i = 0; i < mesh.triangles.size(); ++i) {
+            const auto& t = mesh.triangles[i];
+            const Vec3 c = core::triangle_centroid(mesh.vertices[t.v0], mesh.vertices[t.v1], mesh.vertices[t.v2]);
+            const Vec3 u = core::to_unit_cube(frame, c);
+            expected.push_back({core::morton3d_30(u.x, u.y, u.z), i});
+        }
+        std::sort(expected.begin(), expected.end());
+        const Bvh bvh = build_bvh_cpu(mesh);
+        for (size_t k = 0; k < expected.size(); ++k) ASSERT_EQ(bvh.prim_ids[k], expected[k].second) << m.name << " slot " << k;
+    }
+}
+
+TEST(Builders, CourseLayoutExport) {
+    for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
+        for (const char* builder : {"lbvh", "sah leaf1"}) {
+            BuildOptions o;
+            if (std::string(builder) != "lbvh") {
+                o.builder = Builder::sah;
+                o.max_leaf_size = 1;
+            }
+            const Bvh bvh = build_bvh_cpu(m.mesh, o);
+            const CourseBvh course = export_course_layout(bvh);
+            const uint32_t n = static_cast<uint32_t>(m.mesh.triangles.size());
+            const std::string what = m.name + " / " + builder;
+            ASSERT_EQ(course.nodes.size(), 2 * size_t(n) - 1) << what;
+            ASSERT_EQ(course.leaf_to_triangle.size(), n) << what;
+            // Leaves N-1+i: no children, box of triangle leaf_to_triangle[i].
+            for (uint32_t i = 0; i < n; ++i) {
+                const CourseNode& leaf = course.nodes[n - 1 + i];
+                ASSERT_EQ(leaf.left, 0xFFFFFFFFu) << what;
+                ASSERT_EQ(leaf.right, 0xFFFFFFFFu) << what;
+                const auto& t = m.mesh.triangles[course.leaf_to_triangle[i]];
+                const Aabb box = core::triangle_bounds(m.mesh.vertices[t.v0], m.mesh.vertices[t.v1], m.mesh.vertices[t.v2]);
+                ASSERT_TRUE(same_box(leaf.bounds, box)) << what << " leaf " << i;
+            }
+            // Internal nodes 0..N-2: children in range, each node the child of exactly one parent
+            // except the root, boxes the exact union of the children's.
+            std::vector<int> parents(course.nodes.size(), 0);
+            for (uint32_t i = 0; i + 1 < n; ++i) {
+                const CourseNode& node = course.nodes[i];
+                ASSERT_LT(node.left, course.nodes.size()) << what;
+                ASSERT_LT(node.right, course.nodes.size()) << what;
+                parents[node.left]++;
+                parents[node.right]++;
+                ASSERT_TRUE(same_box(node.bounds, core::merge(course.nodes[node.left].bounds, course.nodes[node.right].bounds)))
+                    << what << " node " << i;
+            }
+            ASSERT_EQ(parents[0], 0) << what;
+            for (size_t k = 1; k < parents.size(); ++k) ASSERT_EQ(parents[k], 1) << what << " node " << k;
+        }
+    }
+}
+
+TEST(Builders, CourseExportRejectsMultiTriangleLeaves) {
+    BuildOptions o;
+    o.builder = Builder::sah;
+    const Bvh bvh = build_bvh_cpu(bvhf_test::random_soup(2000, 3), o);
+    ASSERT_LT(bvh.nodes.size(), 2 * 2000u - 1) << "expected multi-triangle leaves";
+    EXPECT_THROW(export_course_layout(bvh), Error);
+}
+
+TEST(Builders, DeterministicAcrossRuns) {
+    const Mesh mesh = bvhf_test::clustered_soup(20000, 4);
+    for (const Config& c : all_configs()) {
+        const Bvh a = build_bvh_cpu(mesh, c.options), b = build_bvh_cpu(mesh, c.options);
+        ASSERT_EQ(a.nodes.size(), b.nodes.size()) << c.name;
+        ASSERT_EQ(0, std::memcmp(a.nodes.data(), b.nodes.data(), a.nodes.size() * sizeof(BvhNode))) << c.name;
+        ASSERT_EQ(a.prim_ids, b.prim_ids) << c.name;
+    }
+}
+
+TEST(Builders, SahLeavesRespectTheLimitAndBeatLbvh) {
+    const Mesh mesh = bvhf_test::random_soup(50000, 5, 0.02f);
+    BuildOptions sah;
+    sah.builder = Builder::sah;
+    const BvhStats s = bvh_stats(build_bvh_cpu(mesh, sah));
+    const BvhStats l = bvh_stats(build_bvh_cpu(mesh));
+    ASSERT_LE(s.leaf_size_histogram.size(), sah.max_leaf_size + 1);
+    EXPECT_LT(s.sah_cost, l.sah_cost) << "binned SAH should beat LBVH on SAH cost";
+    EXPECT_GT(s.sah_cost, 1.0);
+}
+
+TEST(Builders, SahCostOfAHandBuiltTree) {
+    // Two unit-area-ish leaves under one root: cost = (1.2 * A(root) + A(l) * 1 + A(r) * 1) / A(root).
+    Mesh m;
+    m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {3, 0, 0}, {4, 0, 0}, {3, 1, 1}};
+    m.triangles = {{0, 1, 2}, {3, 4, 5}};
+    const Bvh bvh = build_bvh_cpu(m);
+    const double root = core::surface_area(bvh.nodes[0].bounds);
+    const double left = core::surface_area(bvh.nodes[bvh.nodes[0].left()].bounds);
+    const double right = core::surface_area(bvh.nodes[bvh.nodes[0].right()].bounds);
+    EXPECT_NEAR(bvh_stats(bvh).sah_cost, (1.2 * root + left + right) / root, 1e-9);
+}
+
+TEST(Builders, InvalidMeshesAreRejected) {
+    Mesh empty;
+    EXPECT_THROW(build_bvh_cpu(empty), Error);
+    Mesh bad_index = bvhf_test::random_soup(3, 1);
+    bad_index.triangles[1].v2 = 1000;
+    try {
+        build_bvh_cpu(bad_index);
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("triangle 1"), std::string::npos) << e.what();
+    }
+    Mesh nan = bvhf_test::random_soup(3, 1);
+    nan.vertices[4].y = std::numeric_limits<float>::quiet_NaN();
+    try {
+        build_bvh_cpu(nan);
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("vertex 4"), std::string::npos) << e.what();
+    }
+}
