@@ -25,7 +25,9 @@ if(NOT BVHF_CUDA STREQUAL "OFF")
       set(CMAKE_CUDA_ARCHITECTURES 90)
     endif()
     enable_language(CUDA)
-    set(CMAKE_CUDA_STANDARD 20)
+    # Device code is C++17 (CMake before 3.26 knows no CUDA20 dialect for nvcc); headers that
+    # .cu files include stay C++17-clean.
+    set(CMAKE_CUDA_STANDARD 17)
     set(CMAKE_CUDA_STANDARD_REQUIRED ON)
     find_package(CUDAToolkit REQUIRED)
     set(BVHF_HAVE_CUDA ON)
@@ -52,7 +54,7 @@ file(GLOB BVHF_LIB_SOURCES CONFIGURE_DEPENDS
 if(BVHF_HAVE_CUDA)
   file(GLOB BVHF_CUDA_SOURCES CONFIGURE_DEPENDS src/cuda/*.cu src/cuda/*.cpp)
 else()
-  set(BVHF_CUDA_SOURCES src/cuda/cuda_stub.cpp)
+  set(BVHF_CUDA_SOURCES src/cuda_stub/cuda_stub.cpp)
 endif()
 
 add_library(bvhforge STATIC ${BVHF_LIB_SOURCES} ${BVHF_CUDA_SOURCES})
@@ -66,7 +68,7 @@ if(BVHF_HAVE_CUDA)
   target_link_libraries(bvhforge PUBLIC CUDA::cudart_static)
   set_target_properties(bvhforge PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
   target_compile_options(bvhforge PRIVATE
-    $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr -Xcompiler=-ffp-contract=off,-fopenmp -lineinfo>)
+    $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr --extended-lambda -Xcompiler=-ffp-contract=off,-fopenmp -lineinfo>)
 endif()
 
 # The commit the binaries were built from, refreshed on every build (for benchmark records).

@@ -28,7 +28,7 @@ target_compile_definitions(bvhf_test_support PUBLIC
   BVHF_CLI_PATH="$<TARGET_FILE:bvhforge_cli>")
 target_compile_options(bvhf_test_support PUBLIC ${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS})
 
-foreach(layer core cpu io scene render cli cuda)
+foreach(layer core cpu io scene render oracle cli cuda)
   file(GLOB layer_sources CONFIGURE_DEPENDS ${layer}/*.cpp)
   if(layer_sources)
     add_executable(test_${layer} ${layer_sources})

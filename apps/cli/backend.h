@@ -29,6 +29,8 @@ public:
     /// Milliseconds of one frame (primary + AO), or of primary rays only.
     virtual double time_frame(const Camera& camera, const RenderOptions& options) = 0;
     virtual double time_primary(const Camera& camera, const RenderOptions& options) = 0;
+    /// Milliseconds of one frame traced by brute force (no tree), the oracle's speed.
+    virtual double time_brute_force_frame(const Camera& camera, const RenderOptions& options) = 0;
 };
 
 /// "cpu", "cuda" or "auto" (cuda when a GPU is usable, else cpu). Throws Error for "cuda"

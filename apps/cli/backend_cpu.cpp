@@ -34,6 +34,11 @@ public:
         const Frame f = render_primary_cpu(bvh_, camera, options);
         return watch.elapsed_ms();
     }
+    double time_brute_force_frame(const Camera& camera, const RenderOptions& options) override {
+        Stopwatch watch;
+        const Frame f = render_brute_force_cpu(*mesh_, camera, options);
+        return watch.elapsed_ms();
+    }
 
 private:
     const Mesh* mesh_ = nullptr;

@@ -10,6 +10,7 @@
 
 #include "bvhf_git_version.h"
 #include "bvhforge/error.h"
+#include "bvhforge/query.h"
 #include "bvhforge/scene.h"
 #include "cli/backend.h"
 #include "cli/progress.h"
@@ -170,6 +171,7 @@ int run_bench(Args& args) {
     const uint32_t builds = static_cast<uint32_t>(args.uint_option("--builds", 1, 10000).value_or(10));
     const uint32_t frames = static_cast<uint32_t>(args.uint_option("--frames", 0, 10000).value_or(10));
     const bool standard = args.flag("--standard");
+    const bool brute_force = args.flag("--brute-force");
     std::map<std::string, BuildOptions> build_opts;
     for (const std::string& b : builders) build_opts[b] = build_options_from(args, b);
     std::vector<std::string> scenes = args.positionals();
@@ -232,6 +234,7 @@ int run_bench(Args& args) {
             const double build_ms = median(totals);
             Row row{scene.name, builder, tris, build_ms, stats.sah_cost, 0, 0, 0, 0};
             std::vector<double> frame_times, primary_times;
+            double json_brute_ms = 0;
             FrameSummary fs;
             if (frames > 0) {
                 Progress progress("tracing " + scene.name + " with " + builder);
@@ -258,6 +261,19 @@ int run_bench(Args& args) {
                 std::printf("  frame %9.2f ms %8.1f MRays/s  primary %8.1f MRays/s  hit %.1f%%  AO %.4f", row.frame_ms,
                             row.frame_mrays, row.primary_mrays, 100 * fs.hit_fraction, fs.mean_ao);
             }
+            if (brute_force && frames > 0) {
+                std::vector<double> brute_times;
+                Progress progress("brute-force frames of " + scene.name);
+                backend->time_brute_force_frame(camera, render_opts);
+                for (uint32_t k = 0; k < std::min<uint32_t>(frames, 3); ++k) {
+                    brute_times.push_back(backend->time_brute_force_frame(camera, render_opts));
+                }
+                const double brute_ms = median(brute_times);
+                std::printf("\n        brute force: frame %.2f ms (%.1f MRays/s), BVH %.1fx faster", brute_ms,
+                            double(camera.width) * camera.height * render_opts.ao_samples / brute_ms / 1e3,
+                            brute_ms / row.frame_ms);
+                json_brute_ms = brute_ms;
+            }
             std::printf("\n        phases (median ms):");
             for (const std::string& name : phase_order) std::printf(" %s %.3f", name.c_str(), median(phase_ms[name]));
             std::printf("\n");
@@ -279,6 +295,7 @@ int run_bench(Args& args) {
                 json.value("frame_ms_median", row.frame_ms).value("frame_mrays_per_s", row.frame_mrays);
                 json.value("primary_ms_median", median(primary_times)).value("primary_mrays_per_s", row.primary_mrays);
                 json.value("hit_fraction", fs.hit_fraction).value("mean_ao", fs.mean_ao);
+                if (json_brute_ms > 0) json.value("brute_force_frame_ms", json_brute_ms);
             }
             json.end_object();
         }

@@ -37,7 +37,8 @@ common options:
 
 render:  --out DIR (default out), --save-camera FILE
 bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing),
-         --standard (every scene of the standard workload), --json FILE
+         --standard (every scene of the standard workload), --json FILE,
+         --brute-force (also time brute-force frames: the oracle's speed)
 )";
 
 }  // namespace

@@ -10,11 +10,7 @@
 
 namespace bvhforge {
 
-/// Ray/triangle test. Both test both faces (no culling).
-enum class TriangleTest {
-    watertight,       ///< Woop, Benthin, Wald 2013 (JCGT 2(1)): no leaks at shared edges
-    moller_trumbore,  ///< exactly the course's Moller-Trumbore (|det| <= 1e-8 rejected)
-};
+/// Names as the CLI spells them ("watertight", "moller-trumbore"); parse throws Error otherwise.
 const char* triangle_test_name(TriangleTest test);
 TriangleTest parse_triangle_test(const std::string& name);
 

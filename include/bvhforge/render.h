@@ -7,7 +7,7 @@
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/camera.h"
-#include "bvhforge/query.h"
+#include "bvhforge/types.h"
 
 namespace bvhforge {
 

@@ -41,4 +41,10 @@ struct Hit {
     uint32_t prim;
 };
 
+/// Ray/triangle test. Both test both faces (no culling).
+enum class TriangleTest {
+    watertight,       ///< Woop, Benthin, Wald 2013 (JCGT 2(1)): no leaks at shared edges
+    moller_trumbore,  ///< exactly the course's Moller-Trumbore (|det| <= 1e-8 rejected)
+};
+
 }  // namespace bvhforge

@@ -18,7 +18,11 @@ inline constexpr int64_t kMinParallelWork = 1 << 14;
 template <class T, class Less = std::less<T>>
 void parallel_sort(std::vector<T>& values, Less less = {}) {
 #if defined(__GLIBCXX__) && defined(_OPENMP)
-    __gnu_parallel::sort(values.begin(), values.end(), less);
+    if (static_cast<int64_t>(values.size()) > kMinParallelWork) {
+        __gnu_parallel::sort(values.begin(), values.end(), less);
+        return;
+    }
+    std::sort(values.begin(), values.end(), less);
 #else
     std::sort(values.begin(), values.end(), less);
 #endif

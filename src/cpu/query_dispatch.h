@@ -7,41 +7,21 @@
 #include "bvhforge/bvh.h"
 #include "bvhforge/query.h"
 #include "core/pack.h"
+#include "core/query.h"
 #include "core/traverse.h"
 #include "cpu/parallel.h"
 
 namespace bvhforge::cpu {
 
-template <int kStack, core::TestKind kTest>
-struct BvhQuery {
-    const BvhNode* nodes;
-    const PackedTriangle* tris;
-    core::SlotHit closest(const core::RayData& r, core::TraversalStatus& st) const {
-        return core::closest_hit_bvh2<kStack, kTest>(nodes, tris, r, st);
-    }
-    bool occluded(const core::RayData& r, uint32_t ignore, core::TraversalStatus& st) const {
-        return core::any_hit_bvh2<kStack, kTest>(nodes, tris, r, ignore, st);
-    }
-};
-
-template <core::TestKind kTest>
-struct BruteForceQuery {
-    const PackedTriangle* tris;
-    uint32_t count;
-    core::SlotHit closest(const core::RayData& r, core::TraversalStatus&) const {
-        return core::closest_hit_brute_force<kTest>(tris, count, r);
-    }
-    bool occluded(const core::RayData& r, uint32_t ignore, core::TraversalStatus&) const {
-        return core::any_hit_brute_force<kTest>(tris, count, r, ignore);
-    }
-};
+using core::BruteForceQuery;
+using core::BvhQuery;
 
 /// Calls fn(query) with the BvhQuery matching the tree's depth bound and the triangle test.
 template <class Fn>
 void with_bvh_query(const Bvh& bvh, TriangleTest test, Fn&& fn) {
     const BvhNode* nodes = bvh.nodes.data();
     const PackedTriangle* tris = bvh.triangles.data();
-    const bool shallow = bvh.depth_bound <= 64;
+    const bool shallow = core::stack_size_for(bvh.depth_bound) == 64;
     if (test == TriangleTest::watertight) {
         if (shallow) fn(BvhQuery<64, core::TestKind::watertight>{nodes, tris});
         else fn(BvhQuery<128, core::TestKind::watertight>{nodes, tris});

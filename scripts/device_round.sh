@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# The whole GPU round on the lent machine, in one call: configure and build for sm_90, run the
+# GPU tests (and the CPU layers), compute-sanitizer (memcheck, racecheck, synccheck) on a small
+# scene, the standard benchmark workload, and a short table last. Logs and JSON go to $OUT.
+#   device run:  scripts/device_round.sh [quick]     (carry: [".carry"], see prepare_device_carry.sh)
+set -uo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+out="${OUT:-$root/device-out}"
+mkdir -p "$out"
+mode="${1:-full}"
+build="$root/build-gpu"
+deps="$root/.carry/deps"
+[ -d "$root/.carry/shared" ] && export BVHF_SHARED_DIR="$root/.carry/shared"
+log() { echo "== $*" | tee -a "$out/round.log"; }
+
+log "machine"
+nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv,noheader | tee -a "$out/round.log"
+git -C "$root" log -1 --format='commit %h %s' 2>/dev/null | tee -a "$out/round.log"
+
+log "configure and build (sm_90)"
+cfg=(-DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90 -DBVHF_CUDA=ON)
+if [ ! -f /usr/include/png.h ] && [ -d "$deps" ]; then
+  lib="$deps/usr/lib/x86_64-linux-gnu"
+  cfg+=(-DPNG_PNG_INCLUDE_DIR="$deps/usr/include" -DPNG_LIBRARY="$lib/libpng16.a"
+        -DZLIB_INCLUDE_DIR="$deps/usr/include" -DZLIB_LIBRARY="$lib/libz.a")
+fi
+if [ ! -d /usr/src/googletest ] && [ -d "$deps/usr/src/googletest" ]; then
+  cfg+=(-DBVHF_GTEST_SOURCE_DIR="$deps/usr/src/googletest")
+fi
+gen=(); command -v ninja >/dev/null && gen=(-G Ninja)
+cmake -S "$root" -B "$build" "${gen[@]}" "${cfg[@]}" > "$out/configure.log" 2>&1 || { tail -30 "$out/configure.log"; exit 1; }
+cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1 || { grep -E "error" "$out/build.log" | head -30; exit 1; }
+cli="$build/bvhforge"
+
+log "tests (GPU and CPU layers)"
+ctest --test-dir "$build" -L "cuda|core|cpu|render|io|scene|cli" --output-on-failure -j4 --timeout 900 > "$out/tests.log" 2>&1
+tests_rc=$?
+grep -E "tests passed|tests failed|\*\*\*Failed|Not Run|SKIPPED" "$out/tests.log" | tail -25
+
+if [ "$mode" != "bench" ]; then
+  log "compute-sanitizer on gnome (build + frame kernels)"
+  gnome=(render gnome --device cuda --width 272 --height 238 --out /tmp/bvhf-sanitize)
+  for tool in memcheck racecheck synccheck; do
+    compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${gnome[@]}" > "$out/sanitize-$tool.log" 2>&1
+    echo "$tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool.log" | tail -1)"
+  done
+  compute-sanitizer --tool memcheck --error-exitcode 9 "$cli" "${gnome[@]}" --morton 63 > "$out/sanitize-memcheck63.log" 2>&1
+  echo "memcheck (63-bit) rc=$? $(grep -E 'ERROR SUMMARY' "$out/sanitize-memcheck63.log" | tail -1)"
+fi
+
+if [ "$mode" != "quick" ]; then
+  log "benchmarks: standard workload, LBVH built on the GPU"
+  "$cli" bench --device cuda --standard --builder lbvh --json "$out/bench_lbvh.json" > "$out/bench_lbvh.log" 2>&1
+  log "benchmarks: CPU-built SAH trees traced on the GPU; brute force on gnome"
+  "$cli" bench --device cuda sponza bunny sanfrancisco dragon --builder sah --builds 1 --json "$out/bench_sah.json" > "$out/bench_sah.log" 2>&1
+  "$cli" bench --device cuda gnome --builder lbvh --brute-force --json "$out/bench_gnome_brute.json" > "$out/bench_gnome.log" 2>&1
+  grep -E "brute force" "$out/bench_gnome.log"
+  log "summary"
+  sed -n '/^scene  /,$p' "$out/bench_lbvh.log"
+  sed -n '/^scene  /,$p' "$out/bench_sah.log" | tail -n +2
+fi
+echo "tests rc=$tests_rc"
+exit $tests_rc

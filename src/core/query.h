@@ -1,0 +1,37 @@
+// A "query" bundles a tree (or the brute-force triangle list) with the compiled traversal
+// variant: closest() and occluded() per ray. The CPU loops and the CUDA kernels both use these.
+#pragma once
+
+#include "bvhforge/bvh.h"
+#include "core/traverse.h"
+
+namespace bvhforge::core {
+
+template <int kStack, TestKind kTest>
+struct BvhQuery {
+    const BvhNode* nodes;
+    const PackedTriangle* tris;
+    BVHF_HD SlotHit closest(const RayData& r, TraversalStatus& st) const {
+        return closest_hit_bvh2<kStack, kTest>(nodes, tris, r, st);
+    }
+    BVHF_HD bool occluded(const RayData& r, uint32_t ignore, TraversalStatus& st) const {
+        return any_hit_bvh2<kStack, kTest>(nodes, tris, r, ignore, st);
+    }
+};
+
+template <TestKind kTest>
+struct BruteForceQuery {
+    const PackedTriangle* tris;  ///< in id order (tris[i].id == i)
+    uint32_t count;
+    BVHF_HD SlotHit closest(const RayData& r, TraversalStatus&) const {
+        return closest_hit_brute_force<kTest>(tris, count, r);
+    }
+    BVHF_HD bool occluded(const RayData& r, uint32_t ignore, TraversalStatus&) const {
+        return any_hit_brute_force<kTest>(tris, count, r, ignore);
+    }
+};
+
+/// Traversal stack size for a tree of the given depth bound (a push per level).
+BVHF_HD constexpr int stack_size_for(uint32_t depth_bound) { return depth_bound <= 64 ? 64 : 128; }
+
+}  // namespace bvhforge::core

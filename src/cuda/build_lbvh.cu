@@ -1,0 +1,231 @@
+// GPU LBVH (Karras 2012) in six kernels around the shared per-element core:
+//   1 bounds     centroid bounds (CUB block reduction, one atomic min/max per block)
+//   2 morton     Morton code of each centroid, and the identity permutation
+//   3 sort       CUB DeviceRadixSort of (code, id) pairs over the bits in use
+//   4 hierarchy  one thread per internal node: core::karras_node, parent links
+//   5 leaves     triangles gathered into sorted order, one leaf node each
+//   6 fit        bottom-up AABB fit with atomic visit counters (core::fit_climb_from_leaf)
+// The same functions, fed the same sorted (code, id) pairs, give the CPU's tree bit for bit.
+#include <algorithm>
+
+#include <cub/block/block_reduce.cuh>
+#include <cub/device/device_radix_sort.cuh>
+
+#include "core/fit.h"
+#include "core/karras.h"
+#include "core/morton.h"
+#include "core/pack.h"
+#include "cuda/device_scene_impl.h"
+#include "cuda/launch.h"
+
+namespace bvhforge::cuda {
+namespace {
+
+constexpr uint32_t kBlock = 256;
+
+/// Floats as unsigned integers that sort in the same order, for atomicMin / atomicMax.
+__device__ __forceinline__ uint32_t float_to_ordered(float f) {
+    const uint32_t u = __float_as_uint(f);
+    return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+}
+__device__ __forceinline__ float ordered_to_float(uint32_t u) {
+    return __uint_as_float((u & 0x80000000u) ? (u & 0x7fffffffu) : ~u);
+}
+
+struct AabbMerge {
+    __device__ Aabb operator()(const Aabb& a, const Aabb& b) const { return core::merge(a, b); }
+};
+
+/// Six ordered words: lo.x, lo.y, lo.z as minima, hi.x, hi.y, hi.z as maxima.
+__global__ void init_bounds_kernel(uint32_t* words) {
+    if (threadIdx.x < 3) words[threadIdx.x] = float_to_ordered(__uint_as_float(0x7f800000u));
+    else if (threadIdx.x < 6) words[threadIdx.x] = float_to_ordered(__uint_as_float(0xff800000u));
+}
+
+__global__ void centroid_bounds_kernel(const Vec3* vertices, const TriangleIndices* tris, uint32_t n, uint32_t* words) {
+    using Reduce = cub::BlockReduce<Aabb, kBlock>;
+    __shared__ typename Reduce::TempStorage temp;
+    Aabb local = core::empty_aabb();
+    for (uint32_t i = blockIdx.x * kBlock + threadIdx.x; i < n; i += gridDim.x * kBlock) {
+        const TriangleIndices t = tris[i];
+        local = core::grow(local, core::triangle_centroid(vertices[t.v0], vertices[t.v1], vertices[t.v2]));
+    }
+    const Aabb block = Reduce(temp).Reduce(local, AabbMerge{});
+    if (threadIdx.x == 0) {
+        atomicMin(&words[0], float_to_ordered(block.lo.x));
+        atomicMin(&words[1], float_to_ordered(block.lo.y));
+        atomicMin(&words[2], float_to_ordered(block.lo.z));
+        atomicMax(&words[3], float_to_ordered(block.hi.x));
+        atomicMax(&words[4], float_to_ordered(block.hi.y));
+        atomicMax(&words[5], float_to_ordered(block.hi.z));
+    }
+}
+
+template <class Code>
+__global__ void morton_kernel(const Vec3* vertices, const TriangleIndices* tris, uint32_t n, const uint32_t* words,
+                              Code* codes, uint32_t* ids) {
+    const uint32_t i = blockIdx.x * kBlock + threadIdx.x;
+    if (i >= n) return;
+    const Aabb cb{{ordered_to_float(words[0]), ordered_to_float(words[1]), ordered_to_float(words[2])},
+                  {ordered_to_float(words[3]), ordered_to_float(words[4]), ordered_to_float(words[5])}};
+    const core::MortonFrame frame = core::morton_frame(cb);
+    const TriangleIndices t = tris[i];
+    codes[i] = core::triangle_morton<Code>(frame, vertices[t.v0], vertices[t.v1], vertices[t.v2]);
+    ids[i] = i;
+}
+
+template <class Code>
+__global__ void hierarchy_kernel(const Code* codes, uint32_t n, BvhNode* nodes, uint32_t* parents) {
+    const uint32_t i = blockIdx.x * kBlock + threadIdx.x;
+    if (i >= n - 1) return;
+    const core::KarrasNode k = core::karras_node(codes, n, i);
+    nodes[i].a = k.left;
+    nodes[i].b = k.right;
+    parents[k.left] = i;
+    parents[k.right] = i;
+    if (i == 0) parents[0] = core::kNoParent;
+}
+
+__global__ void leaves_kernel(const Vec3* vertices, const TriangleIndices* tris, const uint32_t* ids, uint32_t n,
+                              PackedTriangle* packed, BvhNode* nodes) {
+    const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
+    if (k >= n) return;
+    const PackedTriangle p = core::pack_triangle(vertices, tris, ids[k]);
+    packed[k] = p;
+    nodes[n - 1 + k] = core::single_leaf(p, k);
+}
+
+/// Device memory model of the fit climb: fences around the counter make the sibling's box
+/// visible; boxes written in this kernel are read through L2 (ld.global.cg), since L1 is not
+/// coherent between SMs (Karras 2012 section 4; H-PLOC notes in ../shared/docs/algorithms.md 1.5).
+struct DeviceFitSync {
+    __device__ uint32_t arrive(uint32_t* counter) {
+        __threadfence();
+        const uint32_t previous = atomicAdd(counter, 1u);
+        __threadfence();
+        return previous;
+    }
+    __device__ Aabb load(const BvhNode& n) {
+        const float4* p = reinterpret_cast<const float4*>(&n);
+        const float4 a = __ldcg(p);
+        const float2 b = __ldcg(reinterpret_cast<const float2*>(p + 1));
+        return Aabb{{a.x, a.y, a.z}, {a.w, b.x, b.y}};
+    }
+    __device__ void store(BvhNode& n, Aabb box) {
+        float4* p = reinterpret_cast<float4*>(&n);
+        __stcg(p, make_float4(box.lo.x, box.lo.y, box.lo.z, box.hi.x));
+        __stcg(reinterpret_cast<float2*>(p + 1), make_float2(box.hi.y, box.hi.z));
+    }
+};
+
+__global__ void fit_kernel(BvhNode* nodes, const uint32_t* parents, uint32_t* visits, uint32_t n) {
+    const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
+    if (k >= n) return;
+    DeviceFitSync sync;
+    core::fit_climb_from_leaf(n - 1 + k, nodes, parents, visits, sync);
+}
+
+template <class Code>
+void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
+    const uint32_t n = s.num_triangles;
+    const cudaStream_t st = s.stream;
+    const uint32_t grid = blocks_for(n, kBlock);
+    s.nodes.ensure(2 * size_t(n) - 1);
+    s.triangles.ensure(n);
+    s.prim_ids.ensure(n);
+    codes[0].ensure(n);
+    codes[1].ensure(n);
+    s.ids_alt.ensure(n);
+    s.parents.ensure(2 * size_t(n) - 1);
+    s.visits.ensure(n > 1 ? n - 1 : 1);
+    uint32_t* words = reinterpret_cast<uint32_t*>(s.centroid_bounds.ensure(1));
+    cub::DoubleBuffer<Code> keys(codes[0].get(), codes[1].get());
+    cub::DoubleBuffer<uint32_t> values(s.prim_ids.get(), s.ids_alt.get());
+    const int end_bit = sizeof(Code) == 4 ? 30 : 63;
+    size_t temp_bytes = 0;
+    BVHF_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(nullptr, temp_bytes, keys, values, n, 0, end_bit, st));
+    s.sort_temp.ensure(temp_bytes);
+
+    s.events.start(st);
+    launch("init_bounds", 1, 32, st, init_bounds_kernel, words);
+    const uint32_t reduce_grid = std::min<uint32_t>(grid, 1024);
+    launch("centroid_bounds", reduce_grid, kBlock, st, centroid_bounds_kernel, s.vertices.get(), s.indices.get(), n, words);
+    s.events.mark("bounds", st);
+    launch("morton", grid, kBlock, st, morton_kernel<Code>, s.vertices.get(), s.indices.get(), n,
+           static_cast<const uint32_t*>(words), keys.Current(), values.Current());
+    s.events.mark("morton", st);
+    BVHF_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(s.sort_temp.get(), temp_bytes, keys, values, n, 0, end_bit, st));
+    s.events.mark("sort", st);
+    const Code* sorted_codes = keys.Current();
+    const uint32_t* sorted_ids = values.Current();
+    if (n > 1) {
+        launch("hierarchy", blocks_for(n - 1, kBlock), kBlock, st, hierarchy_kernel<Code>, sorted_codes, n,
+               s.nodes.get(), s.parents.get());
+    }
+    s.events.mark("hierarchy", st);
+    launch("leaves", grid, kBlock, st, leaves_kernel, s.vertices.get(), s.indices.get(), sorted_ids, n,
+           s.triangles.get(), s.nodes.get());
+    if (n > 1) BVHF_CUDA_CHECK(cudaMemsetAsync(s.visits.get(), 0, (n - 1) * sizeof(uint32_t), st));
+    s.events.mark("leaves", st);
+    if (n > 1) launch("fit", grid, kBlock, st, fit_kernel, s.nodes.get(), static_cast<const uint32_t*>(s.parents.get()), s.visits.get(), n);
+    s.events.mark("fit", st);
+    // The sort may leave the ids in the alternate buffer: then that buffer becomes prim_ids.
+    if (values.Current() != s.prim_ids.get()) s.prim_ids.swap(s.ids_alt);
+}
+
+}  // namespace
+
+std::vector<Phase> DeviceScene::Impl::build(const BuildOptions& options) {
+    if (options.builder != Builder::lbvh) {
+        throw Error(std::string("the CUDA backend builds lbvh trees; '") + builder_name(options.builder) +
+                    "' runs on the CPU (--device cpu)");
+    }
+    built = false;
+    if (options.morton == MortonBits::bits30) {
+        build_lbvh(*this, codes32);
+        depth_bound = 60;
+    } else {
+        build_lbvh(*this, codes64);
+        depth_bound = 93;
+    }
+    std::vector<Phase> phases = events.read();
+    node_count = 2 * size_t(num_triangles) - 1;
+    built_options = options;
+    built = true;
+    return phases;
+}
+
+PhaseEvents::PhaseEvents() = default;
+PhaseEvents::~PhaseEvents() {
+    for (cudaEvent_t e : events_) cudaEventDestroy(e);
+}
+
+void PhaseEvents::start(cudaStream_t stream) {
+    used_ = 0;
+    names_.clear();
+    mark(nullptr, stream);
+}
+
+void PhaseEvents::mark(const char* name, cudaStream_t stream) {
+    if (used_ == events_.size()) {
+        cudaEvent_t e;
+        BVHF_CUDA_CHECK(cudaEventCreate(&e));
+        events_.push_back(e);
+    }
+    BVHF_CUDA_CHECK(cudaEventRecord(events_[used_++], stream));
+    if (name) names_.push_back(name);
+}
+
+std::vector<Phase> PhaseEvents::read() {
+    std::vector<Phase> out;
+    if (used_ == 0) return out;
+    BVHF_CUDA_CHECK(cudaEventSynchronize(events_[used_ - 1]));
+    for (size_t k = 1; k < used_; ++k) {
+        float ms = 0;
+        BVHF_CUDA_CHECK(cudaEventElapsedTime(&ms, events_[k - 1], events_[k]));
+        out.push_back(Phase{names_[k - 1], ms});
+    }
+    return out;
+}
+
+}  // namespace bvhforge::cuda

@@ -1,1 +1,0 @@
-// CPU-only builds: the CUDA entry points report that the backend is absent.

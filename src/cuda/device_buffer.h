@@ -1,0 +1,58 @@
+// Device memory: plain cudaMalloc allocations owned by RAII buffers that grow on demand and are
+// reused by later builds and frames (CUB-style: size the workspace first, then reuse it).
+#pragma once
+
+#include <cuda_runtime.h>
+
+#include <cstddef>
+#include <string>
+#include <utility>
+
+#include "cuda/cuda_check.h"
+
+namespace bvhforge::cuda {
+
+/// Allocates `bytes`; an out-of-memory failure throws Error saying how much was asked for and
+/// how much the device has free, and clears CUDA's sticky error state.
+void* device_allocate(size_t bytes, const char* what);
+
+template <class T>
+class DeviceBuffer {
+public:
+    DeviceBuffer() = default;
+    explicit DeviceBuffer(const char* name) : name_(name) {}
+    ~DeviceBuffer() { release(); }
+    DeviceBuffer(const DeviceBuffer&) = delete;
+    DeviceBuffer& operator=(const DeviceBuffer&) = delete;
+
+    /// Makes room for at least n elements (contents are not kept when it grows).
+    T* ensure(size_t n) {
+        if (n > capacity_) {
+            release();
+            ptr_ = static_cast<T*>(device_allocate(n * sizeof(T), name_));
+            capacity_ = n;
+        }
+        size_ = n;
+        return ptr_;
+    }
+    void release() {
+        if (ptr_) cudaFree(ptr_);
+        ptr_ = nullptr;
+        capacity_ = size_ = 0;
+    }
+    void swap(DeviceBuffer& other) {
+        std::swap(ptr_, other.ptr_);
+        std::swap(capacity_, other.capacity_);
+        std::swap(size_, other.size_);
+    }
+    T* get() const { return ptr_; }
+    size_t size() const { return size_; }
+    size_t bytes() const { return capacity_ * sizeof(T); }
+
+private:
+    const char* name_ = "buffer";
+    T* ptr_ = nullptr;
+    size_t capacity_ = 0, size_ = 0;
+};
+
+}  // namespace bvhforge::cuda

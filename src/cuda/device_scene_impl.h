@@ -1,0 +1,74 @@
+// State of a cuda::DeviceScene: the resident mesh, the tree buffers and the workspaces.
+#pragma once
+
+#include <cuda_runtime.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "bvhforge/bvh.h"
+#include "bvhforge/cuda.h"
+#include "cuda/device_buffer.h"
+
+namespace bvhforge::cuda {
+
+/// CUDA events around the phases of one build, read once the stream is done.
+class PhaseEvents {
+public:
+    PhaseEvents();
+    ~PhaseEvents();
+    void start(cudaStream_t stream);
+    void mark(const char* name, cudaStream_t stream);
+    std::vector<Phase> read();  // synchronises
+
+private:
+    std::vector<cudaEvent_t> events_;
+    std::vector<const char*> names_;
+    size_t used_ = 0;
+};
+
+struct DeviceScene::Impl {
+    cudaStream_t stream = nullptr;
+    uint32_t num_vertices = 0, num_triangles = 0;
+    DeviceBuffer<Vec3> vertices{"vertices"};
+    DeviceBuffer<TriangleIndices> indices{"triangle indices"};
+
+    // The tree (layout of bvhforge::Bvh).
+    DeviceBuffer<BvhNode> nodes{"BVH nodes"};
+    DeviceBuffer<PackedTriangle> triangles{"packed triangles"};
+    DeviceBuffer<uint32_t> prim_ids{"primitive ids"};
+    size_t node_count = 0;
+    BuildOptions built_options{};
+    uint32_t depth_bound = 0;
+    bool built = false;
+
+    // Build workspace, reused across builds.
+    DeviceBuffer<Aabb> centroid_bounds{"centroid bounds"};
+    DeviceBuffer<uint32_t> codes32[2]{DeviceBuffer<uint32_t>{"Morton codes"}, DeviceBuffer<uint32_t>{"Morton codes"}};
+    DeviceBuffer<uint64_t> codes64[2]{DeviceBuffer<uint64_t>{"Morton codes"}, DeviceBuffer<uint64_t>{"Morton codes"}};
+    DeviceBuffer<uint32_t> ids_alt{"sort values"};
+    DeviceBuffer<uint32_t> parents{"parent links"};
+    DeviceBuffer<uint32_t> visits{"visit counters"};
+    DeviceBuffer<unsigned char> sort_temp{"radix sort workspace"};
+    PhaseEvents events;
+
+    // Query workspace.
+    DeviceBuffer<int32_t> face_ids{"face-id framebuffer"};
+    DeviceBuffer<float> ao{"AO framebuffer"};
+    DeviceBuffer<uint32_t> flags{"status flags"};
+    DeviceBuffer<PackedTriangle> id_order{"triangles in id order"};
+    DeviceBuffer<Ray> rays{"rays"};
+    DeviceBuffer<Hit> hits{"hits"};
+    DeviceBuffer<uint8_t> occluded{"occlusion flags"};
+    DeviceBuffer<uint32_t> ignore{"ignore list"};
+    cudaEvent_t frame_start = nullptr, frame_end = nullptr;
+
+    std::vector<Phase> build(const BuildOptions& options);
+    void require_tree() const;
+    /// Launches the frame kernel into face_ids / ao (samples 0: primary only).
+    void launch_frame(const Camera& camera, const RenderOptions& options, bool brute_force);
+    void check_flags(const char* what);
+    void ensure_id_order();
+};
+
+}  // namespace bvhforge::cuda

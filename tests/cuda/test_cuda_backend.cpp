@@ -1,0 +1,200 @@
+// The CUDA backend against the CPU: the same tree bit for bit, the same frames pixel for pixel,
+// the same batch query results. Skips, saying so, where no GPU is present.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <random>
+
+#include "bvhforge/cuda.h"
+#include "bvhforge/error.h"
+#include "bvhforge/query.h"
+#include "bvhforge/render.h"
+#include "bvhforge/scene.h"
+#include "core/math/vec.h"
+#include "support/synthetic.h"
+#include "support/test_support.h"
+
+using namespace bvhforge;
+
+#define BVHF_REQUIRE_GPU()                                             \
+    do {                                                               \
+        std::string why;                                               \
+        if (!cuda::available(&why)) GTEST_SKIP() << "no GPU: " << why; \
+    } while (0)
+
+namespace {
+
+std::vector<BuildOptions> gpu_builders() {
+    BuildOptions lbvh30, lbvh63;
+    lbvh63.morton = MortonBits::bits63;
+    return {lbvh30, lbvh63};
+}
+
+void expect_same_tree(const Bvh& gpu, const Bvh& cpu, const std::string& what) {
+    ASSERT_EQ(gpu.nodes.size(), cpu.nodes.size()) << what;
+    ASSERT_EQ(gpu.prim_ids, cpu.prim_ids) << what;
+    for (size_t k = 0; k < cpu.nodes.size(); ++k) {
+        ASSERT_EQ(0, std::memcmp(&gpu.nodes[k], &cpu.nodes[k], sizeof(BvhNode))) << what << ": node " << k;
+    }
+    ASSERT_EQ(0, std::memcmp(gpu.triangles.data(), cpu.triangles.data(), cpu.triangles.size() * sizeof(PackedTriangle)))
+        << what;
+    ASSERT_EQ(gpu.depth_bound, cpu.depth_bound) << what;
+}
+
+size_t count_differences(const Frame& a, const Frame& b, bool ao) {
+    size_t d = 0;
+    for (size_t p = 0; p < a.face_ids.size(); ++p) {
+        d += a.face_ids[p] != b.face_ids[p] || (ao && std::memcmp(&a.ao[p], &b.ao[p], sizeof(float)) != 0);
+    }
+    return d;
+}
+
+}  // namespace
+
+TEST(Cuda, TreesEqualTheCpuTreesOnTheAdversarialCorpus) {
+    BVHF_REQUIRE_GPU();
+    for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
+        cuda::DeviceScene scene(m.mesh);
+        for (const BuildOptions& o : gpu_builders()) {
+            scene.build(o);
+            const std::string what = m.name + " / morton " + std::to_string(int(o.morton));
+            expect_same_tree(scene.download_bvh(), build_bvh_cpu(m.mesh, o), what);
+        }
+    }
+}
+
+TEST(Cuda, TreesEqualTheCpuTreesOnRealMeshes) {
+    BVHF_REQUIRE_GPU();
+    for (const char* name : {"gnome", "bunny", "sponza", "sanfrancisco", "dragon", "dragon9"}) {
+        const WorkloadScene* ws = find_workload_scene(name);
+        BVHF_SHARED_OR_SKIP(path, ws->mesh);
+        const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
+        cuda::DeviceScene scene(s.mesh);
+        for (const BuildOptions& o : gpu_builders()) {
+            scene.build(o);
+            const Bvh gpu = scene.download_bvh();
+            const Bvh cpu = build_bvh_cpu(s.mesh, o);
+            expect_same_tree(gpu, cpu, std::string(name) + " / morton " + std::to_string(int(o.morton)));
+            ASSERT_NO_THROW(validate_bvh(gpu, s.mesh)) << name;
+        }
+    }
+}
+
+TEST(Cuda, RebuildsReuseBuffersAndGiveTheSameTree) {
+    BVHF_REQUIRE_GPU();
+    const Mesh mesh = bvhf_test::clustered_soup(50000, 3);
+    cuda::DeviceScene scene(mesh);
+    scene.build();
+    const Bvh first = scene.download_bvh();
+    const size_t bytes = scene.device_bytes();
+    for (int k = 0; k < 5; ++k) scene.build();
+    EXPECT_EQ(scene.device_bytes(), bytes);
+    expect_same_tree(scene.download_bvh(), first, "rebuild");
+}
+
+TEST(Cuda, FramesEqualTheCpuFramesOnTheStandardScenes) {
+    BVHF_REQUIRE_GPU();
+    for (const char* name : {"gnome", "bunny", "sponza", "sanfrancisco", "dragon"}) {
+        const WorkloadScene* ws = find_workload_scene(name);
+        BVHF_SHARED_OR_SKIP(path, ws->mesh);
+        BVHF_SHARED_OR_SKIP(camera_path, ws->camera);
+        const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
+        const Camera camera = load_meshlab_camera(camera_path);
+        cuda::DeviceScene scene(s.mesh);
+        scene.build();
+        const Bvh cpu_bvh = build_bvh_cpu(s.mesh);
+        for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
+            RenderOptions ro;
+            ro.test = test;
+            const Frame gpu = scene.render(camera, ro);
+            const Frame cpu = render_cpu(cpu_bvh, camera, ro);
+            size_t hit = 0;
+            for (int32_t id : cpu.face_ids) hit += id >= 0;
+            EXPECT_GT(hit, cpu.face_ids.size() / 20) << name;
+            EXPECT_EQ(count_differences(gpu, cpu, true), 0u) << name << " / " << triangle_test_name(test)
+                                                             << ": pixels differing from the CPU frame";
+        }
+    }
+}
+
+TEST(Cuda, CpuBuiltSahTreesTraceTheSameOnTheGpu) {
+    BVHF_REQUIRE_GPU();
+    const WorkloadScene* ws = find_workload_scene("sponza");
+    BVHF_SHARED_OR_SKIP(path, ws->mesh);
+    BVHF_SHARED_OR_SKIP(camera_path, ws->camera);
+    const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
+    const Camera camera = load_meshlab_camera(camera_path);
+    BuildOptions sah;
+    sah.builder = Builder::sah;
+    const Bvh bvh = build_bvh_cpu(s.mesh, sah);
+    cuda::DeviceScene scene(s.mesh);
+    scene.upload_bvh(bvh);
+    EXPECT_EQ(count_differences(scene.render(camera), render_cpu(bvh, camera), true), 0u);
+}
+
+TEST(Cuda, GpuBruteForceEqualsGpuBvhAndCpuBruteForce) {
+    BVHF_REQUIRE_GPU();
+    BVHF_SHARED_OR_SKIP(path, "data/course/gnome/gnome.ply");
+    BVHF_SHARED_OR_SKIP(camera_path, "data/course/gnome/camera.txt");
+    const Mesh mesh = load_mesh(path);
+    const Camera camera = load_meshlab_camera(camera_path);
+    cuda::DeviceScene scene(mesh);
+    scene.build();
+    for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
+        RenderOptions ro;
+        ro.test = test;
+        const Frame brute = scene.render_brute_force(camera, ro);
+        EXPECT_EQ(count_differences(brute, scene.render(camera, ro), true), 0u) << triangle_test_name(test);
+        // And the CPU oracle over the full course frame.
+        const Frame cpu_brute = render_brute_force_cpu(mesh, camera, ro);
+        EXPECT_EQ(count_differences(brute, cpu_brute, true), 0u) << triangle_test_name(test);
+    }
+}
+
+TEST(Cuda, BatchQueriesEqualTheCpu) {
+    BVHF_REQUIRE_GPU();
+    const Mesh mesh = bvhf_test::random_soup(100000, 17, 0.01f);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(-0.5f, 1.5f), in(0.0f, 1.0f);
+    std::vector<Ray> rays;
+    for (int k = 0; k < 200000; ++k) {
+        const Vec3 o{u(rng), u(rng), u(rng)};
+        rays.push_back(Ray{o, 0.0f, core::normalize(Vec3{in(rng), in(rng), in(rng)} - o), k % 3 ? 1e30f : 0.5f});
+    }
+    cuda::DeviceScene scene(mesh);
+    for (const BuildOptions& o : gpu_builders()) {
+        scene.build(o);
+        const Bvh cpu_bvh = build_bvh_cpu(mesh, o);
+        for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
+            std::vector<Hit> gpu(rays.size()), cpu(rays.size()), brute(rays.size());
+            scene.closest_hit(rays.data(), rays.size(), gpu.data(), test);
+            closest_hit_cpu(cpu_bvh, rays, cpu, test);
+            scene.closest_hit_brute_force(rays.data(), rays.size(), brute.data(), test);
+            ASSERT_EQ(0, std::memcmp(gpu.data(), cpu.data(), gpu.size() * sizeof(Hit))) << triangle_test_name(test);
+            ASSERT_EQ(0, std::memcmp(gpu.data(), brute.data(), gpu.size() * sizeof(Hit))) << triangle_test_name(test);
+            std::vector<uint32_t> ignore(rays.size());
+            for (size_t k = 0; k < rays.size(); ++k) ignore[k] = cpu[k].prim;
+            std::vector<uint8_t> gpu_any(rays.size()), cpu_any(rays.size());
+            scene.any_hit(rays.data(), rays.size(), gpu_any.data(), test, ignore.data());
+            any_hit_cpu(cpu_bvh, rays, cpu_any, test, ignore);
+            ASSERT_EQ(gpu_any, cpu_any) << triangle_test_name(test);
+        }
+    }
+}
+
+TEST(Cuda, MisuseIsReportedClearly) {
+    BVHF_REQUIRE_GPU();
+    const Mesh mesh = bvhf_test::random_soup(100, 1);
+    cuda::DeviceScene scene(mesh);
+    LookAt look;
+    look.eye = {0.5f, 0.5f, 3.0f};
+    look.target = {0.5f, 0.5f, 0.5f};
+    const Camera camera = camera_from_look_at(look, 32, 32);
+    EXPECT_THROW(scene.render(camera), Error) << "render before build";
+    BuildOptions sah;
+    sah.builder = Builder::sah;
+    EXPECT_THROW(scene.build(sah), Error);
+    EXPECT_THROW(cuda::DeviceScene(Mesh{}), Error);
+    scene.build();
+    EXPECT_NO_THROW(scene.render(camera));
+}

@@ -1,0 +1,95 @@
+// Real meshes against the brute-force oracle: at every pixel the BVH's closest hit (triangle,
+// t, barycentrics) and the AO value equal brute force exactly, for every builder and both
+// triangle tests. gnome uses the course camera at full resolution; the others automatic cameras
+// at a reduced resolution (brute force over 0.27M triangles is slow).
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <map>
+
+#include "bvhforge/query.h"
+#include "bvhforge/render.h"
+#include "bvhforge/scene.h"
+#include "support/test_support.h"
+#include "util/timer.h"
+
+using namespace bvhforge;
+
+namespace {
+
+struct RealScene {
+    const char* name;
+    const char* mesh;
+    const char* camera;  // "" = automatic framing
+    Vec3 up;
+    uint32_t width, height;
+};
+
+const RealScene kScenes[] = {
+    {"gnome", "data/course/gnome/gnome.ply", "data/course/gnome/camera.txt", {0, 1, 0}, 0, 0},
+    {"bunny", "data/meshes/scanned/stanford-bunny.obj", "", {0, 1, 0}, 160, 120},
+    {"sponza", "data/meshes/architectural/dabrovic-sponza.ply", "", {0, 1, 0}, 160, 100},
+    {"sanfrancisco", "data/meshes/architectural/sionna-san-francisco.ply", "", {0, 0, 1}, 96, 64},
+};
+
+std::vector<BuildOptions> builders() {
+    BuildOptions lbvh30, lbvh63, sah;
+    lbvh63.morton = MortonBits::bits63;
+    sah.builder = Builder::sah;
+    return {lbvh30, lbvh63, sah};
+}
+
+void check_scene(const RealScene& rs) {
+    BVHF_SHARED_OR_SKIP(mesh_path, rs.mesh);
+    const Mesh mesh = load_mesh(mesh_path);
+    Camera camera;
+    if (*rs.camera) {
+        BVHF_SHARED_OR_SKIP(camera_path, rs.camera);
+        camera = load_meshlab_camera(camera_path);
+    } else {
+        camera = camera_framing(mesh_stats(mesh).bounds, rs.width, rs.height, rs.up,
+                                rs.up.z > 0 ? Vec3{0.55f, -1.0f, 0.6f} : Vec3{0.55f, 0.45f, 1.0f});
+    }
+    const std::vector<Ray> rays = primary_rays(camera);
+    for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
+        Stopwatch watch;
+        std::vector<Hit> oracle_hits(rays.size());
+        closest_hit_brute_force_cpu(mesh, rays, oracle_hits, test);
+        RenderOptions ro;
+        ro.test = test;
+        const Frame oracle = render_brute_force_cpu(mesh, camera, ro);
+        size_t hit = 0, shaded = 0;
+        for (size_t p = 0; p < oracle.face_ids.size(); ++p) {
+            hit += oracle.face_ids[p] >= 0;
+            shaded += oracle.ao[p] < 1.0f;
+        }
+        ASSERT_GT(hit, rays.size() / 20) << rs.name << ": the camera sees too little";
+        ASSERT_GT(shaded, 0u) << rs.name << ": no occlusion at all";
+        ::testing::Test::RecordProperty(std::string(rs.name) + "_" + triangle_test_name(test) + "_brute_force_ms", int(watch.elapsed_ms()));
+        for (const BuildOptions& o : builders()) {
+            const std::string what = std::string(rs.name) + " / " + builder_name(o.builder) +
+                                     std::to_string(int(o.morton)) + " / " + triangle_test_name(test);
+            const Bvh bvh = build_bvh_cpu(mesh, o);
+            std::vector<Hit> hits(rays.size());
+            closest_hit_cpu(bvh, rays, hits, test);
+            size_t differing = 0;
+            for (size_t p = 0; p < rays.size(); ++p) differing += std::memcmp(&hits[p], &oracle_hits[p], sizeof(Hit)) != 0;
+            EXPECT_EQ(differing, 0u) << what << ": pixels whose hit record differs from brute force";
+            const Frame frame = render_cpu(bvh, camera, ro);
+            size_t face_diff = 0, ao_diff = 0;
+            for (size_t p = 0; p < rays.size(); ++p) {
+                face_diff += frame.face_ids[p] != oracle.face_ids[p];
+                ao_diff += std::memcmp(&frame.ao[p], &oracle.ao[p], sizeof(float)) != 0;
+            }
+            EXPECT_EQ(face_diff, 0u) << what << ": face ids differ";
+            EXPECT_EQ(ao_diff, 0u) << what << ": AO values differ";
+        }
+    }
+}
+
+}  // namespace
+
+TEST(RealMeshes, GnomeCourseCameraEqualsBruteForce) { check_scene(kScenes[0]); }
+TEST(RealMeshes, BunnyEqualsBruteForce) { check_scene(kScenes[1]); }
+TEST(RealMeshes, SponzaEqualsBruteForce) { check_scene(kScenes[2]); }
+TEST(RealMeshes, SanFranciscoEqualsBruteForce) { check_scene(kScenes[3]); }
