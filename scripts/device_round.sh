@@ -6,8 +6,10 @@
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-out="${OUT:-$root/device-out}"
-mkdir -p "$out"
+final="${OUT:-$root/device-out}"   # only a few files come back: JSON and one log archive
+out="$(mktemp -d /tmp/bvhf-round.XXXX)"
+mkdir -p "$final"
+trap 'cp "$out"/*.json "$final"/ 2>/dev/null; tar czf "$final/logs.tgz" -C "$out" . 2>/dev/null' EXIT
 mode="${1:-full}"
 build="$root/build-gpu"
 deps="$root/.carry/deps"
