@@ -2,6 +2,7 @@
 // positionals. Each command asks for what it knows; anything left over is an error.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <stdexcept>
 #include <string>

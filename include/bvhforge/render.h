@@ -16,11 +16,12 @@ struct RenderOptions {
     uint32_t ao_samples = 8;  ///< AO rays per hit pixel (the course uses 8)
 };
 
-/// One frame: pixel (i, j) at j * width + i, row 0 at the top. face_ids = -1 and ao = 1 for
-/// background pixels.
+/// One frame: pixel (i, j) at j * width + i, row 0 at the top. face_ids = -1, t = +inf and
+/// ao = 1 for background pixels.
 struct Frame {
     uint32_t width = 0, height = 0;
     std::vector<int32_t> face_ids;
+    std::vector<float> t;   ///< distance of the primary ray's closest hit
     std::vector<float> ao;
 };
 

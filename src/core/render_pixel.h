@@ -16,12 +16,13 @@ namespace bvhforge::core {
 template <class Closest, class Occluded>
 BVHF_HD void render_pixel(const Camera& cam, uint32_t i, uint32_t j, uint32_t ao_samples,
                           const PackedTriangle* tris, Closest&& closest, Occluded&& occluded,
-                          int32_t& face_id, float& ao) {
+                          int32_t& face_id, float& t, float& ao) {
     const Vec3 dir = primary_ray_direction(cam, i, j);
     const RayData primary = make_ray_data(cam.centre, dir, kPrimaryTmin, kFltMax);
     const SlotHit h = closest(primary);
     const uint32_t pixel = j * cam.width + i;
     face_id = h.hit.prim == kNoHit ? -1 : static_cast<int32_t>(h.hit.prim);
+    t = h.hit.prim == kNoHit ? bits_float(0x7f800000u) : h.hit.t;
     if (ao_samples == 0) {
         ao = 1.0f;
         return;

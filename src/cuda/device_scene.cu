@@ -126,7 +126,9 @@ Frame download_frame(DeviceScene::Impl& s, const Camera& camera, bool with_ao) {
     f.height = camera.height;
     const size_t pixels = size_t(camera.width) * camera.height;
     f.face_ids.resize(pixels);
+    f.t.resize(pixels);
     BVHF_CUDA_CHECK(cudaMemcpyAsync(f.face_ids.data(), s.face_ids.get(), pixels * sizeof(int32_t), cudaMemcpyDeviceToHost, s.stream));
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(f.t.data(), s.depth.get(), pixels * sizeof(float), cudaMemcpyDeviceToHost, s.stream));
     if (with_ao) {
         f.ao.resize(pixels);
         BVHF_CUDA_CHECK(cudaMemcpyAsync(f.ao.data(), s.ao.get(), pixels * sizeof(float), cudaMemcpyDeviceToHost, s.stream));
@@ -214,7 +216,7 @@ size_t DeviceScene::device_bytes() const {
     return s.vertices.bytes() + s.indices.bytes() + s.nodes.bytes() + s.triangles.bytes() + s.prim_ids.bytes() +
            s.centroid_bounds.bytes() + s.codes32[0].bytes() + s.codes32[1].bytes() + s.codes64[0].bytes() +
            s.codes64[1].bytes() + s.ids_alt.bytes() + s.parents.bytes() + s.visits.bytes() + s.sort_temp.bytes() +
-           s.face_ids.bytes() + s.ao.bytes() + s.flags.bytes() + s.id_order.bytes() + s.rays.bytes() + s.hits.bytes() +
+           s.face_ids.bytes() + s.depth.bytes() + s.ao.bytes() + s.flags.bytes() + s.id_order.bytes() + s.rays.bytes() + s.hits.bytes() +
            s.occluded.bytes() + s.ignore.bytes();
 }
 

@@ -54,6 +54,7 @@ struct DeviceScene::Impl {
 
     // Query workspace.
     DeviceBuffer<int32_t> face_ids{"face-id framebuffer"};
+    DeviceBuffer<float> depth{"hit-distance framebuffer"};
     DeviceBuffer<float> ao{"AO framebuffer"};
     DeviceBuffer<uint32_t> flags{"status flags"};
     DeviceBuffer<PackedTriangle> id_order{"triangles in id order"};

@@ -14,18 +14,19 @@ constexpr uint32_t kRayBlock = 128;
 
 template <class Query>
 __global__ void frame_kernel(Query query, const PackedTriangle* tris, Camera camera, uint32_t samples,
-                             int32_t* face_ids, float* ao, uint32_t* flags) {
+                             int32_t* face_ids, float* depth, float* ao, uint32_t* flags) {
     const uint32_t i = blockIdx.x * kTileX + threadIdx.x;
     const uint32_t j = blockIdx.y * kTileY + threadIdx.y;
     if (i >= camera.width || j >= camera.height) return;
     core::TraversalStatus status;
     const size_t p = size_t(j) * camera.width + i;
     int32_t face;
-    float occlusion;
+    float t, occlusion;
     core::render_pixel(
         camera, i, j, samples, tris, [&](const core::RayData& r) { return query.closest(r, status); },
-        [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); }, face, occlusion);
+        [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); }, face, t, occlusion);
     face_ids[p] = face;
+    depth[p] = t;
     ao[p] = occlusion;
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
@@ -91,6 +92,7 @@ void DeviceScene::Impl::launch_frame(const Camera& camera, const RenderOptions& 
     if (brute_force) ensure_id_order();
     const size_t pixels = size_t(camera.width) * camera.height;
     face_ids.ensure(pixels);
+    depth.ensure(pixels);
     ao.ensure(pixels);
     const dim3 grid(blocks_for(camera.width, kTileX), blocks_for(camera.height, kTileY));
     const dim3 block(kTileX, kTileY);
@@ -98,7 +100,7 @@ void DeviceScene::Impl::launch_frame(const Camera& camera, const RenderOptions& 
     const PackedTriangle* tris = brute_force ? id_order.get() : triangles.get();
     with_query(*this, options.test, brute_force, [&](auto query) {
         launch("frame", grid, block, stream, frame_kernel<decltype(query)>, query, tris, camera, options.ao_samples,
-               face_ids.get(), ao.get(), flags.get());
+               face_ids.get(), depth.get(), ao.get(), flags.get());
     });
 }
 

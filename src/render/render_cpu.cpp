@@ -26,6 +26,7 @@ Frame render_with(const Query& query, const PackedTriangle* tris, const Camera& 
     frame.height = camera.height;
     const size_t pixels = static_cast<size_t>(camera.width) * camera.height;
     frame.face_ids.resize(pixels);
+    frame.t.resize(pixels);
     frame.ao.resize(pixels);
     std::atomic<bool> overflow{false};
     const int64_t rows = camera.height;
@@ -38,7 +39,7 @@ Frame render_with(const Query& query, const PackedTriangle* tris, const Camera& 
                 camera, i, static_cast<uint32_t>(j), samples, tris,
                 [&](const core::RayData& r) { return query.closest(r, status); },
                 [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); },
-                frame.face_ids[p], frame.ao[p]);
+                frame.face_ids[p], frame.t[p], frame.ao[p]);
         }
         if (status.stack_overflow) overflow = true;
     }

@@ -125,6 +125,7 @@ TEST(Queries, FramesMatchBruteForceExactly) {
         for (const BuildOptions& o : builders()) {
             const Frame f = render_cpu(build_bvh_cpu(mesh, o), camera, ro);
             ASSERT_EQ(f.face_ids, oracle.face_ids) << builder_name(o.builder);
+            ASSERT_EQ(0, std::memcmp(f.t.data(), oracle.t.data(), f.t.size() * sizeof(float))) << builder_name(o.builder);
             ASSERT_EQ(0, std::memcmp(f.ao.data(), oracle.ao.data(), f.ao.size() * sizeof(float))) << builder_name(o.builder);
         }
     }

@@ -44,7 +44,8 @@ void expect_same_tree(const Bvh& gpu, const Bvh& cpu, const std::string& what) {
 size_t count_differences(const Frame& a, const Frame& b, bool ao) {
     size_t d = 0;
     for (size_t p = 0; p < a.face_ids.size(); ++p) {
-        d += a.face_ids[p] != b.face_ids[p] || (ao && std::memcmp(&a.ao[p], &b.ao[p], sizeof(float)) != 0);
+        d += a.face_ids[p] != b.face_ids[p] || std::memcmp(&a.t[p], &b.t[p], sizeof(float)) != 0 ||
+             (ao && std::memcmp(&a.ao[p], &b.ao[p], sizeof(float)) != 0);
     }
     return d;
 }

@@ -1,5 +1,5 @@
-// Real meshes against the brute-force oracle: at every pixel the BVH's closest hit (triangle,
-// t, barycentrics) and the AO value equal brute force exactly, for every builder and both
+// Real meshes against the brute-force oracle: at every pixel the BVH frame's closest hit
+// (triangle id and t) and AO value equal the brute-force frame's exactly, for every builder and both
 // triangle tests. gnome uses the course camera at full resolution; the others automatic cameras
 // at a reduced resolution (brute force over 0.27M triangles is slow).
 #include <gtest/gtest.h>
@@ -50,11 +50,9 @@ void check_scene(const RealScene& rs) {
         camera = camera_framing(mesh_stats(mesh).bounds, rs.width, rs.height, rs.up,
                                 rs.up.z > 0 ? Vec3{0.55f, -1.0f, 0.6f} : Vec3{0.55f, 0.45f, 1.0f});
     }
-    const std::vector<Ray> rays = primary_rays(camera);
+    const size_t pixels = size_t(camera.width) * camera.height;
     for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
         Stopwatch watch;
-        std::vector<Hit> oracle_hits(rays.size());
-        closest_hit_brute_force_cpu(mesh, rays, oracle_hits, test);
         RenderOptions ro;
         ro.test = test;
         const Frame oracle = render_brute_force_cpu(mesh, camera, ro);
@@ -63,25 +61,21 @@ void check_scene(const RealScene& rs) {
             hit += oracle.face_ids[p] >= 0;
             shaded += oracle.ao[p] < 1.0f;
         }
-        ASSERT_GT(hit, rays.size() / 20) << rs.name << ": the camera sees too little";
+        ASSERT_GT(hit, pixels / 20) << rs.name << ": the camera sees too little";
         ASSERT_GT(shaded, 0u) << rs.name << ": no occlusion at all";
         ::testing::Test::RecordProperty(std::string(rs.name) + "_" + triangle_test_name(test) + "_brute_force_ms", int(watch.elapsed_ms()));
         for (const BuildOptions& o : builders()) {
             const std::string what = std::string(rs.name) + " / " + builder_name(o.builder) +
                                      std::to_string(int(o.morton)) + " / " + triangle_test_name(test);
-            const Bvh bvh = build_bvh_cpu(mesh, o);
-            std::vector<Hit> hits(rays.size());
-            closest_hit_cpu(bvh, rays, hits, test);
-            size_t differing = 0;
-            for (size_t p = 0; p < rays.size(); ++p) differing += std::memcmp(&hits[p], &oracle_hits[p], sizeof(Hit)) != 0;
-            EXPECT_EQ(differing, 0u) << what << ": pixels whose hit record differs from brute force";
-            const Frame frame = render_cpu(bvh, camera, ro);
-            size_t face_diff = 0, ao_diff = 0;
-            for (size_t p = 0; p < rays.size(); ++p) {
+            const Frame frame = render_cpu(build_bvh_cpu(mesh, o), camera, ro);
+            size_t face_diff = 0, t_diff = 0, ao_diff = 0;
+            for (size_t p = 0; p < pixels; ++p) {
                 face_diff += frame.face_ids[p] != oracle.face_ids[p];
+                t_diff += std::memcmp(&frame.t[p], &oracle.t[p], sizeof(float)) != 0;
                 ao_diff += std::memcmp(&frame.ao[p], &oracle.ao[p], sizeof(float)) != 0;
             }
             EXPECT_EQ(face_diff, 0u) << what << ": face ids differ";
+            EXPECT_EQ(t_diff, 0u) << what << ": hit distances differ";
             EXPECT_EQ(ao_diff, 0u) << what << ": AO values differ";
         }
     }

@@ -1,0 +1,126 @@
+// The bvhforge command: outputs, exit codes and messages.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "bvhforge/cuda.h"
+#include "support/test_support.h"
+
+namespace {
+
+struct Result {
+    int code;
+    std::string out;  // stdout and stderr together
+};
+
+Result run(const std::string& args) {
+    const std::string cmd = std::string(BVHF_CLI_PATH) + " " + args + " 2>&1";
+    FILE* pipe = popen(cmd.c_str(), "r");
+    if (!pipe) return {-1, "popen failed"};
+    std::string out;
+    std::array<char, 4096> buf;
+    size_t n;
+    while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
+    const int status = pclose(pipe);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+std::string read_all(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+}  // namespace
+
+TEST(Cli, RenderWritesAllFourOutputs) {
+    const std::string dir = bvhf_test::scratch_dir("cli-render");
+    const Result r = run("render procedural:triangles=5000 --device cpu --width 64 --height 48 --out " + dir);
+    ASSERT_EQ(r.code, 0) << r.out;
+    for (const char* f : {"face_ids.png", "ao.png", "face_ids.npy", "ao.npy"}) {
+        EXPECT_TRUE(std::filesystem::exists(dir + "/" + f)) << f;
+    }
+    const std::string npy = read_all(dir + "/face_ids.npy");
+    EXPECT_NE(npy.find("'shape': (48, 64)"), std::string::npos);
+    EXPECT_EQ(npy.size(), 128u + 48 * 64 * 4);
+    EXPECT_NE(r.out.find("MTris/s"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("MRays/s"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("SAH"), std::string::npos) << r.out;
+}
+
+TEST(Cli, RenderWithEveryOptionCombinationRuns) {
+    const std::string dir = bvhf_test::scratch_dir("cli-options");
+    const std::string cam = dir + "/cam.xml";
+    Result r = run("render procedural:triangles=3000 --device cpu --builder sah --test moller-trumbore --ao-samples 4 "
+                   "--look-at 0,2,10,0,1,0 --fov 60 --width 40 --height 30 --save-camera " + cam + " --out " + dir);
+    ASSERT_EQ(r.code, 0) << r.out;
+    r = run("render procedural:triangles=3000 --device cpu --morton 63 --camera " + cam + " --out " + dir);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("40 x 30"), std::string::npos) << r.out;
+}
+
+TEST(Cli, BenchPrintsATableAndWritesJson) {
+    const std::string dir = bvhf_test::scratch_dir("cli-bench");
+    const Result r = run("bench procedural:triangles=4000 --device cpu --builds 2 --frames 1 --width 32 --height 24 "
+                         "--json " + dir + "/b.json");
+    ASSERT_EQ(r.code, 0) << r.out;
+    const std::string json = read_all(dir + "/b.json");
+    for (const char* key : {"\"hardware\"", "\"commit\"", "\"date\"", "\"build_mtris_per_s\"", "\"frame_mrays_per_s\"",
+                            "\"primary_mrays_per_s\"", "\"sah_cost\"", "\"phases_ms_median\"", "\"builder\": \"sah\"",
+                            "\"builder\": \"lbvh\""}) {
+        EXPECT_NE(json.find(key), std::string::npos) << key << " missing in\n" << json;
+    }
+    EXPECT_NE(r.out.find("MTris/s"), std::string::npos);
+}
+
+TEST(Cli, InfoReportsCounts) {
+    BVHF_SHARED_OR_SKIP(gnome, "data/course/gnome/gnome.ply");
+    const Result r = run("info " + gnome);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("764"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("1297"), std::string::npos) << r.out;
+}
+
+TEST(Cli, BadInputFailsWithAClearMessage) {
+    Result r = run("render /nonexistent/mesh.obj --device cpu");
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("/nonexistent/mesh.obj"), std::string::npos) << r.out;
+    const std::string dir = bvhf_test::scratch_dir("cli-bad");
+    bvhf_test::write_file(dir + "/bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+    r = run("render " + dir + "/bad.obj --device cpu");
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("bad.obj:4"), std::string::npos) << r.out;
+    r = run("render procedural --camera " + dir + "/missing.xml --device cpu");
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("missing.xml"), std::string::npos) << r.out;
+    r = run("render procedural:triangles=abc");
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("triangles"), std::string::npos) << r.out;
+}
+
+TEST(Cli, UsageErrorsExitWithTwo) {
+    EXPECT_EQ(run("render --no-such-option").code, 2);
+    EXPECT_EQ(run("frobnicate").code, 2);
+    EXPECT_EQ(run("render --width").code, 2);
+    EXPECT_EQ(run("render --width 0").code, 2);
+    EXPECT_EQ(run("").code, 2);
+    EXPECT_EQ(run("--help").code, 0);
+}
+
+TEST(Cli, CudaWithoutAGpuSaysSo) {
+    std::string why;
+    if (bvhforge::cuda::available(&why)) GTEST_SKIP() << "a GPU is present";
+    const Result r = run("render procedural:triangles=2000 --device cuda");
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("--device cuda"), std::string::npos) << r.out;
+    // auto falls back to the CPU.
+    const std::string dir = bvhf_test::scratch_dir("cli-auto");
+    const Result a = run("render procedural:triangles=2000 --width 16 --height 16 --out " + dir);
+    EXPECT_EQ(a.code, 0) << a.out;
+    EXPECT_NE(a.out.find("device    cpu"), std::string::npos) << a.out;
+}
