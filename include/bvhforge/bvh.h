@@ -40,6 +40,20 @@ struct BvhNode {
 };
 static_assert(sizeof(BvhNode) == 32, "BvhNode must stay 32 bytes");
 
+/// The traversal layout (Aila and Laine 2009, "Understanding the Efficiency of Ray Traversal on
+/// GPUs", the 'Compact2' node): one 64-byte node per internal node of the BVH2 holding both
+/// children's boxes, so one node fetch serves both box tests. Trace node k belongs to BVH2 node k;
+/// the root is trace node 0. A child reference is a trace node index, or kLeafFlag | first slot
+/// with the leaf's triangle count beside it (count 0: an empty placeholder child).
+struct TraceNode {
+    float l_lo_x, l_hi_x, l_lo_y, l_hi_y;  // left child box, x and y
+    float r_lo_x, r_hi_x, r_lo_y, r_hi_y;  // right child box, x and y
+    float l_lo_z, l_hi_z, r_lo_z, r_hi_z;  // both boxes, z
+    uint32_t left, right;                  // child references
+    uint32_t left_count, right_count;      // triangles of a leaf child (0 for inner children)
+};
+static_assert(sizeof(TraceNode) == 64, "TraceNode must stay 64 bytes");
+
 /// A triangle in trace order, 48 bytes (three 16-byte loads): its vertices and original id.
 struct PackedTriangle {
     Vec3 v0;
@@ -70,6 +84,7 @@ struct Bvh {
     std::vector<BvhNode> nodes;
     std::vector<uint32_t> prim_ids;
     std::vector<PackedTriangle> triangles;
+    std::vector<TraceNode> trace;  ///< the layout queries traverse, derived from nodes
     BuildOptions options{};
     std::vector<Phase> phases;  ///< per-phase wall-clock times of the build that made it
     /// An upper bound on the depth (edges from the root to the deepest leaf) that the builder
@@ -109,7 +124,7 @@ struct BvhStats {
     uint32_t max_depth = 0;
     double mean_leaf_depth = 0;
     std::vector<uint64_t> leaf_size_histogram;  ///< [k] = number of leaves with k triangles
-    uint64_t bytes = 0;  ///< nodes + packed triangles + prim ids
+    uint64_t bytes = 0;  ///< nodes + trace nodes + packed triangles + prim ids
 };
 
 /// Computes BvhStats (SAH with kSahCostInternal and kSahCostTriangle).

@@ -1,13 +1,14 @@
 // Bottom-up AABB fitting with atomic visit counters (Karras 2012 section 4, "Bounding boxes"):
 // one thread per leaf climbs toward the root; at each internal node the first arrival stops and
 // the second, which knows both children are done, writes the union and goes on. Every internal
-// node is written exactly once.
+// node is written exactly once, and with it its TraceNode, since both children's boxes are at hand.
 #pragma once
 
 #include <cstdint>
 
 #include "bvhforge/bvh.h"
 #include "core/math/vec.h"
+#include "core/trace_layout.h"
 
 namespace bvhforge::core {
 
@@ -16,17 +17,20 @@ inline constexpr uint32_t kNoParent = 0xFFFFFFFFu;
 /// The climb from one leaf. `Sync` supplies the memory model of the backend:
 ///   uint32_t arrive(uint32_t* counter)  - atomic fetch-add of 1 with release/acquire ordering,
 ///                                         returning the previous value
-///   Aabb load(const BvhNode& n)         - reads a box another thread may have written
+///   BvhNode load(const BvhNode& n)      - reads a node whose box another thread may have written
 ///   void store(BvhNode& n, Aabb box)    - writes a box other threads will read
+///   void store_trace(TraceNode& t, const TraceNode& v) - writes a trace node (read after the kernel)
 template <class Sync>
-BVHF_HD void fit_climb_from_leaf(uint32_t leaf_node, BvhNode* nodes, const uint32_t* parents,
+BVHF_HD void fit_climb_from_leaf(uint32_t leaf_node, BvhNode* nodes, TraceNode* trace, const uint32_t* parents,
                                  uint32_t* visits, Sync& sync) {
     uint32_t node = parents[leaf_node];
     while (node != kNoParent) {
         if (sync.arrive(&visits[node]) == 0) return;  // sibling subtree not finished yet
         const BvhNode n = nodes[node];
-        const Aabb box = merge(sync.load(nodes[n.left()]), sync.load(nodes[n.right()]));
-        sync.store(nodes[node], box);
+        const BvhNode left = sync.load(nodes[n.left()]);
+        const BvhNode right = sync.load(nodes[n.right()]);
+        sync.store(nodes[node], merge(left.bounds, right.bounds));
+        sync.store_trace(trace[node], make_trace_node(left, n.left(), right, n.right()));
         node = parents[node];
     }
 }

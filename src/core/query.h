@@ -9,7 +9,7 @@ namespace bvhforge::core {
 
 template <int kStack, TestKind kTest>
 struct BvhQuery {
-    const BvhNode* nodes;
+    const TraceNode* nodes;
     const PackedTriangle* tris;
     BVHF_HD SlotHit closest(const RayData& r, TraversalStatus& st) const {
         return closest_hit_bvh2<kStack, kTest>(nodes, tris, r, st);

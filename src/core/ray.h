@@ -41,29 +41,45 @@ BVHF_HD RayData make_ray_data(const Ray& ray) {
 /// drops a triangle the brute-force oracle would report: BVH and brute force agree per pixel.
 inline constexpr float kSlabSlack = 1.0f / 65536.0f;
 
-/// Slab test of `box` against the ray on [tmin, tmax]. On a hit, t_entry is the (conservative)
-/// entry distance, at least tmin. A ray lying in a slab's plane (0 * inf = NaN) counts as inside:
-/// the NaN is always the first operand of fmax_nn / fmin_nn, which then ignore it.
-BVHF_HD bool intersect_box(const Aabb& box, const RayData& r, float tmax, float& t_entry) {
-    const float near_x = r.neg_x ? box.hi.x : box.lo.x, far_x = r.neg_x ? box.lo.x : box.hi.x;
-    const float near_y = r.neg_y ? box.hi.y : box.lo.y, far_y = r.neg_y ? box.lo.y : box.hi.y;
-    const float near_z = r.neg_z ? box.hi.z : box.lo.z, far_z = r.neg_z ? box.lo.z : box.hi.z;
-    const float tn_x = (near_x - r.origin.x) * r.inv_dir.x;
-    const float tn_y = (near_y - r.origin.y) * r.inv_dir.y;
-    const float tn_z = (near_z - r.origin.z) * r.inv_dir.z;
-    const float tf_x = (far_x - r.origin.x) * r.inv_dir.x;
-    const float tf_y = (far_y - r.origin.y) * r.inv_dir.y;
-    const float tf_z = (far_z - r.origin.z) * r.inv_dir.z;
-    const float neg_inf = bits_float(0xff800000u), pos_inf = bits_float(0x7f800000u);
-    float tn = fmax_nn(tn_z, fmax_nn(tn_y, fmax_nn(tn_x, neg_inf)));
-    float tf = fmin_nn(tf_z, fmin_nn(tf_y, fmin_nn(tf_x, pos_inf)));
-    // Widen toward -inf / +inf by a relative kSlabSlack (a product, so infinities stay finite-safe).
-    tn = tn * (tn > 0.0f ? 1.0f - kSlabSlack : 1.0f + kSlabSlack);
-    tf = tf * (tf > 0.0f ? 1.0f + kSlabSlack : 1.0f - kSlabSlack);
-    const float t0 = fmax_nn(tn, r.tmin);
-    const float t1 = fmin_nn(tf, tmax);
+/// max / min that ignore a NaN in the first operand (device: fmaxf / fminf, which ignore NaNs in
+/// either operand; host: SSE maxss / minss semantics).
+BVHF_HD float max_ignoring_nan(float maybe_nan, float b) {
+#if BVHF_DEVICE_PASS
+    return fmaxf(maybe_nan, b);
+#else
+    return maybe_nan > b ? maybe_nan : b;
+#endif
+}
+BVHF_HD float min_ignoring_nan(float maybe_nan, float b) {
+#if BVHF_DEVICE_PASS
+    return fminf(maybe_nan, b);
+#else
+    return maybe_nan < b ? maybe_nan : b;
+#endif
+}
+
+/// Slab test of the box [lo, hi] against the ray on [tmin, tmax]. On a hit, t_entry is the
+/// (conservative) entry distance. A ray lying in a slab's plane (0 * inf = NaN) counts as inside:
+/// the NaN is ignored by the max / min. A ray that never enters a slab gets +inf or -inf there,
+/// which the slack turns into NaN, and NaN compares false: a miss, as it should be.
+BVHF_HD bool intersect_box(float lo_x, float hi_x, float lo_y, float hi_y, float lo_z, float hi_z,
+                           const RayData& r, float tmax, float& t_entry) {
+    const float tn_x = ((r.neg_x ? hi_x : lo_x) - r.origin.x) * r.inv_dir.x;
+    const float tf_x = ((r.neg_x ? lo_x : hi_x) - r.origin.x) * r.inv_dir.x;
+    const float tn_y = ((r.neg_y ? hi_y : lo_y) - r.origin.y) * r.inv_dir.y;
+    const float tf_y = ((r.neg_y ? lo_y : hi_y) - r.origin.y) * r.inv_dir.y;
+    const float tn_z = ((r.neg_z ? hi_z : lo_z) - r.origin.z) * r.inv_dir.z;
+    const float tf_z = ((r.neg_z ? lo_z : hi_z) - r.origin.z) * r.inv_dir.z;
+    float t0 = max_ignoring_nan(tn_z, max_ignoring_nan(tn_y, max_ignoring_nan(tn_x, r.tmin)));
+    float t1 = min_ignoring_nan(tf_z, min_ignoring_nan(tf_y, min_ignoring_nan(tf_x, tmax)));
+    t0 = t0 - fabs_(t0) * kSlabSlack;
+    t1 = t1 + fabs_(t1) * kSlabSlack;
     t_entry = t0;
     return t0 <= t1;
+}
+
+BVHF_HD bool intersect_box(const Aabb& b, const RayData& r, float tmax, float& t_entry) {
+    return intersect_box(b.lo.x, b.hi.x, b.lo.y, b.hi.y, b.lo.z, b.hi.z, r, tmax, t_entry);
 }
 
 }  // namespace bvhforge::core

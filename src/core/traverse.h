@@ -1,8 +1,9 @@
 // The one stack-based BVH2 traversal loop (no recursion), shared by closest-hit and any-hit
-// queries on the CPU and the GPU. Nearest child first: both children's boxes are tested, the
-// nearer is entered and the farther pushed with its entry distance, so a popped node whose entry
-// lies beyond the best hit so far is skipped. Each push is one level deeper, so a stack of
-// `kStackSize` entries never overflows on a tree of depth <= kStackSize.
+// queries on the CPU and the GPU, over the 64-byte TraceNode layout (Aila and Laine 2009): one
+// fetch gives both children's boxes. Leaf children are intersected as soon as their box is hit;
+// of two inner children the nearer is entered and the farther pushed with its entry distance, so a
+// popped node whose entry lies beyond the best hit so far is skipped. Each push is one level
+// deeper, so a stack of `kStackSize` entries never overflows on a tree of depth <= kStackSize.
 #pragma once
 
 #include <cstdint>
@@ -19,10 +20,22 @@ struct TraversalStatus {
     bool stack_overflow = false;
 };
 
+/// Reads a trace node; the device path uses four 16-byte read-only loads.
+BVHF_HD TraceNode load_trace_node(const TraceNode* nodes, uint32_t index) {
+#if BVHF_DEVICE_PASS
+    const float4* p = reinterpret_cast<const float4*>(nodes + index);
+    const float4 a = __ldg(p), b = __ldg(p + 1), c = __ldg(p + 2);
+    const uint4 d = __ldg(reinterpret_cast<const uint4*>(p + 3));
+    return TraceNode{a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w, c.x, c.y, c.z, c.w, d.x, d.y, d.z, d.w};
+#else
+    return nodes[index];
+#endif
+}
+
 /// `leaf(first_slot, count, tmax)` intersects a leaf's triangles, may lower tmax, and returns
 /// true to stop the traversal (any-hit). Returns true if a leaf stopped it.
 template <int kStackSize, bool kAnyHit, class LeafFn>
-BVHF_HD bool traverse_bvh2(const BvhNode* nodes, const RayData& ray, float& tmax, LeafFn&& leaf,
+BVHF_HD bool traverse_bvh2(const TraceNode* nodes, const RayData& ray, float& tmax, LeafFn&& leaf,
                            TraversalStatus& status) {
     struct Entry {
         uint32_t node;
@@ -30,31 +43,42 @@ BVHF_HD bool traverse_bvh2(const BvhNode* nodes, const RayData& ray, float& tmax
     };
     Entry stack[kStackSize];
     int sp = 0;
-    float t_root;
-    if (!intersect_box(nodes[0].bounds, ray, tmax, t_root)) return false;
     uint32_t node = 0;
     for (;;) {
-        const BvhNode n = nodes[node];
-        if (n.is_leaf()) {
-            if (leaf(n.first_slot(), n.leaf_count(), tmax)) return true;
-        } else {
-            float t_left, t_right;
-            const bool hit_left = intersect_box(nodes[n.left()].bounds, ray, tmax, t_left);
-            const bool hit_right = intersect_box(nodes[n.right()].bounds, ray, tmax, t_right);
-            if (hit_left && hit_right) {
-                const bool right_first = t_right < t_left;
-                if (sp == kStackSize) {
-                    status.stack_overflow = true;
-                    return false;
-                }
-                stack[sp++] = Entry{right_first ? n.left() : n.right(), right_first ? t_left : t_right};
-                node = right_first ? n.right() : n.left();
-                continue;
+        const TraceNode n = load_trace_node(nodes, node);
+        float t_left, t_right;
+        bool hit_left = intersect_box(n.l_lo_x, n.l_hi_x, n.l_lo_y, n.l_hi_y, n.l_lo_z, n.l_hi_z, ray, tmax, t_left);
+        bool hit_right = intersect_box(n.r_lo_x, n.r_hi_x, n.r_lo_y, n.r_hi_y, n.r_lo_z, n.r_hi_z, ray, tmax, t_right);
+        // Leaf children right away, the nearer first.
+        const bool left_leaf = (n.left & kLeafFlag) != 0, right_leaf = (n.right & kLeafFlag) != 0;
+        if (hit_left && left_leaf && hit_right && right_leaf && t_right < t_left) {
+            if (leaf(n.right & ~kLeafFlag, n.right_count, tmax)) return true;
+            hit_right = false;
+            hit_left = t_left <= tmax;
+        }
+        if (hit_left && left_leaf) {
+            if (leaf(n.left & ~kLeafFlag, n.left_count, tmax)) return true;
+            hit_left = false;
+            hit_right = hit_right && t_right <= tmax;
+        }
+        if (hit_right && right_leaf) {
+            if (leaf(n.right & ~kLeafFlag, n.right_count, tmax)) return true;
+            hit_right = false;
+            hit_left = hit_left && t_left <= tmax;
+        }
+        if (hit_left && hit_right) {
+            const bool right_first = t_right < t_left;
+            if (sp == kStackSize) {
+                status.stack_overflow = true;
+                return false;
             }
-            if (hit_left || hit_right) {
-                node = hit_left ? n.left() : n.right();
-                continue;
-            }
+            stack[sp++] = Entry{right_first ? n.left : n.right, right_first ? t_left : t_right};
+            node = right_first ? n.right : n.left;
+            continue;
+        }
+        if (hit_left || hit_right) {
+            node = hit_left ? n.left : n.right;
+            continue;
         }
         // Pop the next subtree that can still hold a hit no farther than tmax.
         for (;;) {
@@ -134,7 +158,7 @@ struct SlotHit {
 
 /// Closest hit through a BVH2: the query both backends run per ray.
 template <int kStackSize, TestKind kTest>
-BVHF_HD SlotHit closest_hit_bvh2(const BvhNode* nodes, const PackedTriangle* tris, const RayData& ray,
+BVHF_HD SlotHit closest_hit_bvh2(const TraceNode* nodes, const PackedTriangle* tris, const RayData& ray,
                                  TraversalStatus& status) {
     ClosestHitLeaf<kTest> leaf{tris, &ray, Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
     float tmax = ray.tmax;
@@ -144,7 +168,7 @@ BVHF_HD SlotHit closest_hit_bvh2(const BvhNode* nodes, const PackedTriangle* tri
 
 /// Any hit through a BVH2.
 template <int kStackSize, TestKind kTest>
-BVHF_HD bool any_hit_bvh2(const BvhNode* nodes, const PackedTriangle* tris, const RayData& ray,
+BVHF_HD bool any_hit_bvh2(const TraceNode* nodes, const PackedTriangle* tris, const RayData& ray,
                           uint32_t ignore, TraversalStatus& status) {
     AnyHitLeaf<kTest> leaf{tris, &ray, ignore};
     float tmax = ray.tmax;

@@ -12,6 +12,9 @@ void build_lbvh(const Mesh& mesh, const BuildOptions& options, Bvh& out);
 /// Top-down binned SAH (Wald 2007), parallel over subtrees.
 void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out);
 
+/// Fills bvh.trace from bvh.nodes (one TraceNode per node index; leaves' entries unused).
+void build_trace_layout(Bvh& bvh);
+
 /// Centroid bounds of all triangles (exact: min/max do not round).
 Aabb centroid_bounds(const Mesh& mesh);
 

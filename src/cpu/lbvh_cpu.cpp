@@ -20,8 +20,9 @@ struct HostFitSync {
     uint32_t arrive(uint32_t* counter) {
         return std::atomic_ref<uint32_t>(*counter).fetch_add(1, std::memory_order_acq_rel);
     }
-    Aabb load(const BvhNode& n) { return n.bounds; }
+    BvhNode load(const BvhNode& n) { return n; }
     void store(BvhNode& n, Aabb box) { n.bounds = box; }
+    void store_trace(TraceNode& t, const TraceNode& v) { t = v; }
 };
 
 /// Sorts (code, triangle id) by code, then id; returns the sorted codes and ids.
@@ -99,7 +100,9 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
     }
     timer.end("leaves");
 
-    // 6. Bottom-up fit with atomic visit counters.
+    // 6. Bottom-up fit with atomic visit counters; it writes the trace layout as it goes.
+    out.trace.resize(n > 1 ? n - 1 : 1);
+    if (n == 1) out.trace[0] = core::make_single_leaf_trace(out.nodes[0]);
     if (n > 1) {
         std::vector<uint32_t> visits(n - 1, 0);
 #pragma omp parallel if (n > kMinParallelWork)
@@ -107,7 +110,7 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
             HostFitSync sync;
 #pragma omp for schedule(static)
             for (int64_t k = 0; k < n; ++k) {
-                core::fit_climb_from_leaf(n - 1 + static_cast<uint32_t>(k), out.nodes.data(),
+                core::fit_climb_from_leaf(n - 1 + static_cast<uint32_t>(k), out.nodes.data(), out.trace.data(),
                                           parents.data(), visits.data(), sync);
             }
         }

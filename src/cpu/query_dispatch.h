@@ -19,7 +19,7 @@ using core::BvhQuery;
 /// Calls fn(query) with the BvhQuery matching the tree's depth bound and the triangle test.
 template <class Fn>
 void with_bvh_query(const Bvh& bvh, TriangleTest test, Fn&& fn) {
-    const BvhNode* nodes = bvh.nodes.data();
+    const TraceNode* nodes = bvh.trace.data();
     const PackedTriangle* tris = bvh.triangles.data();
     const bool shallow = core::stack_size_for(bvh.depth_bound) == 64;
     if (test == TriangleTest::watertight) {

@@ -176,6 +176,8 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     }
     out.depth_bound = kSahMaxDepth;
     timer.end("compact");
+    build_trace_layout(out);
+    timer.end("trace_layout");
 }
 
 }  // namespace bvhforge::cpu

@@ -15,6 +15,7 @@
 #include "core/karras.h"
 #include "core/morton.h"
 #include "core/pack.h"
+#include "core/trace_layout.h"
 #include "cuda/device_scene_impl.h"
 #include "cuda/launch.h"
 
@@ -105,24 +106,33 @@ struct DeviceFitSync {
         __threadfence();
         return previous;
     }
-    __device__ Aabb load(const BvhNode& n) {
+    __device__ BvhNode load(const BvhNode& n) {
         const float4* p = reinterpret_cast<const float4*>(&n);
         const float4 a = __ldcg(p);
-        const float2 b = __ldcg(reinterpret_cast<const float2*>(p + 1));
-        return Aabb{{a.x, a.y, a.z}, {a.w, b.x, b.y}};
+        const float4 b = __ldcg(p + 1);
+        BvhNode out;
+        out.bounds = Aabb{{a.x, a.y, a.z}, {a.w, b.x, b.y}};
+        out.a = __float_as_uint(b.z);
+        out.b = __float_as_uint(b.w);
+        return out;
     }
     __device__ void store(BvhNode& n, Aabb box) {
         float4* p = reinterpret_cast<float4*>(&n);
         __stcg(p, make_float4(box.lo.x, box.lo.y, box.lo.z, box.hi.x));
         __stcg(reinterpret_cast<float2*>(p + 1), make_float2(box.hi.y, box.hi.z));
     }
+    __device__ void store_trace(TraceNode& t, const TraceNode& v) { t = v; }
 };
 
-__global__ void fit_kernel(BvhNode* nodes, const uint32_t* parents, uint32_t* visits, uint32_t n) {
+__global__ void fit_kernel(BvhNode* nodes, TraceNode* trace, const uint32_t* parents, uint32_t* visits, uint32_t n) {
     const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
     if (k >= n) return;
     DeviceFitSync sync;
-    core::fit_climb_from_leaf(n - 1 + k, nodes, parents, visits, sync);
+    core::fit_climb_from_leaf(n - 1 + k, nodes, trace, parents, visits, sync);
+}
+
+__global__ void single_leaf_trace_kernel(const BvhNode* nodes, TraceNode* trace) {
+    trace[0] = core::make_single_leaf_trace(nodes[0]);
 }
 
 template <class Code>
@@ -131,6 +141,7 @@ void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
     const cudaStream_t st = s.stream;
     const uint32_t grid = blocks_for(n, kBlock);
     s.nodes.ensure(2 * size_t(n) - 1);
+    s.trace.ensure(n > 1 ? n - 1 : 1);
     s.triangles.ensure(n);
     s.prim_ids.ensure(n);
     codes[0].ensure(n);
@@ -167,7 +178,13 @@ void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
            s.triangles.get(), s.nodes.get());
     if (n > 1) BVHF_CUDA_CHECK(cudaMemsetAsync(s.visits.get(), 0, (n - 1) * sizeof(uint32_t), st));
     s.events.mark("leaves", st);
-    if (n > 1) launch("fit", grid, kBlock, st, fit_kernel, s.nodes.get(), static_cast<const uint32_t*>(s.parents.get()), s.visits.get(), n);
+    if (n > 1) {
+        launch("fit", grid, kBlock, st, fit_kernel, s.nodes.get(), s.trace.get(),
+               static_cast<const uint32_t*>(s.parents.get()), s.visits.get(), n);
+    } else {
+        launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()),
+               s.trace.get());
+    }
     s.events.mark("fit", st);
     // The sort may leave the ids in the alternate buffer: then that buffer becomes prim_ids.
     if (values.Current() != s.prim_ids.get()) s.prim_ids.swap(s.ids_alt);
@@ -190,6 +207,7 @@ std::vector<Phase> DeviceScene::Impl::build(const BuildOptions& options) {
     }
     std::vector<Phase> phases = events.read();
     node_count = 2 * size_t(num_triangles) - 1;
+    trace_count = num_triangles > 1 ? num_triangles - 1 : 1;
     built_options = options;
     built = true;
     return phases;

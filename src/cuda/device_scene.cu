@@ -82,9 +82,12 @@ Bvh DeviceScene::download_bvh() const {
     Bvh bvh;
     const uint32_t n = s.num_triangles;
     bvh.nodes.resize(s.node_count);
+    bvh.trace.resize(s.trace_count);
     bvh.prim_ids.resize(n);
     bvh.triangles.resize(n);
     BVHF_CUDA_CHECK(cudaMemcpyAsync(bvh.nodes.data(), s.nodes.get(), bvh.nodes.size() * sizeof(BvhNode),
+                                    cudaMemcpyDeviceToHost, s.stream));
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(bvh.trace.data(), s.trace.get(), bvh.trace.size() * sizeof(TraceNode),
                                     cudaMemcpyDeviceToHost, s.stream));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(bvh.prim_ids.data(), s.prim_ids.get(), n * sizeof(uint32_t), cudaMemcpyDeviceToHost, s.stream));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(bvh.triangles.data(), s.triangles.get(), n * sizeof(PackedTriangle),
@@ -98,21 +101,26 @@ Bvh DeviceScene::download_bvh() const {
 void DeviceScene::upload_bvh(const Bvh& bvh) {
     Impl& s = *impl_;
     const uint32_t n = s.num_triangles;
-    if (bvh.num_prims() != n || bvh.triangles.size() != n || bvh.nodes.empty() || bvh.nodes.size() > 2 * size_t(n) - 1) {
+    if (bvh.num_prims() != n || bvh.triangles.size() != n || bvh.nodes.empty() || bvh.nodes.size() > 2 * size_t(n) - 1 ||
+        bvh.trace.empty() || bvh.trace.size() > bvh.nodes.size()) {
         throw Error("upload_bvh: the tree holds " + std::to_string(bvh.num_prims()) + " triangles, the scene " +
                     std::to_string(n));
     }
     s.built = false;
     s.nodes.ensure(bvh.nodes.size());
+    s.trace.ensure(bvh.trace.size());
     s.prim_ids.ensure(n);
     s.triangles.ensure(n);
     BVHF_CUDA_CHECK(cudaMemcpyAsync(s.nodes.get(), bvh.nodes.data(), bvh.nodes.size() * sizeof(BvhNode),
+                                    cudaMemcpyHostToDevice, s.stream));
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(s.trace.get(), bvh.trace.data(), bvh.trace.size() * sizeof(TraceNode),
                                     cudaMemcpyHostToDevice, s.stream));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(s.prim_ids.get(), bvh.prim_ids.data(), n * sizeof(uint32_t), cudaMemcpyHostToDevice, s.stream));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(s.triangles.get(), bvh.triangles.data(), n * sizeof(PackedTriangle),
                                     cudaMemcpyHostToDevice, s.stream));
     BVHF_CUDA_CHECK(cudaStreamSynchronize(s.stream));
     s.node_count = bvh.nodes.size();
+    s.trace_count = bvh.trace.size();
     s.built_options = bvh.options;
     s.depth_bound = bvh.depth_bound;
     s.built = true;
@@ -213,7 +221,7 @@ void DeviceScene::any_hit(const Ray* rays, size_t count, uint8_t* occluded, Tria
 
 size_t DeviceScene::device_bytes() const {
     const Impl& s = *impl_;
-    return s.vertices.bytes() + s.indices.bytes() + s.nodes.bytes() + s.triangles.bytes() + s.prim_ids.bytes() +
+    return s.vertices.bytes() + s.indices.bytes() + s.nodes.bytes() + s.trace.bytes() + s.triangles.bytes() + s.prim_ids.bytes() +
            s.centroid_bounds.bytes() + s.codes32[0].bytes() + s.codes32[1].bytes() + s.codes64[0].bytes() +
            s.codes64[1].bytes() + s.ids_alt.bytes() + s.parents.bytes() + s.visits.bytes() + s.sort_temp.bytes() +
            s.face_ids.bytes() + s.depth.bytes() + s.ao.bytes() + s.flags.bytes() + s.id_order.bytes() + s.rays.bytes() + s.hits.bytes() +

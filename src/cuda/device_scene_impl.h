@@ -37,7 +37,8 @@ struct DeviceScene::Impl {
     DeviceBuffer<BvhNode> nodes{"BVH nodes"};
     DeviceBuffer<PackedTriangle> triangles{"packed triangles"};
     DeviceBuffer<uint32_t> prim_ids{"primitive ids"};
-    size_t node_count = 0;
+    DeviceBuffer<TraceNode> trace{"trace nodes"};
+    size_t node_count = 0, trace_count = 0;
     BuildOptions built_options{};
     uint32_t depth_bound = 0;
     bool built = false;

@@ -65,7 +65,7 @@ void with_query(const DeviceScene::Impl& s, TriangleTest test, bool brute_force,
         else fn(core::BruteForceQuery<TestKind::moller_trumbore>{tris, s.num_triangles});
         return;
     }
-    const BvhNode* nodes = s.nodes.get();
+    const TraceNode* nodes = s.trace.get();
     const PackedTriangle* tris = s.triangles.get();
     const bool shallow = core::stack_size_for(s.depth_bound) == 64;
     if (test == TriangleTest::watertight) {

@@ -1,10 +1,12 @@
 // Quality figures, the structural validator and the course-layout export of a BVH2.
+#include <cstring>
 #include <string>
 #include <vector>
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/error.h"
 #include "core/math/vec.h"
+#include "core/trace_layout.h"
 
 namespace bvhforge {
 namespace {
@@ -17,7 +19,8 @@ BvhStats bvh_stats(const Bvh& bvh) {
     BvhStats s;
     if (bvh.nodes.empty()) return s;
     s.nodes = bvh.nodes.size();
-    s.bytes = bvh.nodes.size() * sizeof(BvhNode) + bvh.triangles.size() * sizeof(PackedTriangle) +
+    s.bytes = bvh.nodes.size() * sizeof(BvhNode) + bvh.trace.size() * sizeof(TraceNode) +
+              bvh.triangles.size() * sizeof(PackedTriangle) +
               bvh.prim_ids.size() * sizeof(uint32_t);
     double inner_area = 0, leaf_area = 0, depth_sum = 0;
     struct Item {
@@ -106,6 +109,22 @@ void validate_bvh(const Bvh& bvh, const Mesh& mesh) {
         }
     }
     if (reached != n_nodes) throw Error(std::to_string(n_nodes - reached) + " nodes unreachable from the root");
+    // The trace layout says exactly what the nodes say.
+    if (n_nodes == 1) {
+        const TraceNode expected = core::make_single_leaf_trace(bvh.nodes[0]);
+        if (bvh.trace.size() != 1 || std::memcmp(&bvh.trace[0], &expected, sizeof(TraceNode)) != 0) {
+            throw Error("trace layout of a single-leaf tree is wrong");
+        }
+    }
+    for (uint32_t id = 0; id < n_nodes && n_nodes > 1; ++id) {
+        const BvhNode& n = bvh.nodes[id];
+        if (n.is_leaf()) continue;
+        if (id >= bvh.trace.size()) throw Error(node_text(id) + ": no trace node");
+        const TraceNode expected = core::make_trace_node(bvh.nodes[n.left()], n.left(), bvh.nodes[n.right()], n.right());
+        if (std::memcmp(&bvh.trace[id], &expected, sizeof(TraceNode)) != 0) {
+            throw Error(node_text(id) + ": trace node does not match the node's children");
+        }
+    }
     for (size_t s = 0; s < n_prims; ++s) {
         if (!seen_slot[s]) throw Error("slot " + std::to_string(s) + " is in no leaf");
     }

@@ -39,6 +39,8 @@ void expect_same_tree(const Bvh& gpu, const Bvh& cpu, const std::string& what) {
     ASSERT_EQ(0, std::memcmp(gpu.triangles.data(), cpu.triangles.data(), cpu.triangles.size() * sizeof(PackedTriangle)))
         << what;
     ASSERT_EQ(gpu.depth_bound, cpu.depth_bound) << what;
+    ASSERT_EQ(gpu.trace.size(), cpu.trace.size()) << what;
+    ASSERT_EQ(0, std::memcmp(gpu.trace.data(), cpu.trace.data(), cpu.trace.size() * sizeof(TraceNode))) << what;
 }
 
 size_t count_differences(const Frame& a, const Frame& b, bool ao) {
