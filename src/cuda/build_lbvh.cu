@@ -1,9 +1,11 @@
 // GPU LBVH (Karras 2012) in six kernels around the shared per-element core:
-//   1 bounds     centroid bounds (CUB block reduction, one atomic min/max per block)
+//   1 bounds     triangles packed in id order (one coalesced pass over indices and vertices) and
+//                their centroid bounds (CUB block reduction, one atomic min/max per block)
 //   2 morton     Morton code of each centroid, and the identity permutation
 //   3 sort       CUB DeviceRadixSort of (code, id) pairs over the bits in use
 //   4 hierarchy  one thread per internal node: core::karras_node, parent links
-//   5 leaves     triangles gathered into sorted order, one leaf node each
+//   5 leaves     packed triangles gathered into sorted order (48 useful bytes per gather instead
+//                of an index and three vertices in four or five sectors), one leaf node each
 //   6 fit        bottom-up AABB fit with atomic visit counters (core::fit_climb_from_leaf)
 // The same functions, fed the same sorted (code, id) pairs, give the CPU's tree bit for bit.
 #include <algorithm>
@@ -43,13 +45,15 @@ __global__ void init_bounds_kernel(uint32_t* words) {
     else if (threadIdx.x < 6) words[threadIdx.x] = float_to_ordered(__uint_as_float(0xff800000u));
 }
 
-__global__ void centroid_bounds_kernel(const Vec3* vertices, const TriangleIndices* tris, uint32_t n, uint32_t* words) {
+__global__ void pack_and_bound_kernel(const Vec3* vertices, const TriangleIndices* tris, uint32_t n,
+                                      PackedTriangle* packed, uint32_t* words) {
     using Reduce = cub::BlockReduce<Aabb, kBlock>;
     __shared__ typename Reduce::TempStorage temp;
     Aabb local = core::empty_aabb();
     for (uint32_t i = blockIdx.x * kBlock + threadIdx.x; i < n; i += gridDim.x * kBlock) {
-        const TriangleIndices t = tris[i];
-        local = core::grow(local, core::triangle_centroid(vertices[t.v0], vertices[t.v1], vertices[t.v2]));
+        const PackedTriangle p = core::pack_triangle(vertices, tris, i);
+        packed[i] = p;
+        local = core::grow(local, core::triangle_centroid(p.v0, p.v1, p.v2));
     }
     const Aabb block = Reduce(temp).Reduce(local, AabbMerge{});
     if (threadIdx.x == 0) {
@@ -63,15 +67,15 @@ __global__ void centroid_bounds_kernel(const Vec3* vertices, const TriangleIndic
 }
 
 template <class Code>
-__global__ void morton_kernel(const Vec3* vertices, const TriangleIndices* tris, uint32_t n, const uint32_t* words,
-                              Code* codes, uint32_t* ids) {
+__global__ void morton_kernel(const PackedTriangle* packed, uint32_t n, const uint32_t* words, Code* codes,
+                              uint32_t* ids) {
     const uint32_t i = blockIdx.x * kBlock + threadIdx.x;
     if (i >= n) return;
     const Aabb cb{{ordered_to_float(words[0]), ordered_to_float(words[1]), ordered_to_float(words[2])},
                   {ordered_to_float(words[3]), ordered_to_float(words[4]), ordered_to_float(words[5])}};
     const core::MortonFrame frame = core::morton_frame(cb);
-    const TriangleIndices t = tris[i];
-    codes[i] = core::triangle_morton<Code>(frame, vertices[t.v0], vertices[t.v1], vertices[t.v2]);
+    const PackedTriangle p = packed[i];
+    codes[i] = core::triangle_morton<Code>(frame, p.v0, p.v1, p.v2);
     ids[i] = i;
 }
 
@@ -87,11 +91,11 @@ __global__ void hierarchy_kernel(const Code* codes, uint32_t n, BvhNode* nodes, 
     if (i == 0) parents[0] = core::kNoParent;
 }
 
-__global__ void leaves_kernel(const Vec3* vertices, const TriangleIndices* tris, const uint32_t* ids, uint32_t n,
-                              PackedTriangle* packed, BvhNode* nodes) {
+__global__ void leaves_kernel(const PackedTriangle* id_order, const uint32_t* ids, uint32_t n, PackedTriangle* packed,
+                              BvhNode* nodes) {
     const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
     if (k >= n) return;
-    const PackedTriangle p = core::pack_triangle(vertices, tris, ids[k]);
+    const PackedTriangle p = id_order[ids[k]];
     packed[k] = p;
     nodes[n - 1 + k] = core::single_leaf(p, k);
 }
@@ -143,6 +147,7 @@ void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
     s.nodes.ensure(2 * size_t(n) - 1);
     s.trace.ensure(n > 1 ? n - 1 : 1);
     s.triangles.ensure(n);
+    s.id_order.ensure(n);
     s.prim_ids.ensure(n);
     codes[0].ensure(n);
     codes[1].ensure(n);
@@ -160,9 +165,11 @@ void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
     s.events.start(st);
     launch("init_bounds", 1, 32, st, init_bounds_kernel, words);
     const uint32_t reduce_grid = std::min<uint32_t>(grid, 1024);
-    launch("centroid_bounds", reduce_grid, kBlock, st, centroid_bounds_kernel, s.vertices.get(), s.indices.get(), n, words);
+    launch("pack_and_bound", reduce_grid, kBlock, st, pack_and_bound_kernel, s.vertices.get(), s.indices.get(), n,
+           s.id_order.get(), words);
+    s.id_order_valid = true;
     s.events.mark("bounds", st);
-    launch("morton", grid, kBlock, st, morton_kernel<Code>, s.vertices.get(), s.indices.get(), n,
+    launch("morton", grid, kBlock, st, morton_kernel<Code>, static_cast<const PackedTriangle*>(s.id_order.get()), n,
            static_cast<const uint32_t*>(words), keys.Current(), values.Current());
     s.events.mark("morton", st);
     BVHF_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(s.sort_temp.get(), temp_bytes, keys, values, n, 0, end_bit, st));
@@ -174,8 +181,8 @@ void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
                s.nodes.get(), s.parents.get());
     }
     s.events.mark("hierarchy", st);
-    launch("leaves", grid, kBlock, st, leaves_kernel, s.vertices.get(), s.indices.get(), sorted_ids, n,
-           s.triangles.get(), s.nodes.get());
+    launch("leaves", grid, kBlock, st, leaves_kernel, static_cast<const PackedTriangle*>(s.id_order.get()), sorted_ids,
+           n, s.triangles.get(), s.nodes.get());
     if (n > 1) BVHF_CUDA_CHECK(cudaMemsetAsync(s.visits.get(), 0, (n - 1) * sizeof(uint32_t), st));
     s.events.mark("leaves", st);
     if (n > 1) {

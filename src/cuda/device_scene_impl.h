@@ -58,7 +58,8 @@ struct DeviceScene::Impl {
     DeviceBuffer<float> depth{"hit-distance framebuffer"};
     DeviceBuffer<float> ao{"AO framebuffer"};
     DeviceBuffer<uint32_t> flags{"status flags"};
-    DeviceBuffer<PackedTriangle> id_order{"triangles in id order"};
+    DeviceBuffer<PackedTriangle> id_order{"triangles in id order"};  // written by each build, read by brute force
+    bool id_order_valid = false;
     DeviceBuffer<Ray> rays{"rays"};
     DeviceBuffer<Hit> hits{"hits"};
     DeviceBuffer<uint8_t> occluded{"occlusion flags"};

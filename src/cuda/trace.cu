@@ -80,8 +80,9 @@ void with_query(const DeviceScene::Impl& s, TriangleTest test, bool brute_force,
 }  // namespace
 
 void DeviceScene::Impl::ensure_id_order() {
-    if (id_order.size() == num_triangles && id_order.get()) return;
+    if (id_order_valid) return;
     id_order.ensure(num_triangles);
+    id_order_valid = true;
     launch("pack_id_order", blocks_for(num_triangles, kRayBlock), kRayBlock, stream, pack_id_order_kernel, vertices.get(),
            indices.get(), num_triangles, id_order.get());
 }
