@@ -28,7 +28,7 @@ inline constexpr uint32_t kLeafFlag = 0x80000000u;
 /// One BVH2 node, 32 bytes. Internal node: a = left child, b = right child (node indices).
 /// Leaf: a = first slot in Bvh::triangles / Bvh::prim_ids, b = kLeafFlag | triangle count.
 /// The root is node 0 (a leaf only when the tree holds a single triangle).
-struct BvhNode {
+struct alignas(16) BvhNode {
     Aabb bounds;
     uint32_t a, b;
 
@@ -45,7 +45,7 @@ static_assert(sizeof(BvhNode) == 32, "BvhNode must stay 32 bytes");
 /// children's boxes, so one node fetch serves both box tests. Trace node k belongs to BVH2 node k;
 /// the root is trace node 0. A child reference is a trace node index, or kLeafFlag | first slot
 /// with the leaf's triangle count beside it (count 0: an empty placeholder child).
-struct TraceNode {
+struct alignas(16) TraceNode {
     float l_lo_x, l_hi_x, l_lo_y, l_hi_y;  // left child box, x and y
     float r_lo_x, r_hi_x, r_lo_y, r_hi_y;  // right child box, x and y
     float l_lo_z, l_hi_z, r_lo_z, r_hi_z;  // both boxes, z
@@ -55,7 +55,7 @@ struct TraceNode {
 static_assert(sizeof(TraceNode) == 64, "TraceNode must stay 64 bytes");
 
 /// A triangle in trace order, 48 bytes (three 16-byte loads): its vertices and original id.
-struct PackedTriangle {
+struct alignas(16) PackedTriangle {
     Vec3 v0;
     uint32_t id;
     Vec3 v1;

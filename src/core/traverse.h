@@ -32,6 +32,18 @@ BVHF_HD TraceNode load_trace_node(const TraceNode* nodes, uint32_t index) {
 #endif
 }
 
+/// Reads a packed triangle; the device path uses three 16-byte read-only loads.
+BVHF_HD PackedTriangle load_packed_triangle(const PackedTriangle* tris, uint32_t index) {
+#if BVHF_DEVICE_PASS
+    const float4* p = reinterpret_cast<const float4*>(tris + index);
+    const float4 a = __ldg(p), b = __ldg(p + 1), c = __ldg(p + 2);
+    return PackedTriangle{{a.x, a.y, a.z}, __float_as_uint(a.w), {b.x, b.y, b.z}, __float_as_uint(b.w),
+                          {c.x, c.y, c.z}, __float_as_uint(c.w)};
+#else
+    return tris[index];
+#endif
+}
+
 /// `leaf(first_slot, count, tmax)` intersects a leaf's triangles, may lower tmax, and returns
 /// true to stop the traversal (any-hit). Returns true if a leaf stopped it.
 template <int kStackSize, bool kAnyHit, class LeafFn>
@@ -120,7 +132,7 @@ struct ClosestHitLeaf {
 
     BVHF_HD bool operator()(uint32_t first, uint32_t count, float& tmax) {
         for (uint32_t s = first; s < first + count; ++s) {
-            const PackedTriangle tri = tris[s];
+            const PackedTriangle tri = load_packed_triangle(tris, s);
             TriangleHit h;
             if (intersect_triangle<kTest>(*ray, tri, ray->tmin, tmax, h) &&
                 hit_precedes(h.t, tri.id, best.t, best.prim)) {
@@ -142,7 +154,7 @@ struct AnyHitLeaf {
 
     BVHF_HD bool operator()(uint32_t first, uint32_t count, float& tmax) {
         for (uint32_t s = first; s < first + count; ++s) {
-            const PackedTriangle tri = tris[s];
+            const PackedTriangle tri = load_packed_triangle(tris, s);
             TriangleHit h;
             if (tri.id != ignore && intersect_triangle<kTest>(*ray, tri, ray->tmin, tmax, h)) return true;
         }
