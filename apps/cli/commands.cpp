@@ -74,6 +74,16 @@ FrameSummary summarize(const Frame& f) {
     return s;
 }
 
+/// "1:120 2:40 3:7" — leaves by triangle count.
+std::string histogram_text(const std::vector<uint64_t>& h) {
+    std::string out;
+    for (size_t k = 1; k < h.size(); ++k) {
+        if (h[k] == 0) continue;
+        out += (out.empty() ? "" : " ") + std::to_string(k) + ":" + std::to_string(h[k]);
+    }
+    return out;
+}
+
 std::string today() {
     const std::time_t now = std::time(nullptr);
     char buf[32];
@@ -133,9 +143,10 @@ int run_render(Args& args) {
     const BvhStats stats = bvh_stats(backend->tree());
     std::printf("build     %s: %.2f ms (%.1f MTris/s) [%s]\n", builder_name(build_opts.builder), build_ms,
                 build_ms > 0 ? scene.scene.mesh.triangles.size() / build_ms / 1e3 : 0.0, phases_text(phases).c_str());
-    std::printf("tree      SAH %.2f (C_i = %.1f, C_t = %.1f), %llu nodes, depth %u, %.1f MB\n", stats.sah_cost,
-                kSahCostInternal, kSahCostTriangle, (unsigned long long)stats.nodes, stats.max_depth,
-                stats.bytes / 1e6);
+    std::printf("tree      SAH %.2f (C_i = %.1f, C_t = %.1f), %llu nodes, %llu leaves, depth %u (mean leaf %.1f), %.1f MB\n",
+                stats.sah_cost, kSahCostInternal, kSahCostTriangle, (unsigned long long)stats.nodes,
+                (unsigned long long)stats.leaves, stats.max_depth, stats.mean_leaf_depth, stats.bytes / 1e6);
+    std::printf("leaves    by triangle count %s\n", histogram_text(stats.leaf_size_histogram).c_str());
     std::printf("camera    %u x %u from %s\n", camera.width, camera.height, camera_source.c_str());
     Frame frame;
     double frame_ms = 0;
@@ -288,7 +299,12 @@ int run_bench(Args& args) {
             json.end_object();
             json.value("sah_cost", stats.sah_cost).value("sah_c_inner", kSahCostInternal).value("sah_c_triangle", kSahCostTriangle);
             json.value("nodes", stats.nodes).value("leaves", stats.leaves).value("max_depth", uint64_t(stats.max_depth));
-            json.value("bvh_bytes", stats.bytes);
+            json.value("bvh_bytes", stats.bytes).value("mean_leaf_depth", stats.mean_leaf_depth);
+            json.begin_object("leaf_size_histogram");
+            for (size_t k = 1; k < stats.leaf_size_histogram.size(); ++k) {
+                if (stats.leaf_size_histogram[k]) json.value(std::to_string(k).c_str(), stats.leaf_size_histogram[k]);
+            }
+            json.end_object();
             if (frames > 0) {
                 json.value("width", uint64_t(camera.width)).value("height", uint64_t(camera.height));
                 json.value("camera", camera_source);
