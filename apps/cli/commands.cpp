@@ -79,7 +79,8 @@ std::string histogram_text(const std::vector<uint64_t>& h) {
     std::string out;
     for (size_t k = 1; k < h.size(); ++k) {
         if (h[k] == 0) continue;
-        out += (out.empty() ? "" : " ") + std::to_string(k) + ":" + std::to_string(h[k]);
+        if (!out.empty()) out += ' ';
+        out.append(std::to_string(k)).append(":").append(std::to_string(h[k]));
     }
     return out;
 }
