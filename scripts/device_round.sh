@@ -58,6 +58,11 @@ if [ "$mode" != "quick" ]; then
   "$cli" bench --device cuda sponza bunny sanfrancisco dragon --builder sah --builds 1 --json "$out/bench_sah.json" > "$out/bench_sah.log" 2>&1
   "$cli" bench --device cuda gnome --builder lbvh --brute-force --json "$out/bench_gnome_brute.json" > "$out/bench_gnome.log" 2>&1
   grep -E "brute force" "$out/bench_gnome.log"
+  log "frame tile shapes (sponza, sanfrancisco)"
+  for tile in 16x8 8x8 32x4 8x16; do
+    BVHF_FRAME_TILE=$tile "$cli" bench --device cuda sponza sanfrancisco --builder lbvh --builds 1 > "$out/tile-$tile.log" 2>&1
+    echo "tile $tile: $(grep -E '^(sponza|sanfrancisco) ' "$out/tile-$tile.log" | awk '{print $1, $8}' | tr '\n' ' ')"
+  done
   log "summary"
   sed -n '/^scene  /,$p' "$out/bench_lbvh.log"
   sed -n '/^scene  /,$p' "$out/bench_sah.log" | tail -n +2

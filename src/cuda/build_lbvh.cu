@@ -11,6 +11,7 @@
 #include <algorithm>
 
 #include <cub/block/block_reduce.cuh>
+#include <cuda/atomic>
 #include <cub/device/device_radix_sort.cuh>
 
 #include "core/fit.h"
@@ -100,15 +101,15 @@ __global__ void leaves_kernel(const PackedTriangle* id_order, const uint32_t* id
     nodes[n - 1 + k] = core::single_leaf(p, k);
 }
 
-/// Device memory model of the fit climb: fences around the counter make the sibling's box
-/// visible; boxes written in this kernel are read through L2 (ld.global.cg), since L1 is not
-/// coherent between SMs (Karras 2012 section 4; H-PLOC notes in ../shared/docs/algorithms.md 1.5).
+/// Device memory model of the fit climb: the visit counter is an acquire-release atomic at device
+/// scope, so the box a sibling stored before its increment is visible after ours (PTX memory
+/// model); boxes are still read through L2 (ld.global.cg), L1 not being coherent between SMs
+/// (Karras 2012 section 4; ../shared/docs/algorithms.md 1.5). Two full __threadfence() per level
+/// cost 40% more on dragon9 (H100, round 2).
 struct DeviceFitSync {
     __device__ uint32_t arrive(uint32_t* counter) {
-        __threadfence();
-        const uint32_t previous = atomicAdd(counter, 1u);
-        __threadfence();
-        return previous;
+        ::cuda::atomic_ref<uint32_t, ::cuda::thread_scope_device> visits(*counter);
+        return visits.fetch_add(1u, ::cuda::memory_order_acq_rel);
     }
     __device__ BvhNode load(const BvhNode& n) {
         const float4* p = reinterpret_cast<const float4*>(&n);

@@ -1,5 +1,8 @@
 // GPU queries: the frame kernel (primary closest hit + AO per pixel, core::render_pixel) and
 // batch ray queries, each instantiated for the tree's stack size and the triangle test.
+#include <cstdio>
+#include <cstdlib>
+
 #include "core/pack.h"
 #include "core/query.h"
 #include "core/render_pixel.h"
@@ -9,14 +12,30 @@
 namespace bvhforge::cuda {
 namespace {
 
-constexpr uint32_t kTileX = 16, kTileY = 8;
 constexpr uint32_t kRayBlock = 128;
+
+/// Pixels per block of the frame kernel, 16 x 8 unless BVHF_FRAME_TILE=WxH (a tuning knob for
+/// benchmarks; W*H at most 1024).
+dim3 frame_tile() {
+    static const dim3 tile = [] {
+        unsigned w = 16, h = 8;
+        if (const char* env = std::getenv("BVHF_FRAME_TILE")) {
+            unsigned a = 0, b = 0;
+            if (std::sscanf(env, "%ux%u", &a, &b) == 2 && a > 0 && b > 0 && a * b <= 1024) {
+                w = a;
+                h = b;
+            }
+        }
+        return dim3(w, h);
+    }();
+    return tile;
+}
 
 template <class Query>
 __global__ void frame_kernel(Query query, const PackedTriangle* tris, Camera camera, uint32_t samples,
                              int32_t* face_ids, float* depth, float* ao, uint32_t* flags) {
-    const uint32_t i = blockIdx.x * kTileX + threadIdx.x;
-    const uint32_t j = blockIdx.y * kTileY + threadIdx.y;
+    const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
+    const uint32_t j = blockIdx.y * blockDim.y + threadIdx.y;
     if (i >= camera.width || j >= camera.height) return;
     core::TraversalStatus status;
     const size_t p = size_t(j) * camera.width + i;
@@ -95,8 +114,8 @@ void DeviceScene::Impl::launch_frame(const Camera& camera, const RenderOptions& 
     face_ids.ensure(pixels);
     depth.ensure(pixels);
     ao.ensure(pixels);
-    const dim3 grid(blocks_for(camera.width, kTileX), blocks_for(camera.height, kTileY));
-    const dim3 block(kTileX, kTileY);
+    const dim3 block = frame_tile();
+    const dim3 grid(blocks_for(camera.width, block.x), blocks_for(camera.height, block.y));
     // A PackedTriangle pointer that the frame reads hit triangles from, by slot.
     const PackedTriangle* tris = brute_force ? id_order.get() : triangles.get();
     with_query(*this, options.test, brute_force, [&](auto query) {
