@@ -43,26 +43,26 @@ grep -E "tests passed|tests failed|\*\*\*Failed|Not Run|SKIPPED" "$out/tests.log
 if [ "$mode" != "bench" ]; then
   log "compute-sanitizer on gnome (build + frame kernels)"
   gnome=(render gnome --device cuda --width 272 --height 238 --out /tmp/bvhf-sanitize)
+  hploc=(render bunny --device cuda --builder hploc --width 160 --height 90 --out /tmp/bvhf-sanitize)
   for tool in memcheck racecheck synccheck; do
     compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${gnome[@]}" > "$out/sanitize-$tool.log" 2>&1
     echo "$tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool.log" | tail -1)"
   done
   compute-sanitizer --tool memcheck --error-exitcode 9 "$cli" "${gnome[@]}" --morton 63 > "$out/sanitize-memcheck63.log" 2>&1
   echo "memcheck (63-bit) rc=$? $(grep -E 'ERROR SUMMARY' "$out/sanitize-memcheck63.log" | tail -1)"
+  for tool in memcheck racecheck synccheck; do
+    compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${hploc[@]}" > "$out/sanitize-hploc-$tool.log" 2>&1
+    echo "hploc $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-hploc-$tool.log" | tail -1)"
+  done
 fi
 
 if [ "$mode" != "quick" ]; then
-  log "benchmarks: standard workload, LBVH built on the GPU"
-  "$cli" bench --device cuda --standard --builder lbvh --json "$out/bench_lbvh.json" > "$out/bench_lbvh.log" 2>&1
+  log "benchmarks: standard workload, LBVH and H-PLOC built on the GPU"
+  "$cli" bench --device cuda --standard --builder lbvh,hploc --json "$out/bench_lbvh.json" > "$out/bench_lbvh.log" 2>&1
   log "benchmarks: CPU-built SAH trees traced on the GPU; brute force on gnome"
   "$cli" bench --device cuda sponza bunny sanfrancisco dragon --builder sah --builds 1 --json "$out/bench_sah.json" > "$out/bench_sah.log" 2>&1
   "$cli" bench --device cuda gnome --builder lbvh --brute-force --json "$out/bench_gnome_brute.json" > "$out/bench_gnome.log" 2>&1
   grep -E "brute force" "$out/bench_gnome.log"
-  log "frame tile shapes (sponza, sanfrancisco)"
-  for tile in 16x8 8x8 32x4 8x16; do
-    BVHF_FRAME_TILE=$tile "$cli" bench --device cuda sponza sanfrancisco --builder lbvh --builds 1 > "$out/tile-$tile.log" 2>&1
-    echo "tile $tile: $(grep -E '^(sponza|sanfrancisco) ' "$out/tile-$tile.log" | awk '{print $1, $8}' | tr '\n' ' ')"
-  done
   log "summary"
   sed -n '/^scene  /,$p' "$out/bench_lbvh.log"
   sed -n '/^scene  /,$p' "$out/bench_sah.log" | tail -n +2

@@ -1,6 +1,7 @@
 // The CUDA backend of the CLI (through the public bvhforge/cuda.h; the library's stub answers
-// when this build has no CUDA). The GPU builds LBVH trees; the SAH reference is built on the CPU
-// and uploaded, so its trees can be traced on the GPU too (its build time is then a CPU time).
+// when this build has no CUDA). The GPU builds LBVH and H-PLOC trees; the SAH reference is built
+// on the CPU and uploaded, so its trees can be traced on the GPU too (its build time is then a CPU
+// time, and its phases say so).
 #include <optional>
 
 #include "bvhforge/cuda.h"
@@ -23,7 +24,7 @@ public:
     std::vector<Phase> build(const BuildOptions& options) override {
         if (!scene_) throw Error("no mesh set");
         tree_.reset();
-        if (options.builder == Builder::lbvh) return scene_->build(options);
+        if (options.builder != Builder::sah) return scene_->build(options);
         Bvh bvh = build_bvh_cpu(*mesh_, options);
         std::vector<Phase> phases = bvh.phases;
         for (Phase& p : phases) p.name += "(cpu)";

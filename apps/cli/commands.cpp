@@ -177,7 +177,7 @@ int run_bench(Args& args) {
     const std::string shared = shared_dir_from(args);
     const CameraOptions cam_opts = camera_options_from(args);
     const RenderOptions render_opts = render_options_from(args);
-    const std::vector<std::string> builders = split_list(args.option_or("--builder", "lbvh,sah"));
+    const std::vector<std::string> builders = split_list(args.option_or("--builder", "lbvh,hploc,sah"));
     const std::string device = args.option_or("--device", "auto");
     const std::string json_path = args.option_or("--json", "");
     const uint32_t builds = static_cast<uint32_t>(args.uint_option("--builds", 1, 10000).value_or(10));

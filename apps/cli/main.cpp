@@ -24,7 +24,7 @@ procedural-10M, procedural-30M), read from the shared folder with its camera.
 
 common options:
   --device cpu|cuda|auto     where to build and trace (auto: the GPU when present)
-  --builder lbvh|sah         tree builder (bench: a list, default lbvh,sah)
+  --builder lbvh|hploc|sah   tree builder (bench: a list, default lbvh,hploc,sah)
   --morton 30|63             Morton code bits of the LBVH (default 30)
   --sah-bins N, --max-leaf N binned-SAH builder settings (defaults 32, 8)
   --test watertight|moller-trumbore   triangle test (default watertight)

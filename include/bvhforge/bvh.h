@@ -13,6 +13,7 @@ namespace bvhforge {
 /// Which algorithm builds the tree.
 enum class Builder {
     lbvh,  ///< Karras 2012 linear BVH over Morton codes (one triangle per leaf)
+    hploc, ///< H-PLOC (Benthin et al. 2024): PLOC merging guided by the LBVH (one triangle per leaf)
     sah,   ///< top-down binned SAH (Wald 2007), the quality reference
 };
 

@@ -23,8 +23,8 @@ bool available(std::string* why = nullptr);
 std::string device_description();
 
 /// A mesh resident on the GPU with the buffers its builds and queries reuse. Geometry is
-/// uploaded once; build() then runs entirely on the device (Karras 2012 LBVH; the SAH builder is
-/// the CPU reference and is not offered on the GPU). All memory comes from cudaMalloc, sized on
+/// uploaded once; build() then runs entirely on the device (Karras 2012 LBVH or H-PLOC; the SAH
+/// builder is the CPU reference and is not offered on the GPU). All memory comes from cudaMalloc, sized on
 /// first use and reused while large enough; CUDA failures throw Error naming the call, and an
 /// out-of-memory failure leaves the object usable with its previous contents released.
 class DeviceScene {

@@ -39,6 +39,7 @@ Bvh build_bvh_cpu(const Mesh& mesh, const BuildOptions& options) {
     switch (options.builder) {
         case Builder::lbvh: cpu::build_lbvh(mesh, options, bvh); break;
         case Builder::sah: cpu::build_sah(mesh, options, bvh); break;
+        case Builder::hploc: cpu::build_hploc(mesh, options, bvh); break;
         default: throw Error("unknown builder");
     }
     return bvh;
@@ -48,6 +49,7 @@ const char* builder_name(Builder builder) {
     switch (builder) {
         case Builder::lbvh: return "lbvh";
         case Builder::sah: return "sah";
+        case Builder::hploc: return "hploc";
     }
     return "?";
 }
@@ -55,7 +57,8 @@ const char* builder_name(Builder builder) {
 Builder parse_builder(const std::string& name) {
     if (name == "lbvh") return Builder::lbvh;
     if (name == "sah") return Builder::sah;
-    throw Error("unknown builder '" + name + "' (expected lbvh or sah)");
+    if (name == "hploc") return Builder::hploc;
+    throw Error("unknown builder '" + name + "' (expected lbvh, hploc or sah)");
 }
 
 }  // namespace bvhforge

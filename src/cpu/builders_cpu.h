@@ -1,13 +1,26 @@
 // The CPU builders behind build_bvh_cpu.
 #pragma once
 
+#include <vector>
+
 #include "bvhforge/bvh.h"
 #include "bvhforge/mesh.h"
+#include "util/timer.h"
 
 namespace bvhforge::cpu {
 
 /// Karras 2012 LBVH: bounds, Morton codes, sort, hierarchy, leaves, bottom-up fit.
 void build_lbvh(const Mesh& mesh, const BuildOptions& options, Bvh& out);
+
+/// H-PLOC (Benthin et al. 2024) with the warp emulated as 32 lanes: the CPU twin of the GPU kernel.
+void build_hploc(const Mesh& mesh, const BuildOptions& options, Bvh& out);
+
+/// The first three LBVH phases (bounds, morton, sort): Morton codes sorted with their triangle ids.
+template <class Code>
+void morton_order(const Mesh& mesh, PhaseTimer& timer, std::vector<Code>& codes, std::vector<uint32_t>& ids);
+
+/// Leaf k (node N-1+k) and packed triangle k for the k-th sorted id; sizes nodes to 2N-1.
+void make_sorted_leaves(const Mesh& mesh, std::vector<uint32_t> ids, Bvh& out);
 
 /// Top-down binned SAH (Wald 2007), parallel over subtrees.
 void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out);

@@ -55,27 +55,10 @@ void sort_codes(std::vector<uint64_t>& codes, std::vector<uint32_t>& ids) {
 template <class Code>
 void build_lbvh_with(const Mesh& mesh, Bvh& out) {
     const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
-    const Vec3* vertices = mesh.vertices.data();
-    const TriangleIndices* triangles = mesh.triangles.data();
     PhaseTimer timer(out.phases);
-
-    // 1. Centroid bounds.
-    const core::MortonFrame frame = core::morton_frame(centroid_bounds(mesh));
-    timer.end("bounds");
-
-    // 2. Morton codes of the centroids.
-    std::vector<Code> codes(n);
-#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
-    for (int64_t i = 0; i < n; ++i) {
-        const TriangleIndices t = triangles[i];
-        codes[i] = core::triangle_morton<Code>(frame, vertices[t.v0], vertices[t.v1], vertices[t.v2]);
-    }
-    timer.end("morton");
-
-    // 3. Sort by (code, id): the same order a stable GPU radix sort of (code, id) pairs gives.
-    std::vector<uint32_t> ids(n);
-    sort_codes(codes, ids);
-    timer.end("sort");
+    std::vector<Code> codes;
+    std::vector<uint32_t> ids;
+    morton_order(mesh, timer, codes, ids);  // phases bounds, morton, sort
 
     // 4. Hierarchy: one task per internal node, parent links for the fit.
     out.nodes.resize(2 * static_cast<size_t>(n) - 1);
@@ -91,13 +74,7 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
     timer.end("hierarchy");
 
     // 5. Leaves in Morton order (node N-1+k, slot k) and the packed triangles.
-    out.prim_ids = std::move(ids);
-    out.triangles.resize(n);
-#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
-    for (int64_t k = 0; k < n; ++k) {
-        out.triangles[k] = core::pack_triangle(vertices, triangles, out.prim_ids[k]);
-        out.nodes[n - 1 + k] = core::single_leaf(out.triangles[k], static_cast<uint32_t>(k));
-    }
+    make_sorted_leaves(mesh, std::move(ids), out);
     timer.end("leaves");
 
     // 6. Bottom-up fit with atomic visit counters; it writes the trace layout as it goes.
@@ -119,6 +96,42 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
 }
 
 }  // namespace
+
+template <class Code>
+void morton_order(const Mesh& mesh, PhaseTimer& timer, std::vector<Code>& codes, std::vector<uint32_t>& ids) {
+    const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
+    const Vec3* vertices = mesh.vertices.data();
+    const TriangleIndices* triangles = mesh.triangles.data();
+    // 1. Centroid bounds.
+    const core::MortonFrame frame = core::morton_frame(centroid_bounds(mesh));
+    timer.end("bounds");
+    // 2. Morton codes of the centroids.
+    codes.resize(n);
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
+    for (int64_t i = 0; i < n; ++i) {
+        const TriangleIndices t = triangles[i];
+        codes[i] = core::triangle_morton<Code>(frame, vertices[t.v0], vertices[t.v1], vertices[t.v2]);
+    }
+    timer.end("morton");
+    // 3. Sort by (code, id): the same order a stable GPU radix sort of (code, id) pairs gives.
+    ids.resize(n);
+    sort_codes(codes, ids);
+    timer.end("sort");
+}
+template void morton_order<uint32_t>(const Mesh&, PhaseTimer&, std::vector<uint32_t>&, std::vector<uint32_t>&);
+template void morton_order<uint64_t>(const Mesh&, PhaseTimer&, std::vector<uint64_t>&, std::vector<uint32_t>&);
+
+void make_sorted_leaves(const Mesh& mesh, std::vector<uint32_t> ids, Bvh& out) {
+    const uint32_t n = static_cast<uint32_t>(ids.size());
+    out.nodes.resize(2 * static_cast<size_t>(n) - 1);
+    out.prim_ids = std::move(ids);
+    out.triangles.resize(n);
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
+    for (int64_t k = 0; k < n; ++k) {
+        out.triangles[k] = core::pack_triangle(mesh.vertices.data(), mesh.triangles.data(), out.prim_ids[k]);
+        out.nodes[n - 1 + k] = core::single_leaf(out.triangles[k], static_cast<uint32_t>(k));
+    }
+}
 
 Aabb centroid_bounds(const Mesh& mesh) {
     const int64_t n = static_cast<int64_t>(mesh.triangles.size());

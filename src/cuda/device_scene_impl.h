@@ -49,7 +49,8 @@ struct DeviceScene::Impl {
     DeviceBuffer<uint64_t> codes64[2]{DeviceBuffer<uint64_t>{"Morton codes"}, DeviceBuffer<uint64_t>{"Morton codes"}};
     DeviceBuffer<uint32_t> ids_alt{"sort values"};
     DeviceBuffer<uint32_t> parents{"parent links"};
-    DeviceBuffer<uint32_t> visits{"visit counters"};
+    DeviceBuffer<uint32_t> visits{"visit counters"};  // H-PLOC: the cluster lists
+    DeviceBuffer<uint8_t> heights{"node heights"};   // H-PLOC: subtree heights
     DeviceBuffer<unsigned char> sort_temp{"radix sort workspace"};
     PhaseEvents events;
 

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstring>
+#include <functional>
 #include <vector>
 
 #include "bvhforge/bvh.h"
@@ -11,6 +13,7 @@
 #include "core/math/vec.h"
 #include "core/morton.h"
 #include "support/synthetic.h"
+#include "support/tree_compare.h"
 
 using namespace bvhforge;
 
@@ -22,13 +25,16 @@ struct Config {
 };
 
 std::vector<Config> all_configs() {
-    BuildOptions lbvh30, lbvh63, sah, sah_small_leaves;
+    BuildOptions lbvh30, lbvh63, sah, sah_small_leaves, hploc30, hploc63;
     lbvh63.morton = MortonBits::bits63;
+    hploc30.builder = hploc63.builder = Builder::hploc;
+    hploc63.morton = MortonBits::bits63;
     sah.builder = Builder::sah;
     sah_small_leaves.builder = Builder::sah;
     sah_small_leaves.max_leaf_size = 1;
     sah_small_leaves.sah_bins = 8;
-    return {{"lbvh30", lbvh30}, {"lbvh63", lbvh63}, {"sah", sah}, {"sah leaf1 bins8", sah_small_leaves}};
+    return {{"lbvh30", lbvh30}, {"lbvh63", lbvh63}, {"sah", sah}, {"sah leaf1 bins8", sah_small_leaves},
+            {"hploc30", hploc30}, {"hploc63", hploc63}};
 }
 
 bool same_box(const Aabb& a, const Aabb& b) { return std::memcmp(&a, &b, sizeof(Aabb)) == 0; }
@@ -64,7 +70,7 @@ TEST(Builders, AdversarialCorpusValidates) {
             ASSERT_LE(s.max_depth, bvh.depth_bound) << what;
             ASSERT_EQ(s.leaves + s.internal_nodes, bvh.nodes.size()) << what;
             ASSERT_EQ(s.internal_nodes + 1, s.leaves) << what << ": a binary tree has one more leaf than inner nodes";
-            if (c.options.builder == Builder::lbvh) {
+            if (c.options.builder != Builder::sah) {
                 ASSERT_EQ(bvh.nodes.size(), 2 * m.mesh.triangles.size() - 1) << what;
             }
         }
@@ -95,9 +101,10 @@ TEST(Builders, LbvhLeavesAreInCodeThenIdOrder) {
 
 TEST(Builders, CourseLayoutExport) {
     for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
-        for (const char* builder : {"lbvh", "sah leaf1"}) {
+        for (const char* builder : {"lbvh", "hploc", "sah leaf1"}) {
             BuildOptions o;
-            if (std::string(builder) != "lbvh") {
+            if (std::string(builder) == "hploc") o.builder = Builder::hploc;
+            if (std::string(builder) == "sah leaf1") {
                 o.builder = Builder::sah;
                 o.max_leaf_size = 1;
             }
@@ -145,6 +152,7 @@ TEST(Builders, CourseExportRejectsMultiTriangleLeaves) {
 TEST(Builders, DeterministicAcrossRuns) {
     const Mesh mesh = bvhf_test::clustered_soup(20000, 4);
     for (const Config& c : all_configs()) {
+        if (c.options.builder == Builder::hploc) continue;  // numbering follows the schedule; see HplocTreesAgree
         const Bvh a = build_bvh_cpu(mesh, c.options), b = build_bvh_cpu(mesh, c.options);
         ASSERT_EQ(a.nodes.size(), b.nodes.size()) << c.name;
         ASSERT_EQ(0, std::memcmp(a.nodes.data(), b.nodes.data(), a.nodes.size() * sizeof(BvhNode))) << c.name;
@@ -194,4 +202,27 @@ TEST(Builders, InvalidMeshesAreRejected) {
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("vertex 4"), std::string::npos) << e.what();
     }
+}
+
+TEST(Builders, HplocTreesAgreeAcrossRunsUpToNumbering) {
+    // Warps run in parallel and number their nodes in allocation order; the tree itself (which
+    // triangles under which node, and every box) must not depend on the schedule.
+    const Mesh mesh = bvhf_test::clustered_soup(40000, 6);
+    BuildOptions o;
+    o.builder = Builder::hploc;
+    const Bvh a = build_bvh_cpu(mesh, o), b = build_bvh_cpu(mesh, o);
+    const bvhf_test::CanonicalTree ca = bvhf_test::canonical(a), cb = bvhf_test::canonical(b);
+    ASSERT_EQ(ca.sets, cb.sets);
+    ASSERT_EQ(ca.boxes, cb.boxes);
+    EXPECT_EQ(bvh_stats(a).sah_cost, bvh_stats(b).sah_cost);
+    EXPECT_EQ(a.depth_bound, bvh_stats(a).max_depth);
+}
+
+TEST(Builders, HplocBeatsLbvhOnSah) {
+    const Mesh mesh = bvhf_test::random_soup(60000, 12, 0.02f);
+    BuildOptions hploc;
+    hploc.builder = Builder::hploc;
+    const double h = bvh_stats(build_bvh_cpu(mesh, hploc)).sah_cost;
+    const double l = bvh_stats(build_bvh_cpu(mesh)).sah_cost;
+    EXPECT_LT(h, l);
 }

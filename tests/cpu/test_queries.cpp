@@ -17,10 +17,11 @@ using namespace bvhforge;
 namespace {
 
 std::vector<BuildOptions> builders() {
-    BuildOptions lbvh30, lbvh63, sah;
+    BuildOptions lbvh30, lbvh63, sah, hploc;
     lbvh63.morton = MortonBits::bits63;
     sah.builder = Builder::sah;
-    return {lbvh30, lbvh63, sah};
+    hploc.builder = Builder::hploc;
+    return {lbvh30, lbvh63, sah, hploc};
 }
 
 /// Rays from random points around the unit cube toward random points inside it, plus some

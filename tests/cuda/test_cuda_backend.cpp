@@ -12,6 +12,7 @@
 #include "bvhforge/scene.h"
 #include "core/math/vec.h"
 #include "support/synthetic.h"
+#include "support/tree_compare.h"
 #include "support/test_support.h"
 
 using namespace bvhforge;
@@ -200,4 +201,65 @@ TEST(Cuda, MisuseIsReportedClearly) {
     EXPECT_THROW(cuda::DeviceScene(Mesh{}), Error);
     scene.build();
     EXPECT_NO_THROW(scene.render(camera));
+}
+
+namespace {
+
+void expect_same_tree_up_to_numbering(const Bvh& gpu, const Bvh& cpu, const Mesh& mesh, const std::string& what) {
+    ASSERT_NO_THROW(validate_bvh(gpu, mesh)) << what;
+    ASSERT_EQ(gpu.nodes.size(), cpu.nodes.size()) << what;
+    ASSERT_EQ(gpu.prim_ids, cpu.prim_ids) << what;  // leaves are in Morton order on both
+    ASSERT_EQ(0, std::memcmp(gpu.triangles.data(), cpu.triangles.data(), cpu.triangles.size() * sizeof(PackedTriangle))) << what;
+    const bvhf_test::CanonicalTree a = bvhf_test::canonical(gpu), b = bvhf_test::canonical(cpu);
+    ASSERT_EQ(a.sets, b.sets) << what << ": different triangle sets under some node";
+    ASSERT_EQ(a.boxes, b.boxes) << what;
+    const double sah_gpu = bvh_stats(gpu).sah_cost, sah_cpu = bvh_stats(cpu).sah_cost;
+    ASSERT_EQ(std::memcmp(&sah_gpu, &sah_cpu, sizeof(double)), 0) << what << ": SAH " << sah_gpu << " vs " << sah_cpu;
+    ASSERT_EQ(gpu.depth_bound, cpu.depth_bound) << what;
+}
+
+BuildOptions hploc_options(MortonBits bits) {
+    BuildOptions o;
+    o.builder = Builder::hploc;
+    o.morton = bits;
+    return o;
+}
+
+}  // namespace
+
+TEST(Cuda, HplocTreesEqualTheCpuTwinUpToNumbering) {
+    BVHF_REQUIRE_GPU();
+    std::vector<bvhf_test::NamedMesh> meshes = bvhf_test::adversarial_corpus();
+    meshes.push_back({"clustered 200000", bvhf_test::clustered_soup(200000, 8)});
+    for (const char* name : {"gnome", "bunny", "sponza", "sanfrancisco", "dragon"}) {
+        const WorkloadScene* ws = find_workload_scene(name);
+        if (bvhf_test::shared_file(ws->mesh).empty()) continue;
+        meshes.push_back({name, load_workload_scene(*ws, bvhf_test::shared_dir()).mesh});
+    }
+    for (const bvhf_test::NamedMesh& m : meshes) {
+        cuda::DeviceScene scene(m.mesh);
+        for (MortonBits bits : {MortonBits::bits30, MortonBits::bits63}) {
+            scene.build(hploc_options(bits));
+            expect_same_tree_up_to_numbering(scene.download_bvh(), build_bvh_cpu(m.mesh, hploc_options(bits)), m.mesh,
+                                             m.name + " / morton " + std::to_string(int(bits)));
+        }
+    }
+}
+
+TEST(Cuda, HplocFramesEqualTheCpuAndBruteForce) {
+    BVHF_REQUIRE_GPU();
+    for (const char* name : {"gnome", "sponza", "sanfrancisco"}) {
+        const WorkloadScene* ws = find_workload_scene(name);
+        BVHF_SHARED_OR_SKIP(path, ws->mesh);
+        BVHF_SHARED_OR_SKIP(camera_path, ws->camera);
+        const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
+        const Camera camera = load_meshlab_camera(camera_path);
+        cuda::DeviceScene scene(s.mesh);
+        scene.build(hploc_options(MortonBits::bits30));
+        const Frame gpu = scene.render(camera);
+        EXPECT_EQ(count_differences(gpu, render_cpu(build_bvh_cpu(s.mesh, hploc_options(MortonBits::bits30)), camera), true), 0u) << name;
+        if (s.mesh.triangles.size() < 100000) {  // brute force over more triangles takes seconds per frame
+            EXPECT_EQ(count_differences(gpu, scene.render_brute_force(camera), true), 0u) << name;
+        }
+    }
 }

@@ -33,10 +33,11 @@ const RealScene kScenes[] = {
 };
 
 std::vector<BuildOptions> builders() {
-    BuildOptions lbvh30, lbvh63, sah;
+    BuildOptions lbvh30, lbvh63, sah, hploc;
     lbvh63.morton = MortonBits::bits63;
     sah.builder = Builder::sah;
-    return {lbvh30, lbvh63, sah};
+    hploc.builder = Builder::hploc;
+    return {lbvh30, lbvh63, sah, hploc};
 }
 
 void check_scene(const RealScene& rs) {

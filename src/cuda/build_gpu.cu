@@ -1,4 +1,4 @@
-// GPU LBVH (Karras 2012) in six kernels around the shared per-element core:
+// GPU builds. LBVH (Karras 2012) in six kernels around the shared per-element core:
 //   1 bounds     triangles packed in id order (one coalesced pass over indices and vertices) and
 //                their centroid bounds (CUB block reduction, one atomic min/max per block)
 //   2 morton     Morton code of each centroid, and the identity permutation
@@ -8,6 +8,9 @@
 //                of an index and three vertices in four or five sectors), one leaf node each
 //   6 fit        bottom-up AABB fit with atomic visit counters (core::fit_climb_from_leaf)
 // The same functions, fed the same sorted (code, id) pairs, give the CPU's tree bit for bit.
+// H-PLOC (Benthin et al. 2024) shares phases 1-3 and 5, then builds the BVH2 and its trace nodes
+// in one kernel (hploc_kernel); the CPU twin (src/cpu/hploc_cpu.cpp) gives the same tree up to the
+// numbering of internal nodes.
 #include <algorithm>
 
 #include <cub/block/block_reduce.cuh>
@@ -15,6 +18,7 @@
 #include <cub/device/device_radix_sort.cuh>
 
 #include "core/fit.h"
+#include "core/hploc.h"
 #include "core/karras.h"
 #include "core/morton.h"
 #include "core/pack.h"
@@ -140,8 +144,147 @@ __global__ void single_leaf_trace_kernel(const BvhNode* nodes, TraceNode* trace)
     trace[0] = core::make_single_leaf_trace(nodes[0]);
 }
 
+
+// ---- H-PLOC (Benthin et al. 2024): one kernel after the sort; see src/core/hploc.h ----------
+
+constexpr uint32_t kHplocBlock = 256;  // 8 warps; no block barriers, warps work independently
+constexpr unsigned kFullMask = 0xFFFFFFFFu;
+
+/// A cluster as a child node for make_trace_node: leaves are nodes N-1.. (one triangle each).
+__device__ __forceinline__ BvhNode cluster_as_child(Aabb box, uint32_t c, uint32_t n) {
+    return c >= n - 1 ? BvhNode{box, c - (n - 1), kLeafFlag | 1u} : BvhNode{box, 0u, 0u};
+}
+
+__device__ __forceinline__ Aabb load_box_cg(const BvhNode* nodes, uint32_t c) {
+    const float4* p = reinterpret_cast<const float4*>(nodes + c);
+    const float4 a = __ldcg(p);
+    const float2 b = __ldcg(reinterpret_cast<const float2*>(p + 1));
+    return Aabb{{a.x, a.y, a.z}, {a.w, b.x, b.y}};
+}
+
+__device__ __forceinline__ uint32_t exchange_acq_rel(uint32_t* slot, uint32_t value) {
+    ::cuda::atomic_ref<uint32_t, ::cuda::thread_scope_device> ref(*slot);
+    return ref.exchange(value, ::cuda::memory_order_acq_rel);
+}
+
+/// Warp-wide PLOC over the clusters of node [L, R] split at `split`, down to `target` clusters,
+/// written back to cluster_idx[L ...]. Every lane of the warp calls it with the same arguments.
+__device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_t target, uint32_t n,
+                                 BvhNode* nodes, TraceNode* trace, uint8_t* heights, uint32_t* cluster_idx,
+                                 uint32_t* counter, Aabb* wbox, uint32_t* wnearest, uint32_t* wid) {
+    using core::kHplocInvalid;
+    const uint32_t lane = threadIdx.x & 31u;
+    const uint32_t lanes_below = (1u << lane) - 1u;
+    const core::HplocWindow w = core::hploc_window(L, R, split);
+    // Left child's clusters in lanes 0.., the right child's after them (valid entries are a prefix).
+    uint32_t c = lane < w.left_max ? __ldcg(cluster_idx + w.left_begin + lane) : kHplocInvalid;
+    const uint32_t left_count = __popc(__ballot_sync(kFullMask, c != kHplocInvalid));
+    const uint32_t r = lane < w.right_max ? __ldcg(cluster_idx + w.right_begin + lane) : kHplocInvalid;
+    const uint32_t right_count = __popc(__ballot_sync(kFullMask, r != kHplocInvalid));
+    const uint32_t moved = __shfl_sync(kFullMask, r, (lane - left_count) & 31u);
+    if (lane >= left_count && lane < left_count + right_count) c = moved;
+    uint32_t count = left_count + right_count;
+    Aabb box = lane < count ? load_box_cg(nodes, c) : core::empty_aabb();
+
+    while (count > target) {
+        wbox[lane] = box;
+        __syncwarp();
+        const uint32_t nearest = lane < count ? core::ploc_nearest(wbox, count, lane) : lane;
+        wnearest[lane] = nearest;
+        __syncwarp();
+        const bool mutual = lane < count && wnearest[nearest] == lane;
+        const bool merging = mutual && lane < nearest;
+        const uint32_t merge_mask = __ballot_sync(kFullMask, merging);
+        uint32_t base = 0;
+        if (lane == 0) base = atomicAdd(counter, __popc(merge_mask));
+        base = __shfl_sync(kFullMask, base, 0);
+        const uint32_t partner = __shfl_sync(kFullMask, c, nearest & 31u);
+        if (merging) {
+            const uint32_t id = n - 2 - (base + __popc(merge_mask & lanes_below));
+            const Aabb other = wbox[nearest];
+            const Aabb merged = core::merge(box, other);
+            nodes[id] = BvhNode{merged, c, partner};
+            trace[id] = core::make_trace_node(cluster_as_child(box, c, n), c, cluster_as_child(other, partner, n), partner);
+            const uint8_t h = max(__ldcg(heights + c), __ldcg(heights + partner));
+            heights[id] = static_cast<uint8_t>(h + 1);
+            c = id;
+            box = merged;
+        }
+        const bool survive = lane < count && (merging || !mutual);
+        const uint32_t survive_mask = __ballot_sync(kFullMask, survive);
+        __syncwarp();  // every lane is done reading wbox / wnearest
+        if (survive) {
+            const uint32_t dst = __popc(survive_mask & lanes_below);
+            wid[dst] = c;
+            wbox[dst] = box;
+        }
+        __syncwarp();
+        count = __popc(survive_mask);
+        c = lane < count ? wid[lane] : kHplocInvalid;
+        box = lane < count ? wbox[lane] : core::empty_aabb();
+        __syncwarp();
+    }
+    if (lane < core::kHplocThreshold && L + lane <= R) __stcg(cluster_idx + L + lane, lane < count ? c : kHplocInvalid);
+    __threadfence();  // nodes, trace, heights and the cluster list before the next exchange
+    __syncwarp();
+}
+
 template <class Code>
-void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
+__global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, uint32_t n, BvhNode* nodes,
+                                                             TraceNode* trace, uint8_t* heights,
+                                                             uint32_t* parent_slot, uint32_t* cluster_idx,
+                                                             uint32_t* counter) {
+    __shared__ Aabb s_box[kHplocBlock];
+    __shared__ uint32_t s_nearest[kHplocBlock];
+    __shared__ uint32_t s_id[kHplocBlock];
+    const uint32_t warp_base = threadIdx.x & ~31u;
+    const uint32_t i = blockIdx.x * kHplocBlock + threadIdx.x;
+    uint32_t L = i, R = i, split = 0;
+    bool active = i < n;
+    while (__any_sync(kFullMask, active)) {
+        if (active) {
+            // Meet the sibling at the parent: deposit our far end, receive theirs (H-PLOC Alg. 1).
+            if (core::hploc_parent_is_right(codes, n, L, R)) {
+                const uint32_t prev = exchange_acq_rel(parent_slot + R, L);
+                if (prev == core::kHplocInvalid) {
+                    active = false;
+                } else {
+                    split = R + 1;
+                    R = prev;
+                }
+            } else {
+                const uint32_t prev = exchange_acq_rel(parent_slot + L - 1, R);
+                if (prev == core::kHplocInvalid) {
+                    active = false;
+                } else {
+                    split = L;
+                    L = prev;
+                }
+            }
+        }
+        const uint32_t size = R - L + 1;
+        const bool root = active && size == n;
+        uint32_t mask = __ballot_sync(kFullMask, active && (size > core::kHplocThreshold || root));
+        while (mask) {
+            const uint32_t b = __ffs(mask) - 1;
+            mask &= mask - 1;
+            const uint32_t bL = __shfl_sync(kFullMask, L, b), bR = __shfl_sync(kFullMask, R, b);
+            const uint32_t bsplit = __shfl_sync(kFullMask, split, b);
+            const bool broot = __shfl_sync(kFullMask, root ? 1u : 0u, b) != 0;
+            hploc_merge_warp(bL, bR, bsplit, broot ? 1u : core::kHplocThreshold, n, nodes, trace, heights,
+                             cluster_idx, counter, s_box + warp_base, s_nearest + warp_base, s_id + warp_base);
+        }
+        if (root) active = false;
+    }
+}
+
+__global__ void init_clusters_kernel(uint32_t* cluster_idx, uint32_t n) {
+    const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
+    if (k < n) cluster_idx[k] = n - 1 + k;
+}
+
+template <class Code>
+void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool hploc) {
     const uint32_t n = s.num_triangles;
     const cudaStream_t st = s.stream;
     const uint32_t grid = blocks_for(n, kBlock);
@@ -153,8 +296,14 @@ void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
     codes[0].ensure(n);
     codes[1].ensure(n);
     s.ids_alt.ensure(n);
-    s.parents.ensure(2 * size_t(n) - 1);
-    s.visits.ensure(n > 1 ? n - 1 : 1);
+    if (hploc) {
+        s.parents.ensure(n);      // parent slots (one per split boundary)
+        s.visits.ensure(n);       // cluster lists
+        s.heights.ensure(2 * size_t(n) - 1);
+    } else {
+        s.parents.ensure(2 * size_t(n) - 1);
+        s.visits.ensure(n > 1 ? n - 1 : 1);
+    }
     uint32_t* words = reinterpret_cast<uint32_t*>(s.centroid_bounds.ensure(1));
     cub::DoubleBuffer<Code> keys(codes[0].get(), codes[1].get());
     cub::DoubleBuffer<uint32_t> values(s.prim_ids.get(), s.ids_alt.get());
@@ -177,6 +326,25 @@ void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
     s.events.mark("sort", st);
     const Code* sorted_codes = keys.Current();
     const uint32_t* sorted_ids = values.Current();
+    if (hploc) {
+        launch("leaves", grid, kBlock, st, leaves_kernel, static_cast<const PackedTriangle*>(s.id_order.get()),
+               sorted_ids, n, s.triangles.get(), s.nodes.get());
+        launch("init_clusters", grid, kBlock, st, init_clusters_kernel, s.visits.get(), n);
+        BVHF_CUDA_CHECK(cudaMemsetAsync(s.parents.get(), 0xFF, n * sizeof(uint32_t), st));
+        BVHF_CUDA_CHECK(cudaMemsetAsync(s.heights.get(), 0, (2 * size_t(n) - 1) * sizeof(uint8_t), st));
+        BVHF_CUDA_CHECK(cudaMemsetAsync(words, 0, sizeof(uint32_t), st));  // the node counter
+        s.events.mark("leaves", st);
+        if (n > 1) {
+            launch("hploc", blocks_for(n, kHplocBlock), kHplocBlock, st, hploc_kernel<Code>, sorted_codes, n,
+                   s.nodes.get(), s.trace.get(), s.heights.get(), s.parents.get(), s.visits.get(), words);
+        } else {
+            launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()),
+                   s.trace.get());
+        }
+        s.events.mark("hploc", st);
+        if (values.Current() != s.prim_ids.get()) s.prim_ids.swap(s.ids_alt);
+        return;
+    }
     if (n > 1) {
         launch("hierarchy", blocks_for(n - 1, kBlock), kBlock, st, hierarchy_kernel<Code>, sorted_codes, n,
                s.nodes.get(), s.parents.get());
@@ -201,19 +369,26 @@ void build_lbvh(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2]) {
 }  // namespace
 
 std::vector<Phase> DeviceScene::Impl::build(const BuildOptions& options) {
-    if (options.builder != Builder::lbvh) {
-        throw Error(std::string("the CUDA backend builds lbvh trees; '") + builder_name(options.builder) +
-                    "' runs on the CPU (--device cpu)");
+    if (options.builder == Builder::sah) {
+        throw Error("the CUDA backend builds lbvh and hploc trees; 'sah' runs on the CPU (--device cpu)");
     }
     built = false;
+    const bool hploc = options.builder == Builder::hploc;
     if (options.morton == MortonBits::bits30) {
-        build_lbvh(*this, codes32);
+        build_gpu_tree(*this, codes32, hploc);
         depth_bound = 60;
     } else {
-        build_lbvh(*this, codes64);
+        build_gpu_tree(*this, codes64, hploc);
         depth_bound = 93;
     }
     std::vector<Phase> phases = events.read();
+    if (hploc) {  // the root's height, recorded by the kernel, bounds the traversal stack
+        uint8_t root_height = 0;
+        if (num_triangles > 1) {
+            BVHF_CUDA_CHECK(cudaMemcpy(&root_height, heights.get(), 1, cudaMemcpyDeviceToHost));
+        }
+        depth_bound = root_height;
+    }
     node_count = 2 * size_t(num_triangles) - 1;
     trace_count = num_triangles > 1 ? num_triangles - 1 : 1;
     built_options = options;
