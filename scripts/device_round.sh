@@ -36,7 +36,7 @@ cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1 || { grep -E "error"
 cli="$build/bvhforge"
 
 log "tests (GPU and CPU layers)"
-ctest --test-dir "$build" -L "cuda|core|cpu|render|io|scene|cli" --output-on-failure -j4 --timeout 900 > "$out/tests.log" 2>&1
+ctest --test-dir "$build" -L "cuda|core|cpu|render|io|scene|cli" --output-on-failure -j4 --timeout 240 > "$out/tests.log" 2>&1
 tests_rc=$?
 grep -E "tests passed|tests failed|\*\*\*Failed|Not Run|SKIPPED" "$out/tests.log" | tail -25
 
@@ -45,23 +45,23 @@ if [ "$mode" != "bench" ]; then
   gnome=(render gnome --device cuda --width 272 --height 238 --out /tmp/bvhf-sanitize)
   hploc=(render bunny --device cuda --builder hploc --width 160 --height 90 --out /tmp/bvhf-sanitize)
   for tool in memcheck racecheck synccheck; do
-    compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${gnome[@]}" > "$out/sanitize-$tool.log" 2>&1
+    timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${gnome[@]}" > "$out/sanitize-$tool.log" 2>&1
     echo "$tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool.log" | tail -1)"
   done
-  compute-sanitizer --tool memcheck --error-exitcode 9 "$cli" "${gnome[@]}" --morton 63 > "$out/sanitize-memcheck63.log" 2>&1
+  timeout 120 compute-sanitizer --tool memcheck --error-exitcode 9 "$cli" "${gnome[@]}" --morton 63 > "$out/sanitize-memcheck63.log" 2>&1
   echo "memcheck (63-bit) rc=$? $(grep -E 'ERROR SUMMARY' "$out/sanitize-memcheck63.log" | tail -1)"
   for tool in memcheck racecheck synccheck; do
-    compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${hploc[@]}" > "$out/sanitize-hploc-$tool.log" 2>&1
+    timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${hploc[@]}" > "$out/sanitize-hploc-$tool.log" 2>&1
     echo "hploc $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-hploc-$tool.log" | tail -1)"
   done
 fi
 
 if [ "$mode" != "quick" ]; then
   log "benchmarks: standard workload, LBVH and H-PLOC built on the GPU"
-  "$cli" bench --device cuda --standard --builder lbvh,hploc --json "$out/bench_lbvh.json" > "$out/bench_lbvh.log" 2>&1
+  timeout 240 "$cli" bench --device cuda --standard --builder lbvh,hploc --json "$out/bench_lbvh.json" > "$out/bench_lbvh.log" 2>&1
   log "benchmarks: CPU-built SAH trees traced on the GPU; brute force on gnome"
-  "$cli" bench --device cuda sponza bunny sanfrancisco dragon --builder sah --builds 1 --json "$out/bench_sah.json" > "$out/bench_sah.log" 2>&1
-  "$cli" bench --device cuda gnome --builder lbvh --brute-force --json "$out/bench_gnome_brute.json" > "$out/bench_gnome.log" 2>&1
+  timeout 120 "$cli" bench --device cuda sponza bunny sanfrancisco dragon --builder sah --builds 1 --json "$out/bench_sah.json" > "$out/bench_sah.log" 2>&1
+  timeout 60 "$cli" bench --device cuda gnome --builder lbvh --brute-force --json "$out/bench_gnome_brute.json" > "$out/bench_gnome.log" 2>&1
   grep -E "brute force" "$out/bench_gnome.log"
   log "summary"
   sed -n '/^scene  /,$p' "$out/bench_lbvh.log"
