@@ -16,14 +16,6 @@ using namespace bvhforge;
 
 namespace {
 
-std::vector<BuildOptions> builders() {
-    BuildOptions lbvh30, lbvh63, sah, hploc;
-    lbvh63.morton = MortonBits::bits63;
-    sah.builder = Builder::sah;
-    hploc.builder = Builder::hploc;
-    return {lbvh30, lbvh63, sah, hploc};
-}
-
 /// Rays from random points around the unit cube toward random points inside it, plus some
 /// axis-parallel rays (zero direction components) and short segments.
 std::vector<Ray> random_rays(uint32_t n, uint32_t seed) {
@@ -68,7 +60,7 @@ TEST(Queries, ClosestAndAnyHitMatchBruteForce) {
             std::vector<uint32_t> ignore(rays.size());
             for (size_t i = 0; i < rays.size(); ++i) ignore[i] = oracle[i].prim;
             any_hit_brute_force_cpu(scene.mesh, rays, oracle_any, test, ignore);
-            for (const BuildOptions& o : builders()) {
+            for (const BuildOptions& o : bvhf_test::every_cpu_builder()) {
                 const Bvh bvh = build_bvh_cpu(scene.mesh, o);
                 const std::string what = scene.name + " / " + builder_name(o.builder) +
                                          std::to_string(int(o.morton)) + " / " + triangle_test_name(test);
@@ -92,7 +84,7 @@ TEST(Queries, EqualDistancesResolveToTheLowestId) {
     // BVH as in brute force, whatever order the traversal meets them.
     const Mesh mesh = bvhf_test::duplicated_and_degenerate(3000, 5);
     const std::vector<Ray> rays = random_rays(5000, 4);
-    for (const BuildOptions& o : builders()) {
+    for (const BuildOptions& o : bvhf_test::every_cpu_builder()) {
         const Bvh bvh = build_bvh_cpu(mesh, o);
         std::vector<Hit> hits(rays.size());
         closest_hit_cpu(bvh, rays, hits);
@@ -123,7 +115,7 @@ TEST(Queries, FramesMatchBruteForceExactly) {
         }
         ASSERT_GT(hit, oracle.face_ids.size() / 4);
         ASSERT_GT(occluded, hit / 4);
-        for (const BuildOptions& o : builders()) {
+        for (const BuildOptions& o : bvhf_test::every_cpu_builder()) {
             const Frame f = render_cpu(build_bvh_cpu(mesh, o), camera, ro);
             ASSERT_EQ(f.face_ids, oracle.face_ids) << builder_name(o.builder);
             ASSERT_EQ(0, std::memcmp(f.t.data(), oracle.t.data(), f.t.size() * sizeof(float))) << builder_name(o.builder);

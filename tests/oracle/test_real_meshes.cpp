@@ -10,6 +10,7 @@
 #include "bvhforge/query.h"
 #include "bvhforge/render.h"
 #include "bvhforge/scene.h"
+#include "support/synthetic.h"
 #include "support/test_support.h"
 #include "util/timer.h"
 
@@ -31,14 +32,6 @@ const RealScene kScenes[] = {
     {"sponza", "data/meshes/architectural/dabrovic-sponza.ply", "", {0, 1, 0}, 160, 100},
     {"sanfrancisco", "data/meshes/architectural/sionna-san-francisco.ply", "", {0, 0, 1}, 96, 64},
 };
-
-std::vector<BuildOptions> builders() {
-    BuildOptions lbvh30, lbvh63, sah, hploc;
-    lbvh63.morton = MortonBits::bits63;
-    sah.builder = Builder::sah;
-    hploc.builder = Builder::hploc;
-    return {lbvh30, lbvh63, sah, hploc};
-}
 
 void check_scene(const RealScene& rs) {
     BVHF_SHARED_OR_SKIP(mesh_path, rs.mesh);
@@ -65,7 +58,7 @@ void check_scene(const RealScene& rs) {
         ASSERT_GT(hit, pixels / 20) << rs.name << ": the camera sees too little";
         ASSERT_GT(shaded, 0u) << rs.name << ": no occlusion at all";
         ::testing::Test::RecordProperty(std::string(rs.name) + "_" + triangle_test_name(test) + "_brute_force_ms", int(watch.elapsed_ms()));
-        for (const BuildOptions& o : builders()) {
+        for (const BuildOptions& o : bvhf_test::every_cpu_builder()) {
             const std::string what = std::string(rs.name) + " / " + builder_name(o.builder) +
                                      std::to_string(int(o.morton)) + " / " + triangle_test_name(test);
             const Frame frame = render_cpu(build_bvh_cpu(mesh, o), camera, ro);

@@ -80,6 +80,14 @@ Mesh duplicated_and_degenerate(uint32_t n, uint32_t seed) {
     return m;
 }
 
+std::vector<bvhforge::BuildOptions> every_cpu_builder() {
+    bvhforge::BuildOptions lbvh30, lbvh63, sah, hploc;
+    lbvh63.morton = bvhforge::MortonBits::bits63;
+    sah.builder = bvhforge::Builder::sah;
+    hploc.builder = bvhforge::Builder::hploc;
+    return {lbvh30, lbvh63, sah, hploc};
+}
+
 std::vector<NamedMesh> adversarial_corpus() {
     std::vector<NamedMesh> out;
     for (uint32_t n = 1; n <= 9; ++n) out.push_back({"soup of " + std::to_string(n), random_soup(n, 100 + n, 0.2f)});
