@@ -12,6 +12,7 @@
 #include "bvhforge/error.h"
 #include "bvhforge/query.h"
 #include "bvhforge/scene.h"
+#include "bvhforge/wide.h"
 #include "cli/backend.h"
 #include "cli/progress.h"
 #include "cli/scene_setup.h"
@@ -184,8 +185,13 @@ int run_bench(Args& args) {
     const uint32_t frames = static_cast<uint32_t>(args.uint_option("--frames", 0, 10000).value_or(10));
     const bool standard = args.flag("--standard");
     const bool brute_force = args.flag("--brute-force");
+    // The common options (--morton, --sah-bins, --max-leaf) are parsed once and apply to every builder.
+    const BuildOptions common = build_options_from(args, builders.at(0));
     std::map<std::string, BuildOptions> build_opts;
-    for (const std::string& b : builders) build_opts[b] = build_options_from(args, b);
+    for (const std::string& b : builders) {
+        build_opts[b] = common;
+        build_opts[b].builder = parse_builder(b);
+    }
     std::vector<std::string> scenes = args.positionals();
     if (standard) {
         for (const WorkloadScene& ws : standard_workload()) scenes.push_back(ws.name);
@@ -211,6 +217,7 @@ int run_bench(Args& args) {
         std::string scene, builder;
         uint64_t tris;
         double build_ms, sah, frame_ms, frame_mrays, primary_mrays, hit;
+        double sah_collapsed = 0, sah_bvh4 = 0, sah_bvh8 = 0;
     };
     std::vector<Row> rows;
     for (const std::string& spec : scenes) {
@@ -245,6 +252,15 @@ int run_bench(Args& args) {
             const BvhStats stats = bvh_stats(backend->tree());
             const double build_ms = median(totals);
             Row row{scene.name, builder, tris, build_ms, stats.sah_cost, 0, 0, 0, 0};
+            // Quality of the wide trees this BVH2 converts to (CPU conversion, after SAH leaf
+            // collapsing to the SAH builder's leaf limit, so every tree is compared with leaves of
+            // the same maximum size; wide SAH counts one C_i per wide node).
+            const Bvh collapsed = collapse_leaves(backend->tree(), bo.max_leaf_size);
+            row.sah_collapsed = bvh_stats(collapsed).sah_cost;
+            const WideBvh bvh4 = convert_to_wide(collapsed, 4), bvh8 = convert_to_wide(collapsed, 8);
+            validate_wide_bvh(bvh8, scene.scene.mesh);
+            row.sah_bvh4 = wide_stats(bvh4).sah_cost;
+            row.sah_bvh8 = wide_stats(bvh8).sah_cost;
             std::vector<double> frame_times, primary_times;
             double json_brute_ms = 0;
             FrameSummary fs;
@@ -286,6 +302,8 @@ int run_bench(Args& args) {
                             brute_ms / row.frame_ms);
                 json_brute_ms = brute_ms;
             }
+            std::printf("\n        SAH with leaves <= %u: %.2f, as BVH4 %.2f, as BVH8 %.2f", bo.max_leaf_size, row.sah_collapsed,
+                        row.sah_bvh4, row.sah_bvh8);
             std::printf("\n        phases (median ms):");
             for (const std::string& name : phase_order) std::printf(" %s %.3f", name.c_str(), median(phase_ms[name]));
             std::printf("\n");
@@ -301,6 +319,9 @@ int run_bench(Args& args) {
             json.value("sah_cost", stats.sah_cost).value("sah_c_inner", kSahCostInternal).value("sah_c_triangle", kSahCostTriangle);
             json.value("nodes", stats.nodes).value("leaves", stats.leaves).value("max_depth", uint64_t(stats.max_depth));
             json.value("bvh_bytes", stats.bytes).value("mean_leaf_depth", stats.mean_leaf_depth);
+            json.value("sah_cost_collapsed", row.sah_collapsed).value("collapse_max_leaf", uint64_t(bo.max_leaf_size));
+            json.value("sah_cost_bvh4", row.sah_bvh4);
+            json.value("sah_cost_bvh8", row.sah_bvh8);
             json.begin_object("leaf_size_histogram");
             for (size_t k = 1; k < stats.leaf_size_histogram.size(); ++k) {
                 if (stats.leaf_size_histogram[k]) json.value(std::to_string(k).c_str(), stats.leaf_size_histogram[k]);
@@ -326,6 +347,27 @@ int run_bench(Args& args) {
         std::printf("%-16s %10llu %-6s %11.3f %10.1f %8.2f %11.2f %10.1f %10.1f %6.1f\n", r.scene.c_str(),
                     (unsigned long long)r.tris, r.builder.c_str(), r.build_ms, r.tris / r.build_ms / 1e3, r.sah,
                     r.frame_ms, r.frame_mrays, r.primary_mrays, 100 * r.hit);
+    }
+    // The quality report in the shape of the H-PLOC paper's table: SAH relative to the binned-SAH
+    // reference of the same scene (binary trees with collapsed leaves, and as BVH4), frames
+    // relative to the LBVH tree's.
+    std::map<std::string, const Row*> reference, lbvh_row;
+    for (const Row& r : rows) {
+        if (r.builder == "sah") reference[r.scene] = &r;
+        if (r.builder == "lbvh") lbvh_row[r.scene] = &r;
+    }
+    if (!reference.empty()) {
+        std::printf("\n%-16s %-6s %10s %12s %12s %12s %14s\n", "quality", "build", "SAH leaves", "x binned", "BVH4 SAH",
+                    "x binned", "frame x lbvh");
+        for (const Row& r : rows) {
+            const auto ref = reference.find(r.scene);
+            const auto lb = lbvh_row.find(r.scene);
+            if (ref == reference.end()) continue;
+            std::printf("%-16s %-6s %10.2f %12.3f %12.2f %12.3f %14.3f\n", r.scene.c_str(), r.builder.c_str(),
+                        r.sah_collapsed, r.sah_collapsed / ref->second->sah_collapsed, r.sah_bvh4,
+                        r.sah_bvh4 / ref->second->sah_bvh4,
+                        lb != lbvh_row.end() && lb->second->frame_mrays > 0 ? r.frame_mrays / lb->second->frame_mrays : 0.0);
+        }
     }
     if (!json_path.empty()) {
         std::ofstream out(json_path);

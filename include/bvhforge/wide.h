@@ -1,0 +1,62 @@
+// bvhforge: wide BVHs (4 or 8 children per node) converted from a BVH2, and SAH-driven leaf
+// collapsing. Traversal of wide layouts is a later step; here they are built, validated and
+// measured (H-PLOC paper, section on conversion; Ylitie, Karras, Laine 2017 for the wide layout).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "bvhforge/bvh.h"
+#include "bvhforge/mesh.h"
+
+namespace bvhforge {
+
+/// One node of a wide BVH: up to kMaxWidth children, each an inner wide node (count 0, child =
+/// its index) or a leaf (count >= 1, child = kLeafFlag | first slot). Unused slots have count 0 and
+/// child kInvalidChild.
+struct WideNode {
+    static constexpr uint32_t kMaxWidth = 8;
+    static constexpr uint32_t kInvalidChild = 0xFFFFFFFFu;
+    Aabb bounds[kMaxWidth];
+    uint32_t child[kMaxWidth];
+    uint32_t count[kMaxWidth];
+};
+
+/// A wide BVH over the same packed triangles as the BVH2 it came from. nodes[0] is the root.
+struct WideBvh {
+    uint32_t width = 0;
+    std::vector<WideNode> nodes;
+    std::vector<uint32_t> prim_ids;
+    std::vector<PackedTriangle> triangles;
+    std::vector<Phase> phases;
+};
+
+/// Greedy conversion (H-PLOC paper, "BVH conversion"): each wide node starts from a BVH2 node's two
+/// children and repeatedly opens the inner child of largest surface area until it has `width`
+/// children or only leaves. `width` is 4 or 8. A tree that is a single leaf becomes one wide node
+/// with that leaf as its only child.
+WideBvh convert_to_wide(const Bvh& bvh, uint32_t width);
+
+/// SAH-driven leaf collapsing: bottom-up, a subtree of at most max_leaf_size triangles becomes one
+/// leaf where C_t * A * N is no more than C_i * A + the children's costs (PLOC's adaptive leaf
+/// size; algorithms.md 5.3). Triangles are renumbered into depth-first leaf order so every leaf is
+/// a contiguous slot range; the result has a fresh trace layout and validates like any BVH2.
+Bvh collapse_leaves(const Bvh& bvh, uint32_t max_leaf_size);
+
+/// Quality and size of a wide tree. The SAH counts C_i once per wide-node visit (the convention
+/// of Ylitie et al. 2017 and the H-PLOC paper's BVH4 column): (C_i * sum A(node) + C_t * sum
+/// A(leaf) * T(leaf)) / A(root), with A(node) the union of its children's boxes.
+struct WideStats {
+    double sah_cost = 0;
+    uint64_t nodes = 0, leaves = 0;
+    double mean_children = 0;
+    uint32_t max_depth = 0;
+    uint64_t bytes = 0;
+};
+WideStats wide_stats(const WideBvh& wide);
+
+/// Every triangle reachable exactly once, every child box containing what lies under it, node
+/// indices in range and each node reached once. Throws Error describing the first violation.
+void validate_wide_bvh(const WideBvh& wide, const Mesh& mesh);
+
+}  // namespace bvhforge

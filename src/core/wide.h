@@ -1,0 +1,47 @@
+// The per-node decision of the greedy BVH2 -> BVHn conversion (H-PLOC paper, section 5; HIPRT's
+// Collapse kernel): open the inner child of largest surface area until the node is full.
+#pragma once
+
+#include <cstdint>
+
+#include "bvhforge/bvh.h"
+#include "core/math/vec.h"
+
+namespace bvhforge::core {
+
+/// Fills `out` with the BVH2 nodes that become the children of the wide node made from BVH2 inner
+/// node `node`; returns how many (2..width). Opening order: largest surface area first, the
+/// first such child on ties, children kept in left-to-right order.
+BVHF_HD uint32_t wide_children(const BvhNode* nodes, uint32_t node, uint32_t width, uint32_t* out) {
+    out[0] = nodes[node].left();
+    out[1] = nodes[node].right();
+    uint32_t count = 2;
+    while (count < width) {
+        int best = -1;
+        float best_area = -1.0f;
+        for (uint32_t k = 0; k < count; ++k) {
+            const BvhNode& c = nodes[out[k]];
+            if (c.is_leaf()) continue;
+            const float area = surface_area(c.bounds);
+            if (area > best_area) {
+                best_area = area;
+                best = static_cast<int>(k);
+            }
+        }
+        if (best < 0) break;
+        // Replace the opened child by its two children, in place, keeping the order.
+        const BvhNode opened = nodes[out[best]];
+        for (uint32_t k = count; k > static_cast<uint32_t>(best) + 1; --k) out[k] = out[k - 1];
+        out[best] = opened.left();
+        out[best + 1] = opened.right();
+        ++count;
+    }
+    return count;
+}
+
+/// SAH cost of making a subtree of `count` triangles with box area `area` a leaf, and of keeping
+/// an inner node over children of total cost `children_cost` (relative costs, any scale).
+BVHF_HD double leaf_cost(double area, uint32_t count) { return kSahCostTriangle * area * count; }
+BVHF_HD double inner_cost(double area, double children_cost) { return kSahCostInternal * area + children_cost; }
+
+}  // namespace bvhforge::core
