@@ -60,7 +60,7 @@ if [ "$mode" != "quick" ]; then
   log "benchmarks: standard workload, LBVH and H-PLOC built on the GPU"
   timeout 240 "$cli" bench --device cuda --standard --builder lbvh,hploc --json "$out/bench_lbvh.json" > "$out/bench_lbvh.log" 2>&1
   log "quality report: LBVH, H-PLOC (GPU) and the CPU-built binned-SAH tree traced on the GPU"
-  timeout 200 "$cli" bench --device cuda sponza bunny sanfrancisco dragon --builder lbvh,hploc,sah --builds 3 --json "$out/bench_quality.json" > "$out/bench_quality.log" 2>&1
+  timeout 200 "$cli" bench --device cuda sponza bunny sanfrancisco dragon --builder lbvh,hploc,sah --builds 3 --quality --json "$out/bench_quality.json" > "$out/bench_quality.log" 2>&1
   log "brute force on gnome"
   timeout 60 "$cli" bench --device cuda gnome --builder lbvh --brute-force --json "$out/bench_gnome_brute.json" > "$out/bench_gnome.log" 2>&1
   grep -E "brute force" "$out/bench_gnome.log"

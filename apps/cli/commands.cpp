@@ -185,6 +185,7 @@ int run_bench(Args& args) {
     const uint32_t frames = static_cast<uint32_t>(args.uint_option("--frames", 0, 10000).value_or(10));
     const bool standard = args.flag("--standard");
     const bool brute_force = args.flag("--brute-force");
+    const bool quality = args.flag("--quality");
     // The common options (--morton, --sah-bins, --max-leaf) are parsed once and apply to every builder.
     const BuildOptions common = build_options_from(args, builders.at(0));
     std::map<std::string, BuildOptions> build_opts;
@@ -255,12 +256,14 @@ int run_bench(Args& args) {
             // Quality of the wide trees this BVH2 converts to (CPU conversion, after SAH leaf
             // collapsing to the SAH builder's leaf limit, so every tree is compared with leaves of
             // the same maximum size; wide SAH counts one C_i per wide node).
-            const Bvh collapsed = collapse_leaves(backend->tree(), bo.max_leaf_size);
-            row.sah_collapsed = bvh_stats(collapsed).sah_cost;
-            const WideBvh bvh4 = convert_to_wide(collapsed, 4), bvh8 = convert_to_wide(collapsed, 8);
-            validate_wide_bvh(bvh8, scene.scene.mesh);
-            row.sah_bvh4 = wide_stats(bvh4).sah_cost;
-            row.sah_bvh8 = wide_stats(bvh8).sah_cost;
+            if (quality) {
+                const Bvh collapsed = collapse_leaves(backend->tree(), bo.max_leaf_size);
+                row.sah_collapsed = bvh_stats(collapsed).sah_cost;
+                const WideBvh bvh4 = convert_to_wide(collapsed, 4), bvh8 = convert_to_wide(collapsed, 8);
+                validate_wide_bvh(bvh8, scene.scene.mesh);
+                row.sah_bvh4 = wide_stats(bvh4).sah_cost;
+                row.sah_bvh8 = wide_stats(bvh8).sah_cost;
+            }
             std::vector<double> frame_times, primary_times;
             double json_brute_ms = 0;
             FrameSummary fs;
@@ -302,8 +305,10 @@ int run_bench(Args& args) {
                             brute_ms / row.frame_ms);
                 json_brute_ms = brute_ms;
             }
-            std::printf("\n        SAH with leaves <= %u: %.2f, as BVH4 %.2f, as BVH8 %.2f", bo.max_leaf_size, row.sah_collapsed,
-                        row.sah_bvh4, row.sah_bvh8);
+            if (quality) {
+                std::printf("\n        SAH with leaves <= %u: %.2f, as BVH4 %.2f, as BVH8 %.2f", bo.max_leaf_size,
+                            row.sah_collapsed, row.sah_bvh4, row.sah_bvh8);
+            }
             std::printf("\n        phases (median ms):");
             for (const std::string& name : phase_order) std::printf(" %s %.3f", name.c_str(), median(phase_ms[name]));
             std::printf("\n");
@@ -319,9 +324,10 @@ int run_bench(Args& args) {
             json.value("sah_cost", stats.sah_cost).value("sah_c_inner", kSahCostInternal).value("sah_c_triangle", kSahCostTriangle);
             json.value("nodes", stats.nodes).value("leaves", stats.leaves).value("max_depth", uint64_t(stats.max_depth));
             json.value("bvh_bytes", stats.bytes).value("mean_leaf_depth", stats.mean_leaf_depth);
-            json.value("sah_cost_collapsed", row.sah_collapsed).value("collapse_max_leaf", uint64_t(bo.max_leaf_size));
-            json.value("sah_cost_bvh4", row.sah_bvh4);
-            json.value("sah_cost_bvh8", row.sah_bvh8);
+            if (quality) {
+                json.value("sah_cost_collapsed", row.sah_collapsed).value("collapse_max_leaf", uint64_t(bo.max_leaf_size));
+                json.value("sah_cost_bvh4", row.sah_bvh4).value("sah_cost_bvh8", row.sah_bvh8);
+            }
             json.begin_object("leaf_size_histogram");
             for (size_t k = 1; k < stats.leaf_size_histogram.size(); ++k) {
                 if (stats.leaf_size_histogram[k]) json.value(std::to_string(k).c_str(), stats.leaf_size_histogram[k]);
@@ -356,7 +362,7 @@ int run_bench(Args& args) {
         if (r.builder == "sah") reference[r.scene] = &r;
         if (r.builder == "lbvh") lbvh_row[r.scene] = &r;
     }
-    if (!reference.empty()) {
+    if (quality && !reference.empty()) {
         std::printf("\n%-16s %-6s %10s %12s %12s %12s %14s\n", "quality", "build", "SAH leaves", "x binned", "BVH4 SAH",
                     "x binned", "frame x lbvh");
         for (const Row& r : rows) {

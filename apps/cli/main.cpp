@@ -38,7 +38,9 @@ common options:
 render:  --out DIR (default out), --save-camera FILE
 bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing),
          --standard (every scene of the standard workload), --json FILE,
-         --brute-force (also time brute-force frames: the oracle's speed)
+         --brute-force (also time brute-force frames: the oracle's speed),
+         --quality (SAH with collapsed leaves and as BVH4/BVH8, and a table relative to
+         the binned-SAH tree when sah is among the builders)
 )";
 
 }  // namespace

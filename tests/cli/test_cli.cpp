@@ -78,6 +78,13 @@ TEST(Cli, BenchPrintsATableAndWritesJson) {
     EXPECT_NE(r.out.find("MTris/s"), std::string::npos);
 }
 
+TEST(Cli, BenchQualityReportComparesWithTheSahTree) {
+    const Result r = run("bench procedural:triangles=6000 --device cpu --builds 1 --frames 1 --width 32 --height 24 --quality");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("as BVH4"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("x binned"), std::string::npos) << r.out;
+}
+
 TEST(Cli, InfoReportsCounts) {
     BVHF_SHARED_OR_SKIP(gnome, "data/course/gnome/gnome.ply");
     const Result r = run("info " + gnome);
