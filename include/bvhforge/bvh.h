@@ -89,7 +89,8 @@ struct Bvh {
     BuildOptions options{};
     std::vector<Phase> phases;  ///< per-phase wall-clock times of the build that made it
     /// An upper bound on the depth (edges from the root to the deepest leaf) that the builder
-    /// guarantees; traversal sizes its stack from it. LBVH-30: 60, LBVH-63: 93, SAH: 64.
+    /// guarantees; traversal sizes its stack from it. LBVH-30: 60, LBVH-63: 93, SAH: 64, H-PLOC and
+    /// collapsed trees: the exact depth, recorded while building.
     uint32_t depth_bound = 0;
 
     uint32_t num_prims() const { return static_cast<uint32_t>(prim_ids.size()); }

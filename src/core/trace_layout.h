@@ -47,12 +47,4 @@ BVHF_HD TraceNode make_single_leaf_trace(const BvhNode& leaf) {
     return make_trace_node(leaf, 0, empty, 0);
 }
 
-/// Box of the left / right child of a trace node.
-BVHF_HD Aabb trace_left_box(const TraceNode& t) {
-    return Aabb{{t.l_lo_x, t.l_lo_y, t.l_lo_z}, {t.l_hi_x, t.l_hi_y, t.l_hi_z}};
-}
-BVHF_HD Aabb trace_right_box(const TraceNode& t) {
-    return Aabb{{t.r_lo_x, t.r_lo_y, t.r_lo_z}, {t.r_hi_x, t.r_hi_y, t.r_hi_z}};
-}
-
 }  // namespace bvhforge::core

@@ -96,13 +96,15 @@ __global__ void hierarchy_kernel(const Code* codes, uint32_t n, BvhNode* nodes, 
     if (i == 0) parents[0] = core::kNoParent;
 }
 
+/// Leaf k of the sorted order; H-PLOC also gets its initial cluster list (leaf k at position k).
 __global__ void leaves_kernel(const PackedTriangle* id_order, const uint32_t* ids, uint32_t n, PackedTriangle* packed,
-                              BvhNode* nodes) {
+                              BvhNode* nodes, uint32_t* cluster_idx) {
     const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
     if (k >= n) return;
     const PackedTriangle p = id_order[ids[k]];
     packed[k] = p;
     nodes[n - 1 + k] = core::single_leaf(p, k);
+    if (cluster_idx) cluster_idx[k] = n - 1 + k;
 }
 
 /// Device memory model of the fit climb: the visit counter is an acquire-release atomic at device
@@ -278,11 +280,6 @@ __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, u
     }
 }
 
-__global__ void init_clusters_kernel(uint32_t* cluster_idx, uint32_t n) {
-    const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
-    if (k < n) cluster_idx[k] = n - 1 + k;
-}
-
 template <class Code>
 void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool hploc) {
     const uint32_t n = s.num_triangles;
@@ -328,8 +325,7 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool h
     const uint32_t* sorted_ids = values.Current();
     if (hploc) {
         launch("leaves", grid, kBlock, st, leaves_kernel, static_cast<const PackedTriangle*>(s.id_order.get()),
-               sorted_ids, n, s.triangles.get(), s.nodes.get());
-        launch("init_clusters", grid, kBlock, st, init_clusters_kernel, s.visits.get(), n);
+               sorted_ids, n, s.triangles.get(), s.nodes.get(), s.visits.get());
         BVHF_CUDA_CHECK(cudaMemsetAsync(s.parents.get(), 0xFF, n * sizeof(uint32_t), st));
         BVHF_CUDA_CHECK(cudaMemsetAsync(s.heights.get(), 0, (2 * size_t(n) - 1) * sizeof(uint8_t), st));
         BVHF_CUDA_CHECK(cudaMemsetAsync(words, 0, sizeof(uint32_t), st));  // the node counter
@@ -351,7 +347,7 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool h
     }
     s.events.mark("hierarchy", st);
     launch("leaves", grid, kBlock, st, leaves_kernel, static_cast<const PackedTriangle*>(s.id_order.get()), sorted_ids,
-           n, s.triangles.get(), s.nodes.get());
+           n, s.triangles.get(), s.nodes.get(), static_cast<uint32_t*>(nullptr));
     if (n > 1) BVHF_CUDA_CHECK(cudaMemsetAsync(s.visits.get(), 0, (n - 1) * sizeof(uint32_t), st));
     s.events.mark("leaves", st);
     if (n > 1) {

@@ -146,7 +146,7 @@ Frame download_frame(DeviceScene::Impl& s, const Camera& camera, bool with_ao) {
 }
 
 double timed_frame(DeviceScene::Impl& s, const Camera& camera, const RenderOptions& options, bool brute_force = false) {
-    if (brute_force) s.ensure_id_order();
+    if (brute_force) s.ensure_id_order();  // before the start event: not part of the frame
     BVHF_CUDA_CHECK(cudaMemsetAsync(s.flags.get(), 0, sizeof(uint32_t), s.stream));
     BVHF_CUDA_CHECK(cudaEventRecord(s.frame_start, s.stream));
     s.launch_frame(camera, options, brute_force);

@@ -355,9 +355,10 @@ void cylinder(E& e, int nu, double r, double y0, double y1, int nv = 1) {
     lathe(e, nu, prof);
 }
 
-/// A torus about +Y through the origin: major radius R, minor radius r, nu x nv cells.
-template <class E>
-void torus(E& e, int nu, int nv, double R, double r) {
+/// A torus about +Y through the origin: major radius R, nu x nv cells, minor radius
+/// minor(i, j) at cell corner (i, j) (a constant for a plain torus, a function for ridged rings).
+template <class E, class Minor>
+void torus_with(E& e, int nu, int nv, double R, Minor&& minor) {
     if constexpr (!E::kWrite) {
         surface(e, nu, nv, kWrapU | kWrapV, [](int, int) { return D3{}; });
     } else {
@@ -365,10 +366,17 @@ void torus(E& e, int nu, int nv, double R, double r) {
         ring_table(nu, cu, su);
         ring_table(nv, cv, sv);
         surface(e, nu, nv, kWrapU | kWrapV, [&](int i, int j) {
-            const double rr = R + r * cv[j];
-            return D3{rr * cu[i], r * sv[j], rr * su[i]};
+            const double r = minor(i, j);
+            const double rad = R + r * cv[j];
+            return D3{rad * cu[i], r * sv[j], rad * su[i]};
         });
     }
+}
+
+/// A torus about +Y through the origin: major radius R, minor radius r, nu x nv cells.
+template <class E>
+void torus(E& e, int nu, int nv, double R, double r) {
+    torus_with(e, nu, nv, R, [r](int, int) { return r; });
 }
 
 /// Eight corners, bit 0 = +x, bit 1 = +y, bit 2 = +z: 8 vertices, 12 triangles.

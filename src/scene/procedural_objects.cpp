@@ -122,19 +122,10 @@ void torus_obj(E& e, const Part& p) {
     const double ridge = rng.chance(0.5) ? 0.12 : 0.0;
     const int k1 = 3 + static_cast<int>(rng.below(6)), k2 = 1 + static_cast<int>(rng.below(4));
     auto ring = [&]() {
-        if constexpr (!E::kWrite) {
-            surface(e, nu, nv, kWrapU | kWrapV, [](int, int) { return D3{}; });
-        } else {
-            std::vector<double> cu, su, cv, sv;
-            ring_table(nu, cu, su);
-            ring_table(nv, cv, sv);
-            surface(e, nu, nv, kWrapU | kWrapV, [&](int i, int j) {
-                const double a = 2 * kPi * i / nu, b = 2 * kPi * j / nv;
-                const double rr = r * (1.0 + ridge * std::cos(k1 * a + k2 * b));
-                const double rad = R + rr * cv[j];
-                return D3{rad * cu[i], rr * sv[j], rad * su[i]};
-            });
-        }
+        torus_with(e, nu, nv, R, [&](int i, int j) {
+            const double a = 2 * kPi * i / nu, b = 2 * kPi * j / nv;
+            return r * (1.0 + ridge * std::cos(k1 * a + k2 * b));
+        });
     };
     if (variant == 2) {
         Local<E> at(e, translate({0, hp + r * 0.95, 0}));
