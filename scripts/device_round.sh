@@ -2,7 +2,8 @@
 # The whole GPU round on the lent machine, in one call: configure and build for sm_90, run the
 # GPU tests (and the CPU layers), compute-sanitizer (memcheck, racecheck, synccheck) on a small
 # scene, the standard benchmark workload, and a short table last. Logs and JSON go to $OUT.
-#   device run:  scripts/device_round.sh [quick]     (carry: [".carry"], see prepare_device_carry.sh)
+#   device run:  scripts/device_round.sh [full|quick|bench|focus]  (carry: [".carry"], see prepare_device_carry.sh)
+#   focus: build, the tests matching $BVHF_TESTS (ctest regex), then `bench $BVHF_BENCH` only.
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -35,6 +36,21 @@ cmake -S "$root" -B "$build" "${gen[@]}" "${cfg[@]}" > "$out/configure.log" 2>&1
 cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1 || { grep -E "error" "$out/build.log" | head -30; exit 1; }
 cli="$build/bvhforge"
 
+if [ "$mode" = "focus" ]; then
+  log "focus tests: ${BVHF_TESTS:-Cuda}"
+  ctest --test-dir "$build" -R "${BVHF_TESTS:-Cuda}" --output-on-failure -j4 --timeout 240 > "$out/tests.log" 2>&1
+  tests_rc=$?
+  grep -E "tests passed|tests failed|\*\*\*Failed|Not Run|Failure|Expected|Which is" "$out/tests.log" | head -40
+  if [ -n "${BVHF_BENCH:-}" ]; then
+    log "bench ${BVHF_BENCH}"
+    # shellcheck disable=SC2086
+    timeout 300 "$cli" bench --device cuda ${BVHF_BENCH} --json "$out/bench_focus.json" > "$out/bench_focus.log" 2>&1
+    sed -n '/^scene  /,$p' "$out/bench_focus.log"; tail -3 "$out/bench_focus.log"
+  fi
+  echo "tests rc=$tests_rc"
+  exit $tests_rc
+fi
+
 log "tests (GPU and CPU layers)"
 ctest --test-dir "$build" -L "cuda|core|cpu|render|io|scene|cli" --output-on-failure -j4 --timeout 240 > "$out/tests.log" 2>&1
 tests_rc=$?
@@ -54,6 +70,15 @@ if [ "$mode" != "bench" ]; then
     timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${hploc[@]}" > "$out/sanitize-hploc-$tool.log" 2>&1
     echo "hploc $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-hploc-$tool.log" | tail -1)"
   done
+  # The wide conversion (bench --quality converts on the GPU) and the overlap kernels.
+  wide=(bench gnome --device cuda --builder hploc --builds 1 --frames 0 --quality)
+  overlaps=(overlaps boxes:20K --device cuda --builder hploc)
+  for tool in memcheck racecheck synccheck; do
+    timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${wide[@]}" > "$out/sanitize-wide-$tool.log" 2>&1
+    echo "wide $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-wide-$tool.log" | tail -1)"
+    timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${overlaps[@]}" > "$out/sanitize-overlaps-$tool.log" 2>&1
+    echo "overlaps $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-overlaps-$tool.log" | tail -1)"
+  done
 fi
 
 if [ "$mode" != "quick" ]; then
@@ -61,6 +86,14 @@ if [ "$mode" != "quick" ]; then
   timeout 240 "$cli" bench --device cuda --standard --builder lbvh,hploc --json "$out/bench_lbvh.json" > "$out/bench_lbvh.log" 2>&1
   log "quality report: LBVH, H-PLOC (GPU) and the CPU-built binned-SAH tree traced on the GPU"
   timeout 200 "$cli" bench --device cuda sponza bunny sanfrancisco dragon --builder lbvh,hploc,sah --builds 3 --quality --json "$out/bench_quality.json" > "$out/bench_quality.log" 2>&1
+  log "overlap queries: random boxes (about 10 overlaps per box) and the dragon's triangles"
+  for spec in boxes:1M boxes:10M dragon; do
+    for b in lbvh hploc; do
+      tag="${spec//[:,=]/_}_$b"
+      timeout 120 "$cli" overlaps "$spec" --device cuda --builder "$b" --repeat 10 --json "$out/overlaps_$tag.json" > "$out/overlaps_$tag.log" 2>&1
+      echo "$spec $b: $(grep -E '^pairs|^build' "$out/overlaps_$tag.log" | tr '\n' ' ')"
+    done
+  done
   log "brute force on gnome"
   timeout 60 "$cli" bench --device cuda gnome --builder lbvh --brute-force --json "$out/bench_gnome_brute.json" > "$out/bench_gnome.log" 2>&1
   grep -E "brute force" "$out/bench_gnome.log"

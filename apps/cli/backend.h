@@ -7,6 +7,7 @@
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/camera.h"
+#include "bvhforge/overlap.h"
 #include "bvhforge/render.h"
 
 namespace bvhforge::cli {
@@ -31,6 +32,10 @@ public:
     virtual double time_primary(const Camera& camera, const RenderOptions& options) = 0;
     /// Milliseconds of one frame traced by brute force (no tree), the oracle's speed.
     virtual double time_brute_force_frame(const Camera& camera, const RenderOptions& options) = 0;
+    /// Converts the last built tree to a BVH4 or BVH8 where the device keeps it; returns the phases.
+    virtual std::vector<Phase> convert_to_wide(uint32_t width) = 0;
+    /// Self overlaps of the last built tree's primitives.
+    virtual OverlapResult self_overlaps(const OverlapOptions& options) = 0;
 };
 
 /// "cpu", "cuda" or "auto" (cuda when a GPU is usable, else cpu). Throws Error for "cuda"

@@ -1,5 +1,6 @@
 // The CPU backend of the CLI.
 #include "bvhforge/error.h"
+#include "bvhforge/wide.h"
 #include "cli/backend.h"
 #include "report/hardware.h"
 #include "util/timer.h"
@@ -39,6 +40,8 @@ public:
         const Frame f = render_brute_force_cpu(*mesh_, camera, options);
         return watch.elapsed_ms();
     }
+    std::vector<Phase> convert_to_wide(uint32_t width) override { return bvhforge::convert_to_wide(bvh_, width).phases; }
+    OverlapResult self_overlaps(const OverlapOptions& options) override { return self_overlaps_cpu(bvh_, options); }
 
 private:
     const Mesh* mesh_ = nullptr;

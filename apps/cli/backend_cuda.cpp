@@ -46,6 +46,8 @@ public:
     double time_brute_force_frame(const Camera& camera, const RenderOptions& options) override {
         return scene_->time_brute_force_frame(camera, options);
     }
+    std::vector<Phase> convert_to_wide(uint32_t width) override { return scene_->convert_to_wide(width); }
+    OverlapResult self_overlaps(const OverlapOptions& options) override { return scene_->self_overlaps(options); }
 
 private:
     const Mesh* mesh_ = nullptr;

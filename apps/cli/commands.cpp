@@ -10,6 +10,7 @@
 
 #include "bvhf_git_version.h"
 #include "bvhforge/error.h"
+#include "bvhforge/overlap.h"
 #include "bvhforge/query.h"
 #include "bvhforge/scene.h"
 #include "bvhforge/wide.h"
@@ -84,6 +85,13 @@ std::string histogram_text(const std::vector<uint64_t>& h) {
         out.append(std::to_string(k)).append(":").append(std::to_string(h[k]));
     }
     return out;
+}
+
+void write_json(const JsonWriter& json, const std::string& path) {
+    std::ofstream out(path);
+    out << json.str() << "\n";
+    if (!out) throw Error(located(path, 0, "cannot write JSON"));
+    std::printf("wrote %s\n", path.c_str());
 }
 
 std::string today() {
@@ -219,6 +227,7 @@ int run_bench(Args& args) {
         uint64_t tris;
         double build_ms, sah, frame_ms, frame_mrays, primary_mrays, hit;
         double sah_collapsed = 0, sah_bvh4 = 0, sah_bvh8 = 0;
+        double convert4_ms = 0, convert8_ms = 0;  // the device's BVH2 -> BVH4 / BVH8 conversion
     };
     std::vector<Row> rows;
     for (const std::string& spec : scenes) {
@@ -263,6 +272,17 @@ int run_bench(Args& args) {
                 validate_wide_bvh(bvh8, scene.scene.mesh);
                 row.sah_bvh4 = wide_stats(bvh4).sah_cost;
                 row.sah_bvh8 = wide_stats(bvh8).sah_cost;
+                // The conversion as the device does it, of the tree as built (median of `builds`).
+                for (uint32_t width : {4u, 8u}) {
+                    std::vector<double> ms;
+                    backend->convert_to_wide(width);  // warm-up
+                    for (uint32_t k = 0; k < builds; ++k) {
+                        double sum = 0;
+                        for (const Phase& p : backend->convert_to_wide(width)) sum += p.ms;
+                        ms.push_back(sum);
+                    }
+                    (width == 4 ? row.convert4_ms : row.convert8_ms) = median(ms);
+                }
             }
             std::vector<double> frame_times, primary_times;
             double json_brute_ms = 0;
@@ -306,8 +326,9 @@ int run_bench(Args& args) {
                 json_brute_ms = brute_ms;
             }
             if (quality) {
-                std::printf("\n        SAH with leaves <= %u: %.2f, as BVH4 %.2f, as BVH8 %.2f", bo.max_leaf_size,
-                            row.sah_collapsed, row.sah_bvh4, row.sah_bvh8);
+                std::printf("\n        SAH with leaves <= %u: %.2f, as BVH4 %.2f, as BVH8 %.2f; conversion of the"
+                            " built tree to BVH4 %.3f ms, BVH8 %.3f ms", bo.max_leaf_size, row.sah_collapsed,
+                            row.sah_bvh4, row.sah_bvh8, row.convert4_ms, row.convert8_ms);
             }
             std::printf("\n        phases (median ms):");
             for (const std::string& name : phase_order) std::printf(" %s %.3f", name.c_str(), median(phase_ms[name]));
@@ -327,6 +348,7 @@ int run_bench(Args& args) {
             if (quality) {
                 json.value("sah_cost_collapsed", row.sah_collapsed).value("collapse_max_leaf", uint64_t(bo.max_leaf_size));
                 json.value("sah_cost_bvh4", row.sah_bvh4).value("sah_cost_bvh8", row.sah_bvh8);
+                json.value("convert_bvh4_ms_median", row.convert4_ms).value("convert_bvh8_ms_median", row.convert8_ms);
             }
             json.begin_object("leaf_size_histogram");
             for (size_t k = 1; k < stats.leaf_size_histogram.size(); ++k) {
@@ -375,11 +397,110 @@ int run_bench(Args& args) {
                         lb != lbvh_row.end() && lb->second->frame_mrays > 0 ? r.frame_mrays / lb->second->frame_mrays : 0.0);
         }
     }
+    if (!json_path.empty()) write_json(json, json_path);
+    return 0;
+}
+
+}  // namespace bvhforge::cli
+
+namespace bvhforge::cli {
+
+// bvhforge overlaps: the self-overlap pairs of a mesh's triangle boxes (pairs sharing a vertex
+// dropped, as a self-intersection prefilter would) or of random boxes, with counts and timings.
+int run_overlaps(Args& args) {
+    const std::string shared = shared_dir_from(args);
+    const std::string device = args.option_or("--device", "auto");
+    const BuildOptions build_opts = build_options_from(args, args.option_or("--builder", "lbvh"));
+    const std::string out_path = args.option_or("--out", "");
+    const std::string json_path = args.option_or("--json", "");
+    const uint32_t repeats = static_cast<uint32_t>(args.uint_option("--repeat", 1, 10000).value_or(1));
+    OverlapOptions options;
+    if (const auto m = args.option("--margin")) {
+        char* end = nullptr;
+        options.margin = std::strtof(m->c_str(), &end);
+        if (end == m->c_str() || *end) throw UsageError("--margin must be a number, got '" + *m + "'");
+    }
+    options.max_pairs = args.uint_option("--max-pairs", 0, UINT64_MAX).value_or(options.max_pairs);
+    const bool keep_adjacent = args.flag("--keep-adjacent");
+    const std::vector<std::string> pos = args.positionals();
+    if (pos.size() != 1) throw UsageError("overlaps takes one SCENE (a mesh, a workload name, procedural:..., or boxes:N)");
+    const std::string spec = pos[0];
+    check_overlap_options(options);
+
+    Mesh mesh;
+    std::string what;
+    if (is_random_boxes_spec(spec)) {
+        const RandomBoxesOptions bo = parse_random_boxes_spec(spec);
+        mesh = box_mesh(make_random_boxes(bo));
+        what = "boxes";
+    } else {
+        mesh = load_scene_arg(spec, shared).scene.mesh;
+        options.skip_shared_vertex = !keep_adjacent;
+        what = "triangle boxes";
+    }
+    std::unique_ptr<Backend> backend = make_backend(device);
+    const std::string hardware = backend->device_name();
+    backend->set_mesh(mesh);
+    std::printf("bvhforge %s (%s), %s, device %s: %s\n", BVHF_VERSION, BVHF_GIT_COMMIT, today().c_str(),
+                backend->kind().c_str(), hardware.c_str());
+    std::printf("%s: %zu %s, builder %s, margin %g%s\n", spec.c_str(), mesh.triangles.size(), what.c_str(),
+                builder_name(build_opts.builder), options.margin,
+                options.skip_shared_vertex ? ", pairs sharing a vertex dropped" : "");
+
+    // One warm-up when timing repeatedly; medians of the build, the query and their sum.
+    std::vector<double> build_ms, query_ms, total_ms;
+    std::map<std::string, std::vector<double>> phase_ms;
+    std::vector<std::string> phase_order;
+    OverlapResult result;
+    for (uint32_t k = 0; k < repeats + (repeats > 1 ? 1 : 0); ++k) {
+        const std::vector<Phase> bp = backend->build(build_opts);
+        result = backend->self_overlaps(options);
+        if (repeats > 1 && k == 0) continue;
+        double b = 0, q = 0;
+        for (const Phase& p : bp) b += p.ms;
+        for (const Phase& p : result.phases) {
+            q += p.ms;
+            if (phase_ms.find(p.name) == phase_ms.end()) phase_order.push_back(p.name);
+            phase_ms[p.name].push_back(p.ms);
+        }
+        build_ms.push_back(b);
+        query_ms.push_back(q);
+        total_ms.push_back(b + q);
+    }
+    const double total = median(total_ms);
+    std::printf("pairs %llu%s\n", (unsigned long long)result.total, result.complete ? "" : " (over --max-pairs)");
+    std::printf("build %.3f ms, query %.3f ms (", median(build_ms), median(query_ms));
+    for (size_t k = 0; k < phase_order.size(); ++k) {
+        std::printf("%s%s %.3f", k ? ", " : "", phase_order[k].c_str(), median(phase_ms[phase_order[k]]));
+    }
+    std::printf("), total %.3f ms, %.1f M pairs/s, %.1f M boxes/s  (median of %u)\n", total,
+                result.total / total / 1e3, mesh.triangles.size() / total / 1e3, repeats);
+
     if (!json_path.empty()) {
-        std::ofstream out(json_path);
-        out << json.str() << "\n";
-        if (!out) throw Error(located(json_path, 0, "cannot write JSON"));
-        std::printf("wrote %s\n", json_path.c_str());
+        JsonWriter json;
+        json.begin_object();
+        json.value("tool", "bvhforge overlaps").value("version", BVHF_VERSION).value("commit", BVHF_GIT_COMMIT);
+        json.value("date", today()).value("device", backend->kind()).value("hardware", hardware);
+        json.value("scene", spec).value("primitives", uint64_t(mesh.triangles.size()));
+        json.value("builder", builder_name(build_opts.builder)).value("margin", double(options.margin));
+        json.value("skip_shared_vertex", options.skip_shared_vertex).value("repeats", uint64_t(repeats));
+        json.value("pairs", result.total).value("complete", result.complete);
+        json.value("build_ms_median", median(build_ms)).value("query_ms_median", median(query_ms));
+        json.value("total_ms_median", total).value("mpairs_per_s", result.total / total / 1e3);
+        json.begin_object("query_phases_ms_median");
+        for (const std::string& name : phase_order) json.value(name.c_str(), median(phase_ms[name]));
+        json.end_object();
+        json.end_object();
+        write_json(json, json_path);
+    }
+    if (!result.complete) {
+        std::fprintf(stderr, "bvhforge: %llu pairs exceed --max-pairs %llu; no pairs written\n",
+                     (unsigned long long)result.total, (unsigned long long)options.max_pairs);
+        return 4;
+    }
+    if (!out_path.empty()) {
+        write_pairs_npy(result, out_path);
+        std::printf("wrote %s (%llu pairs, uint32 (a, b), a < b, sorted)\n", out_path.c_str(), (unsigned long long)result.pairs.size());
     }
     return 0;
 }

@@ -8,5 +8,6 @@ namespace bvhforge::cli {
 int run_render(Args& args);
 int run_bench(Args& args);
 int run_info(Args& args);
+int run_overlaps(Args& args);
 
 }  // namespace bvhforge::cli

@@ -16,6 +16,8 @@ commands:
   render [SCENE]   build a BVH and write face_ids.png, ao.png, face_ids.npy, ao.npy
   bench SCENE...   build and trace timings (median of repeated runs) as a table and JSON
   info SCENE...    counts, bounds, degenerate triangles, load time
+  overlaps SCENE   self-overlapping pairs of a mesh's triangle boxes (pairs sharing a vertex
+                   dropped) or of random boxes ("boxes:1M[,overlaps=10,seed=1]"), counted and timed
 
 SCENE is a mesh file (.obj, .ply, optionally .gz), a procedural spec
 ("procedural", "procedural:triangles=10M,seed=2"; the default), or a name of the
@@ -40,7 +42,11 @@ bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing),
          --standard (every scene of the standard workload), --json FILE,
          --brute-force (also time brute-force frames: the oracle's speed),
          --quality (SAH with collapsed leaves and as BVH4/BVH8, and a table relative to
-         the binned-SAH tree when sah is among the builders)
+         the binned-SAH tree when sah is among the builders; with --device cuda, the
+         GPU's BVH4/BVH8 conversion is timed too)
+overlaps: --margin M (pairs closer than M also count), --out pairs.npy (uint32, (pairs, 2)),
+         --max-pairs N (more is an error, exit 4, with the count), --keep-adjacent (keep
+         pairs of triangles that share a vertex), --repeat N (medians), --json FILE
 )";
 
 }  // namespace
@@ -57,6 +63,7 @@ int main(int argc, char** argv) {
         if (command == "render") return cli::run_render(args);
         if (command == "bench") return cli::run_bench(args);
         if (command == "info") return cli::run_info(args);
+        if (command == "overlaps") return cli::run_overlaps(args);
         throw cli::UsageError("unknown command '" + command + "'");
     } catch (const cli::UsageError& e) {
         std::fprintf(stderr, "bvhforge: %s\n\n%s", e.what(), kUsage);

@@ -11,7 +11,9 @@
 #include "bvhforge/bvh.h"
 #include "bvhforge/camera.h"
 #include "bvhforge/mesh.h"
+#include "bvhforge/overlap.h"
 #include "bvhforge/render.h"
+#include "bvhforge/wide.h"
 
 namespace bvhforge::cuda {
 
@@ -66,6 +68,20 @@ public:
                         const uint32_t* d_ignore);
     /// Brute-force batch query (oracle).
     void closest_hit_brute_force(const Ray* rays, size_t count, Hit* hits, TriangleTest test = TriangleTest::watertight);
+
+    /// Converts the resident BVH2 (built or uploaded) to a `width`-wide BVH (4 or 8) on the GPU,
+    /// in one kernel with the greedy rule of convert_to_wide(); returns its time (CUDA events).
+    std::vector<Phase> convert_to_wide(uint32_t width);
+    /// Copies the last converted wide tree to the host (same layout as convert_to_wide's; the
+    /// numbering of wide nodes follows the kernel's schedule, their contents do not).
+    WideBvh download_wide() const;
+
+    /// Self overlaps of the resident tree's primitives (bvhforge/overlap.h), on the GPU: one
+    /// thread per primitive, pairs appended to a buffer sized by the last call (one retry when it
+    /// is too small), then sorted. The result equals self_overlaps_cpu's.
+    OverlapResult self_overlaps(const OverlapOptions& options = {});
+    /// Query boxes against the resident tree, one thread per query (equals query_overlaps_cpu's).
+    OverlapResult query_overlaps(const std::vector<Aabb>& queries, const OverlapOptions& options = {});
 
     /// Bytes of device memory this scene holds.
     size_t device_bytes() const;

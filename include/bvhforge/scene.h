@@ -38,6 +38,21 @@ bool is_procedural_spec(const std::string& spec);
 /// The mesh is validated (validate_mesh) before it is returned.
 Scene load_scene(const std::string& spec);
 
+/// Random boxes for the overlap benchmarks ("boxes:1M", "boxes:10M,overlaps=10,seed=2"): centres
+/// uniform in the unit cube, edges uniform in [0.5, 1.5] x a mean chosen so that a box overlaps
+/// about `overlaps_per_box` others (expected neighbours N * E[(a + b)^3] * mean^3 = 9 N mean^3,
+/// slightly fewer near the cube's faces). Deterministic.
+struct RandomBoxesOptions {
+    uint64_t count = 1'000'000;
+    double overlaps_per_box = 10;
+    uint32_t seed = 1;
+};
+std::vector<Aabb> make_random_boxes(const RandomBoxesOptions& options);
+/// Parses "boxes:N[,overlaps=K][,seed=S]" (N with an optional K or M suffix); throws Error.
+RandomBoxesOptions parse_random_boxes_spec(const std::string& spec);
+/// True when `spec` names random boxes ("boxes:...").
+bool is_random_boxes_spec(const std::string& spec);
+
 /// Copies of `mesh` on an nx x nz grid in the XZ plane, copy (a, b) offset by
 /// (a * spacing * extent.x, 0, b * spacing * extent.z), a the outer loop; triangles of copy
 /// k = nz * a + b index vertices shifted by k * vertex count (../shared/bench/README.md, dragon9).

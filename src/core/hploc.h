@@ -8,8 +8,11 @@
 // holds more than kHplocThreshold primitives, the warp runs PLOC (Meister and Bittner 2018) on its
 // children's clusters (at most 2 x 16 = 32, one per lane): nearest neighbours by the surface area
 // of the merged box within kHplocRadius lanes, mutual pairs merge, survivors are compacted in
-// order, until 16 clusters are left (1 at the root). The merge decisions below read a window of
-// cluster boxes in memory (shared memory on the GPU), so both backends run the same code.
+// order, until at most 16 clusters are left (1 at the root). (Capping the last round so that
+// exactly 16 remain, which lets one atomic number a node's merges, made the kernel 7% slower on
+// dragon9 for 0.4% lower SAH: H100, 2026-12-13.) The pair key and nearest-neighbour rule below
+// are shared by the warp kernel (which evaluates each pair once, by shuffles) and the CPU twin,
+// so both make the same decisions.
 #pragma once
 
 #include <cstdint>
@@ -38,37 +41,38 @@ BVHF_HD bool hploc_parent_is_right(const Code* codes, uint32_t n, uint32_t L, ui
     return (R ^ (R + 1)) < ((L - 1) ^ L);
 }
 
-/// The symmetric key of a candidate pair: surface area of the merged box (as ordered bits; a NaN
-/// sorts above +inf), then the lower and the higher lane. Equal areas (duplicated boxes) never
+/// The key of the candidate pair of lanes lo < hi with boxes `lower` (lane lo) and `higher` (lane
+/// hi): surface area of the merged box (as ordered bits; a NaN sorts above +inf), then the lanes.
+/// The box is always merged lower-first, so the pair has one key whichever lane evaluates it (the
+/// GPU evaluates each pair once and shares it by shuffle). Equal areas (duplicated boxes) never
 /// tie, and the globally smallest key is the best choice of both its lanes, so every round of
 /// merging merges at least that pair and the loop cannot livelock (algorithms.md 1.9).
-BVHF_HD uint64_t ploc_pair_key(float area, uint32_t a, uint32_t b) {
-    const uint32_t lo = a < b ? a : b, hi = a < b ? b : a;
+BVHF_HD uint64_t ploc_pair_key(const Aabb& lower, const Aabb& higher, uint32_t lo, uint32_t hi) {
+    const float area = surface_area(merge(lower, higher));
     return (static_cast<uint64_t>(float_bits(area)) << 32) | (lo << 8) | hi;
 }
 
-/// Nearest neighbour of `lane` among the n clusters in `boxes`, within kHplocRadius lanes.
+/// The other lane of the pair that `key` names, seen from `lane` (one of its two lanes).
+BVHF_HD uint32_t ploc_key_partner(uint64_t key, uint32_t lane) {
+    const uint32_t lo = static_cast<uint32_t>(key >> 8) & 0xFFu, hi = static_cast<uint32_t>(key) & 0xFFu;
+    return lo == lane ? hi : lo;
+}
+
+/// Nearest neighbour of `lane` among the n clusters in `boxes`, within kHplocRadius lanes (the
+/// CPU's form; the warp computes the same minimum with shuffles).
 BVHF_HD uint32_t ploc_nearest(const Aabb* boxes, uint32_t n, uint32_t lane) {
-    const Aabb mine = boxes[lane];
     uint64_t best = ~0ull;
-    uint32_t nearest = lane;
     for (uint32_t d = 1; d <= kHplocRadius; ++d) {
         if (lane >= d) {
-            const uint64_t key = ploc_pair_key(surface_area(merge(mine, boxes[lane - d])), lane, lane - d);
-            if (key < best) {
-                best = key;
-                nearest = lane - d;
-            }
+            const uint64_t key = ploc_pair_key(boxes[lane - d], boxes[lane], lane - d, lane);
+            best = key < best ? key : best;
         }
         if (lane + d < n) {
-            const uint64_t key = ploc_pair_key(surface_area(merge(mine, boxes[lane + d])), lane, lane + d);
-            if (key < best) {
-                best = key;
-                nearest = lane + d;
-            }
+            const uint64_t key = ploc_pair_key(boxes[lane], boxes[lane + d], lane, lane + d);
+            best = key < best ? key : best;
         }
     }
-    return nearest;
+    return best == ~0ull ? lane : ploc_key_partner(best, lane);
 }
 
 /// Clusters a node gets from its children: the left child's from cluster list position L, the

@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "bvhforge/bvh.h"
+#include "bvhforge/wide.h"
 #include "core/math/vec.h"
 
 namespace bvhforge::core {
@@ -37,6 +38,38 @@ BVHF_HD uint32_t wide_children(const BvhNode* nodes, uint32_t node, uint32_t wid
         ++count;
     }
     return count;
+}
+
+/// The wide node whose children are the BVH2 nodes chosen[0..count): a leaf child keeps its slot
+/// range, the inner ones become wide nodes first_inner, first_inner + 1, ... in child order.
+BVHF_HD WideNode make_wide_node(const BvhNode* nodes, const uint32_t* chosen, uint32_t count, uint32_t first_inner) {
+    WideNode w;
+    for (uint32_t j = 0; j < WideNode::kMaxWidth; ++j) {
+        w.bounds[j] = empty_aabb();
+        w.child[j] = WideNode::kInvalidChild;
+        w.count[j] = 0;
+    }
+    for (uint32_t j = 0; j < count; ++j) {
+        const BvhNode c = nodes[chosen[j]];
+        w.bounds[j] = c.bounds;
+        if (c.is_leaf()) {
+            w.child[j] = kLeafFlag | c.first_slot();
+            w.count[j] = c.leaf_count();
+        } else {
+            w.child[j] = first_inner++;
+        }
+    }
+    return w;
+}
+
+/// The children of the wide node made from BVH2 node `node` (a leaf only for a one-leaf tree's
+/// root, which becomes a wide node holding just that leaf); returns their count.
+BVHF_HD uint32_t wide_node_children(const BvhNode* nodes, uint32_t node, uint32_t width, uint32_t* out) {
+    if (nodes[node].is_leaf()) {
+        out[0] = node;
+        return 1;
+    }
+    return wide_children(nodes, node, width, out);
 }
 
 /// SAH cost of making a subtree of `count` triangles with box area `area` a leaf, and of keeping

@@ -1,4 +1,4 @@
-// CPU twin of the H-PLOC kernel (src/cuda/build_hploc.cu): the same climb and the same warp-wide
+// CPU twin of the H-PLOC kernel (src/cuda/build_gpu.cu, hploc_kernel): the same climb and the same warp-wide
 // PLOC merging, with a warp emulated as 32 lanes run one after another. Warps run in parallel
 // (OpenMP) and meet only through atomic exchanges on the parent slots, as on the GPU, so the tree
 // is the GPU's up to the numbering of internal nodes (which follows the order of allocation).

@@ -21,43 +21,15 @@ WideBvh convert_to_wide(const Bvh& bvh, uint32_t width) {
     out.prim_ids = bvh.prim_ids;
     out.triangles = bvh.triangles;
     PhaseTimer timer(out.phases);
-    auto empty_node = [] {
-        WideNode n;
-        for (uint32_t k = 0; k < WideNode::kMaxWidth; ++k) {
-            n.bounds[k] = core::empty_aabb();
-            n.child[k] = WideNode::kInvalidChild;
-            n.count[k] = 0;
-        }
-        return n;
-    };
-    const BvhNode& root = bvh.nodes[0];
-    if (root.is_leaf()) {
-        WideNode n = empty_node();
-        n.bounds[0] = root.bounds;
-        n.child[0] = kLeafFlag | root.first_slot();
-        n.count[0] = root.leaf_count();
-        out.nodes.push_back(n);
-        timer.end("convert");
-        return out;
-    }
-    // Breadth-first: wide node k is made from BVH2 inner node source[k].
+    // Breadth-first: wide node k is made from BVH2 node source[k].
     std::vector<uint32_t> source{0};
     uint32_t chosen[WideNode::kMaxWidth];
     for (size_t k = 0; k < source.size(); ++k) {
-        const uint32_t count = core::wide_children(bvh.nodes.data(), source[k], width, chosen);
-        WideNode n = empty_node();
+        const uint32_t count = core::wide_node_children(bvh.nodes.data(), source[k], width, chosen);
+        out.nodes.push_back(core::make_wide_node(bvh.nodes.data(), chosen, count, static_cast<uint32_t>(source.size())));
         for (uint32_t j = 0; j < count; ++j) {
-            const BvhNode& c = bvh.nodes[chosen[j]];
-            n.bounds[j] = c.bounds;
-            if (c.is_leaf()) {
-                n.child[j] = kLeafFlag | c.first_slot();
-                n.count[j] = c.leaf_count();
-            } else {
-                n.child[j] = static_cast<uint32_t>(source.size());
-                source.push_back(chosen[j]);
-            }
+            if (!bvh.nodes[chosen[j]].is_leaf()) source.push_back(chosen[j]);
         }
-        out.nodes.push_back(n);
     }
     timer.end("convert");
     return out;

@@ -169,11 +169,46 @@ __device__ __forceinline__ uint32_t exchange_acq_rel(uint32_t* slot, uint32_t va
     return ref.exchange(value, ::cuda::memory_order_acq_rel);
 }
 
+__device__ __forceinline__ Aabb shfl_box(const Aabb& b, uint32_t src) {
+    return Aabb{{__shfl_sync(kFullMask, b.lo.x, src), __shfl_sync(kFullMask, b.lo.y, src), __shfl_sync(kFullMask, b.lo.z, src)},
+                {__shfl_sync(kFullMask, b.hi.x, src), __shfl_sync(kFullMask, b.hi.y, src), __shfl_sync(kFullMask, b.hi.z, src)}};
+}
+__device__ __forceinline__ Aabb shfl_down_box(const Aabb& b, uint32_t d) {
+    return Aabb{{__shfl_down_sync(kFullMask, b.lo.x, d), __shfl_down_sync(kFullMask, b.lo.y, d),
+                 __shfl_down_sync(kFullMask, b.lo.z, d)},
+                {__shfl_down_sync(kFullMask, b.hi.x, d), __shfl_down_sync(kFullMask, b.hi.y, d),
+                 __shfl_down_sync(kFullMask, b.hi.z, d)}};
+}
+
+/// Per-warp staging for the survivors' compaction, structure of arrays (no bank conflicts).
+struct HplocWarpStage {
+    float box[6][32];
+    uint32_t id[32];
+    uint8_t height[32];
+};
+
+/// Nearest neighbour of every lane < count (core::ploc_nearest's result): each pair (l, l + d) is
+/// evaluated once, by the lower lane, and its key handed to the higher one by shuffle.
+__device__ __forceinline__ uint32_t warp_nearest(const Aabb& box, uint32_t lane, uint32_t count) {
+    uint64_t best = ~0ull;
+#pragma unroll
+    for (uint32_t d = 1; d <= core::kHplocRadius; ++d) {
+        const Aabb other = shfl_down_box(box, d);
+        const uint64_t key = lane + d < count ? core::ploc_pair_key(box, other, lane, lane + d) : ~0ull;
+        const uint64_t from_below = __shfl_up_sync(kFullMask, key, d);
+        best = min(best, key);
+        if (lane >= d) best = min(best, from_below);
+    }
+    return best == ~0ull ? lane : core::ploc_key_partner(best, lane);
+}
+
 /// Warp-wide PLOC over the clusters of node [L, R] split at `split`, down to `target` clusters,
 /// written back to cluster_idx[L ...]. Every lane of the warp calls it with the same arguments.
+/// Clusters live in registers (one per lane: id, box, height); only the compaction goes through
+/// shared memory. The caller fences before the next exchange publishes what was written here.
 __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_t target, uint32_t n,
                                  BvhNode* nodes, TraceNode* trace, uint8_t* heights, uint32_t* cluster_idx,
-                                 uint32_t* counter, Aabb* wbox, uint32_t* wnearest, uint32_t* wid) {
+                                 uint32_t* counter, HplocWarpStage& stage) {
     using core::kHplocInvalid;
     const uint32_t lane = threadIdx.x & 31u;
     const uint32_t lanes_below = (1u << lane) - 1u;
@@ -186,49 +221,62 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
     const uint32_t moved = __shfl_sync(kFullMask, r, (lane - left_count) & 31u);
     if (lane >= left_count && lane < left_count + right_count) c = moved;
     uint32_t count = left_count + right_count;
-    Aabb box = lane < count ? load_box_cg(nodes, c) : core::empty_aabb();
+    Aabb box = core::empty_aabb();
+    uint32_t height = 0;
+    if (lane < count) {
+        box = load_box_cg(nodes, c);
+        height = __ldcg(heights + c);
+    }
 
     while (count > target) {
-        wbox[lane] = box;
-        __syncwarp();
-        const uint32_t nearest = lane < count ? core::ploc_nearest(wbox, count, lane) : lane;
-        wnearest[lane] = nearest;
-        __syncwarp();
-        const bool mutual = lane < count && wnearest[nearest] == lane;
-        const bool merging = mutual && lane < nearest;
+        const uint32_t nearest = warp_nearest(box, lane, count);  // lanes >= count get themselves
+        const uint32_t nearest_of_nearest = __shfl_sync(kFullMask, nearest, nearest & 31u);  // every lane
+        const bool mutual = lane < count && nearest_of_nearest == lane;
+        const bool merging = mutual && lane < nearest;  // a mutual pair merges at its lower lane
         const uint32_t merge_mask = __ballot_sync(kFullMask, merging);
         uint32_t base = 0;
         if (lane == 0) base = atomicAdd(counter, __popc(merge_mask));
         base = __shfl_sync(kFullMask, base, 0);
         const uint32_t partner = __shfl_sync(kFullMask, c, nearest & 31u);
+        const uint32_t partner_height = __shfl_sync(kFullMask, height, nearest & 31u);
+        const Aabb other = shfl_box(box, nearest & 31u);
         if (merging) {
             const uint32_t id = n - 2 - (base + __popc(merge_mask & lanes_below));
-            const Aabb other = wbox[nearest];
             const Aabb merged = core::merge(box, other);
             nodes[id] = BvhNode{merged, c, partner};
             trace[id] = core::make_trace_node(cluster_as_child(box, c, n), c, cluster_as_child(other, partner, n), partner);
-            const uint8_t h = max(__ldcg(heights + c), __ldcg(heights + partner));
-            heights[id] = static_cast<uint8_t>(h + 1);
+            height = max(height, partner_height) + 1;
+            heights[id] = static_cast<uint8_t>(height);
             c = id;
             box = merged;
         }
-        const bool survive = lane < count && (merging || !mutual);
+        const bool survive = lane < count && (merging || !mutual);  // the upper lane of a pair is absorbed
         const uint32_t survive_mask = __ballot_sync(kFullMask, survive);
-        __syncwarp();  // every lane is done reading wbox / wnearest
         if (survive) {
             const uint32_t dst = __popc(survive_mask & lanes_below);
-            wid[dst] = c;
-            wbox[dst] = box;
+            stage.id[dst] = c;
+            stage.height[dst] = static_cast<uint8_t>(height);
+            stage.box[0][dst] = box.lo.x;
+            stage.box[1][dst] = box.lo.y;
+            stage.box[2][dst] = box.lo.z;
+            stage.box[3][dst] = box.hi.x;
+            stage.box[4][dst] = box.hi.y;
+            stage.box[5][dst] = box.hi.z;
         }
         __syncwarp();
         count = __popc(survive_mask);
-        c = lane < count ? wid[lane] : kHplocInvalid;
-        box = lane < count ? wbox[lane] : core::empty_aabb();
-        __syncwarp();
+        if (lane < count) {
+            c = stage.id[lane];
+            height = stage.height[lane];
+            box = Aabb{{stage.box[0][lane], stage.box[1][lane], stage.box[2][lane]},
+                       {stage.box[3][lane], stage.box[4][lane], stage.box[5][lane]}};
+        } else {
+            c = kHplocInvalid;
+            box = core::empty_aabb();
+        }
+        __syncwarp();  // every lane has read the stage before the next round writes it
     }
     if (lane < core::kHplocThreshold && L + lane <= R) __stcg(cluster_idx + L + lane, lane < count ? c : kHplocInvalid);
-    __threadfence();  // nodes, trace, heights and the cluster list before the next exchange
-    __syncwarp();
 }
 
 template <class Code>
@@ -236,10 +284,8 @@ __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, u
                                                              TraceNode* trace, uint8_t* heights,
                                                              uint32_t* parent_slot, uint32_t* cluster_idx,
                                                              uint32_t* counter) {
-    __shared__ Aabb s_box[kHplocBlock];
-    __shared__ uint32_t s_nearest[kHplocBlock];
-    __shared__ uint32_t s_id[kHplocBlock];
-    const uint32_t warp_base = threadIdx.x & ~31u;
+    __shared__ HplocWarpStage s_stage[kHplocBlock / 32];
+    HplocWarpStage& stage = s_stage[threadIdx.x / 32];
     const uint32_t i = blockIdx.x * kHplocBlock + threadIdx.x;
     uint32_t L = i, R = i, split = 0;
     bool active = i < n;
@@ -267,6 +313,7 @@ __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, u
         const uint32_t size = R - L + 1;
         const bool root = active && size == n;
         uint32_t mask = __ballot_sync(kFullMask, active && (size > core::kHplocThreshold || root));
+        const bool merged_any = mask != 0;
         while (mask) {
             const uint32_t b = __ffs(mask) - 1;
             mask &= mask - 1;
@@ -274,7 +321,13 @@ __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, u
             const uint32_t bsplit = __shfl_sync(kFullMask, split, b);
             const bool broot = __shfl_sync(kFullMask, root ? 1u : 0u, b) != 0;
             hploc_merge_warp(bL, bR, bsplit, broot ? 1u : core::kHplocThreshold, n, nodes, trace, heights,
-                             cluster_idx, counter, s_box + warp_base, s_nearest + warp_base, s_id + warp_base);
+                             cluster_idx, counter, stage);
+        }
+        // Nodes, trace nodes, heights and cluster lists written by any lane of the warp, before
+        // the next exchange hands them to another warp.
+        if (merged_any) {
+            __threadfence();
+            __syncwarp();
         }
         if (root) active = false;
     }
@@ -331,6 +384,8 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool h
         BVHF_CUDA_CHECK(cudaMemsetAsync(words, 0, sizeof(uint32_t), st));  // the node counter
         s.events.mark("leaves", st);
         if (n > 1) {
+            // (Capping registers for 40 instead of 32 resident warps per SM changed nothing, and
+            // for 48 made it 6% slower: H100, 2026-12-13.)
             launch("hploc", blocks_for(n, kHplocBlock), kHplocBlock, st, hploc_kernel<Code>, sorted_codes, n,
                    s.nodes.get(), s.trace.get(), s.heights.get(), s.parents.get(), s.visits.get(), words);
         } else {
@@ -369,6 +424,7 @@ std::vector<Phase> DeviceScene::Impl::build(const BuildOptions& options) {
         throw Error("the CUDA backend builds lbvh and hploc trees; 'sah' runs on the CPU (--device cpu)");
     }
     built = false;
+    wide_count = 0;  // a wide tree belongs to the BVH2 it was converted from
     const bool hploc = options.builder == Builder::hploc;
     if (options.morton == MortonBits::bits30) {
         build_gpu_tree(*this, codes32, hploc);

@@ -47,6 +47,7 @@ public:
     }
     T* get() const { return ptr_; }
     size_t size() const { return size_; }
+    size_t capacity() const { return capacity_; }
     size_t bytes() const { return capacity_ * sizeof(T); }
 
 private:

@@ -107,6 +107,7 @@ void DeviceScene::upload_bvh(const Bvh& bvh) {
                     std::to_string(n));
     }
     s.built = false;
+    s.wide_count = 0;
     s.nodes.ensure(bvh.nodes.size());
     s.trace.ensure(bvh.trace.size());
     s.prim_ids.ensure(n);

@@ -67,6 +67,21 @@ struct DeviceScene::Impl {
     DeviceBuffer<uint32_t> ignore{"ignore list"};
     cudaEvent_t frame_start = nullptr, frame_end = nullptr;
 
+    // Overlap queries (src/cuda/overlap_gpu.cu): topology, pair keys and their sort.
+    DeviceBuffer<uint32_t> overlap_parent{"overlap parent links"};
+    DeviceBuffer<uint32_t> slot_leaf{"overlap slot leaves"};
+    DeviceBuffer<Aabb> query_boxes{"overlap query boxes"};
+    DeviceBuffer<unsigned long long> pair_keys[2]{DeviceBuffer<unsigned long long>{"overlap pairs"},
+                                                 DeviceBuffer<unsigned long long>{"overlap pairs"}};
+    DeviceBuffer<unsigned long long> pair_counter{"overlap pair counter"};
+    DeviceBuffer<unsigned char> pair_sort_temp{"overlap sort workspace"};
+
+    // Wide BVH (src/cuda/wide_gpu.cu).
+    DeviceBuffer<WideNode> wide_nodes{"wide BVH nodes"};
+    DeviceBuffer<uint32_t> wide_tasks{"wide conversion tasks"};
+    DeviceBuffer<uint32_t> wide_counters{"wide conversion counters"};
+    uint32_t wide_count = 0, wide_width = 0;
+
     std::vector<Phase> build(const BuildOptions& options);
     void require_tree() const;
     /// Launches the frame kernel into face_ids / ao (samples 0: primary only).

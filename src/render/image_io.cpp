@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "bvhforge/error.h"
+#include "bvhforge/overlap.h"
 #include "bvhforge/render.h"
 
 namespace bvhforge {
@@ -106,6 +107,12 @@ void write_ao_png(const Frame& frame, const std::string& path) {
         pixels[p] = static_cast<uint8_t>(v * 255.0f + 0.5f);
     }
     write_png(path, frame.width, frame.height, 1, pixels);
+}
+
+void write_pairs_npy(const OverlapResult& result, const std::string& path) {
+    if (result.pairs.size() > 0xFFFFFFFFull) throw Error(located(path, 0, "too many pairs for one .npy header"));
+    static_assert(sizeof(IdPair) == 8, "IdPair is two packed uint32");
+    write_npy(path, "<u4", static_cast<uint32_t>(result.pairs.size()), 2, result.pairs.data(), result.pairs.size() * sizeof(IdPair));
 }
 
 void write_face_id_npy(const Frame& frame, const std::string& path) {

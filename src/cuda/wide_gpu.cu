@@ -1,0 +1,105 @@
+// BVH2 -> BVH4/BVH8 on the GPU in one kernel (H-PLOC paper, section 5; HIPRT's collapse): a
+// work queue of (wide node, BVH2 node) tasks. Each thread takes the next task index, waits until
+// its BVH2 node has been published, makes the wide node with the shared greedy rule
+// (core::wide_node_children, core::make_wide_node), reserves indices for its inner children with
+// one atomic and publishes them as new tasks. Tasks are taken in index order and each is written
+// by a task taken before it, so a waiting thread always waits on a thread that is running; a
+// thread whose index lies past the final count leaves once every allocated task is finished.
+#include <cuda/atomic>
+
+#include "bvhforge/error.h"
+#include "core/wide.h"
+#include "cuda/device_scene_impl.h"
+#include "cuda/launch.h"
+
+namespace bvhforge::cuda {
+namespace {
+
+constexpr uint32_t kNoTask = 0xFFFFFFFFu;
+enum Counter : uint32_t { kTaken = 0, kAllocated = 1, kFinished = 2 };
+
+using DeviceAtomic = ::cuda::atomic_ref<uint32_t, ::cuda::thread_scope_device>;
+
+__global__ void init_wide_kernel(uint32_t* tasks, uint32_t* counters) {
+    tasks[0] = 0;  // the BVH2 root becomes wide node 0
+    counters[kTaken] = 0;
+    counters[kAllocated] = 1;
+    counters[kFinished] = 0;
+}
+
+__global__ void wide_kernel(const BvhNode* nodes, uint32_t width, uint32_t capacity, WideNode* wide, uint32_t* tasks,
+                            uint32_t* counters) {
+    DeviceAtomic taken(counters[kTaken]), allocated(counters[kAllocated]), finished(counters[kFinished]);
+    for (;;) {
+        const uint32_t t = taken.fetch_add(1u, ::cuda::memory_order_relaxed);
+        if (t >= capacity) return;
+        DeviceAtomic slot(tasks[t]);
+        uint32_t source;
+        while ((source = slot.load(::cuda::memory_order_acquire)) == kNoTask) {
+            // Finished is read before allocated: if they match, no task is running, so none
+            // will be allocated any more.
+            const uint32_t done = finished.load(::cuda::memory_order_acquire);
+            if (done == allocated.load(::cuda::memory_order_acquire) && t >= done) return;
+            __nanosleep(64);
+        }
+        uint32_t chosen[WideNode::kMaxWidth];
+        const uint32_t count = core::wide_node_children(nodes, source, width, chosen);
+        uint32_t inner = 0;
+        for (uint32_t j = 0; j < count; ++j) inner += nodes[chosen[j]].is_leaf() ? 0u : 1u;
+        const uint32_t first = inner ? allocated.fetch_add(inner, ::cuda::memory_order_relaxed) : 0u;
+        wide[t] = core::make_wide_node(nodes, chosen, count, first);
+        uint32_t next = first;
+        for (uint32_t j = 0; j < count; ++j) {
+            if (!nodes[chosen[j]].is_leaf()) DeviceAtomic(tasks[next++]).store(chosen[j], ::cuda::memory_order_release);
+        }
+        finished.fetch_add(1u, ::cuda::memory_order_acq_rel);
+    }
+}
+
+}  // namespace
+
+std::vector<Phase> DeviceScene::convert_to_wide(uint32_t width) {
+    if (width != 4 && width != 8) throw Error("convert_to_wide: width must be 4 or 8, got " + std::to_string(width));
+    Impl& s = *impl_;
+    s.require_tree();
+    const cudaStream_t st = s.stream;
+    // At most one wide node per BVH2 inner node (one for a one-leaf tree).
+    const uint32_t capacity = s.num_triangles > 1 ? s.num_triangles - 1 : 1;
+    s.wide_nodes.ensure(capacity);
+    s.wide_tasks.ensure(capacity);
+    s.wide_counters.ensure(3);
+    BVHF_CUDA_CHECK(cudaMemsetAsync(s.wide_tasks.get(), 0xFF, capacity * sizeof(uint32_t), st));
+    s.events.start(st);
+    launch("init_wide", 1, 1, st, init_wide_kernel, s.wide_tasks.get(), s.wide_counters.get());
+    int sms = 0, device = 0;
+    BVHF_CUDA_CHECK(cudaGetDevice(&device));
+    BVHF_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
+    const uint32_t threads = 256;
+    const uint32_t blocks = std::min<uint32_t>(blocks_for(capacity, threads), static_cast<uint32_t>(sms) * 8);
+    launch("wide", blocks, threads, st, wide_kernel, static_cast<const BvhNode*>(s.nodes.get()), width, capacity,
+           s.wide_nodes.get(), s.wide_tasks.get(), s.wide_counters.get());
+    s.events.mark(width == 4 ? "wide4" : "wide8", st);
+    uint32_t allocated = 0;
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(&allocated, s.wide_counters.get() + kAllocated, sizeof allocated, cudaMemcpyDeviceToHost, st));
+    std::vector<Phase> phases = s.events.read();
+    BVHF_CUDA_CHECK(cudaStreamSynchronize(st));
+    s.wide_count = allocated;
+    s.wide_width = width;
+    return phases;
+}
+
+WideBvh DeviceScene::download_wide() const {
+    const Impl& s = *impl_;
+    if (s.wide_count == 0) throw Error("download_wide: no wide BVH has been converted on the GPU yet (call convert_to_wide)");
+    WideBvh out;
+    out.width = s.wide_width;
+    out.nodes.resize(s.wide_count);
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(out.nodes.data(), s.wide_nodes.get(), s.wide_count * sizeof(WideNode),
+                                    cudaMemcpyDeviceToHost, s.stream));
+    const Bvh bvh = download_bvh();  // the slots the wide leaves refer to
+    out.prim_ids = bvh.prim_ids;
+    out.triangles = bvh.triangles;
+    return out;
+}
+
+}  // namespace bvhforge::cuda
