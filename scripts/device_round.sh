@@ -52,7 +52,8 @@ if [ "$mode" = "focus" ]; then
 fi
 
 log "tests (GPU and CPU layers)"
-ctest --test-dir "$build" -L "cuda|core|cpu|render|io|scene|cli" --output-on-failure -j4 --timeout 240 > "$out/tests.log" 2>&1
+# BVHF_TEST_LABELS=cuda keeps a short round to the GPU tests (CI runs the CPU layers).
+ctest --test-dir "$build" -L "${BVHF_TEST_LABELS:-cuda|core|cpu|render|io|scene|cli}" --output-on-failure -j4 --timeout 240 > "$out/tests.log" 2>&1
 tests_rc=$?
 grep -E "tests passed|tests failed|\*\*\*Failed|Not Run|SKIPPED" "$out/tests.log" | tail -25
 
@@ -95,7 +96,7 @@ if [ "$mode" != "quick" ]; then
     done
   done
   log "brute force on gnome"
-  timeout 60 "$cli" bench --device cuda gnome --builder lbvh --brute-force --json "$out/bench_gnome_brute.json" > "$out/bench_gnome.log" 2>&1
+  timeout 60 "$cli" bench --device cuda gnome --builder lbvh --brute-force --frames 3 --json "$out/bench_gnome_brute.json" > "$out/bench_gnome.log" 2>&1
   grep -E "brute force" "$out/bench_gnome.log"
   log "summary"
   sed -n '/^scene  /,$p' "$out/bench_lbvh.log"
