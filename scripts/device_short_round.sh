@@ -6,6 +6,7 @@
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
+[ -d "$root/.carry/shared" ] && export BVHF_SHARED_DIR="$root/.carry/shared"
 export BVHF_TESTS='Cuda' BVHF_BENCH='dragon9 procedural-10M sponza sanfrancisco --builder lbvh,hploc --builds 10 --frames 3'
 scripts/device_round.sh focus 2>&1 | grep -vE "^wrote|camera 1920"
 cli=build-gpu/bvhforge
