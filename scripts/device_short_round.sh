@@ -25,4 +25,3 @@ for spec in boxes:1M boxes:10M dragon; do
   done
 done
 $cli bench dragon sanfrancisco --device cuda --builder hploc --builds 5 --frames 0 --quality 2>&1 | grep -E "conversion"
-echo "== fence full: $(BVHF_HPLOC_FENCE=full $cli bench dragon9 --device cuda --builder hploc --builds 10 --frames 0 2>&1 | grep -E '^dragon9 .*hploc')"

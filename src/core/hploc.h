@@ -42,41 +42,37 @@ BVHF_HD bool hploc_parent_is_right(const Code* codes, uint32_t n, uint32_t L, ui
 }
 
 /// The key of the candidate pair of lanes lo < hi with boxes `lower` (lane lo) and `higher` (lane
-/// hi), 32 bits: the surface area of the merged box as ordered bits (areas are >= 0; a NaN sorts
-/// above +inf) with its 10 lowest bits replaced by the lanes (5 bits each), as HIPRT encodes it.
-/// The area keeps 13 mantissa bits (relative resolution 2^-13), finer than PLOC's choices need.
+/// hi): surface area of the merged box (as ordered bits; a NaN sorts above +inf), then the lanes.
 /// The box is always merged lower-first, so the pair has one key whichever lane evaluates it (the
-/// GPU evaluates each pair once and shares it by shuffle). Keys of different pairs never tie, and
-/// the globally smallest key is the best choice of both its lanes, so every round of merging
-/// merges at least that pair and the loop cannot livelock (algorithms.md 1.9).
-inline constexpr uint32_t kNoPairKey = 0xFFFFFFFFu;  // above every key (lo < hi, so never 0x3FF)
-
-BVHF_HD uint32_t ploc_pair_key(const Aabb& lower, const Aabb& higher, uint32_t lo, uint32_t hi) {
+/// GPU evaluates each pair once and shares it by shuffle). Equal areas (duplicated boxes) never
+/// tie, and the globally smallest key is the best choice of both its lanes, so every round of
+/// merging merges at least that pair and the loop cannot livelock (algorithms.md 1.9).
+BVHF_HD uint64_t ploc_pair_key(const Aabb& lower, const Aabb& higher, uint32_t lo, uint32_t hi) {
     const float area = surface_area(merge(lower, higher));
-    return (float_bits(area) & ~0x3FFu) | (lo << 5) | hi;
+    return (static_cast<uint64_t>(float_bits(area)) << 32) | (lo << 8) | hi;
 }
 
 /// The other lane of the pair that `key` names, seen from `lane` (one of its two lanes).
-BVHF_HD uint32_t ploc_key_partner(uint32_t key, uint32_t lane) {
-    const uint32_t lo = (key >> 5) & 31u, hi = key & 31u;
+BVHF_HD uint32_t ploc_key_partner(uint64_t key, uint32_t lane) {
+    const uint32_t lo = static_cast<uint32_t>(key >> 8) & 0xFFu, hi = static_cast<uint32_t>(key) & 0xFFu;
     return lo == lane ? hi : lo;
 }
 
 /// Nearest neighbour of `lane` among the n clusters in `boxes`, within kHplocRadius lanes (the
 /// CPU's form; the warp computes the same minimum with shuffles).
 BVHF_HD uint32_t ploc_nearest(const Aabb* boxes, uint32_t n, uint32_t lane) {
-    uint32_t best = kNoPairKey;
+    uint64_t best = ~0ull;
     for (uint32_t d = 1; d <= kHplocRadius; ++d) {
         if (lane >= d) {
-            const uint32_t key = ploc_pair_key(boxes[lane - d], boxes[lane], lane - d, lane);
+            const uint64_t key = ploc_pair_key(boxes[lane - d], boxes[lane], lane - d, lane);
             best = key < best ? key : best;
         }
         if (lane + d < n) {
-            const uint32_t key = ploc_pair_key(boxes[lane], boxes[lane + d], lane, lane + d);
+            const uint64_t key = ploc_pair_key(boxes[lane], boxes[lane + d], lane, lane + d);
             best = key < best ? key : best;
         }
     }
-    return best == kNoPairKey ? lane : ploc_key_partner(best, lane);
+    return best == ~0ull ? lane : ploc_key_partner(best, lane);
 }
 
 /// Clusters a node gets from its children: the left child's from cluster list position L, the

@@ -12,8 +12,6 @@
 // in one kernel (hploc_kernel); the CPU twin (src/cpu/hploc_cpu.cpp) gives the same tree up to the
 // numbering of internal nodes.
 #include <algorithm>
-#include <cstdlib>
-#include <string>
 
 #include <cub/block/block_reduce.cuh>
 #include <cuda/atomic>
@@ -192,16 +190,16 @@ struct HplocWarpStage {
 /// Nearest neighbour of every lane < count (core::ploc_nearest's result): each pair (l, l + d) is
 /// evaluated once, by the lower lane, and its key handed to the higher one by shuffle.
 __device__ __forceinline__ uint32_t warp_nearest(const Aabb& box, uint32_t lane, uint32_t count) {
-    uint32_t best = core::kNoPairKey;
+    uint64_t best = ~0ull;
 #pragma unroll
     for (uint32_t d = 1; d <= core::kHplocRadius; ++d) {
         const Aabb other = shfl_down_box(box, d);
-        const uint32_t key = lane + d < count ? core::ploc_pair_key(box, other, lane, lane + d) : core::kNoPairKey;
-        const uint32_t from_below = __shfl_up_sync(kFullMask, key, d);
+        const uint64_t key = lane + d < count ? core::ploc_pair_key(box, other, lane, lane + d) : ~0ull;
+        const uint64_t from_below = __shfl_up_sync(kFullMask, key, d);
         best = min(best, key);
         if (lane >= d) best = min(best, from_below);
     }
-    return best == core::kNoPairKey ? lane : core::ploc_key_partner(best, lane);
+    return best == ~0ull ? lane : core::ploc_key_partner(best, lane);
 }
 
 /// Warp-wide PLOC over the clusters of node [L, R] split at `split`, down to `target` clusters,
@@ -281,20 +279,7 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
     if (lane < core::kHplocThreshold && L + lane <= R) __stcg(cluster_idx + L + lane, lane < count ? c : kHplocInvalid);
 }
 
-/// How the warp publishes its merges before the next exchange (BVHF_HPLOC_FENCE=full|release|
-/// barrier, a knob for benchmarks; release is the default).
-enum class HplocFence { full, release, barrier };
-
-HplocFence hploc_fence() {
-    static const HplocFence fence = [] {
-        const char* env = std::getenv("BVHF_HPLOC_FENCE");
-        const std::string v = env ? env : "";
-        return v == "full" ? HplocFence::full : v == "barrier" ? HplocFence::barrier : HplocFence::release;
-    }();
-    return fence;
-}
-
-template <class Code, HplocFence kFence>
+template <class Code>
 __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, uint32_t n, BvhNode* nodes,
                                                              TraceNode* trace, uint8_t* heights,
                                                              uint32_t* parent_slot, uint32_t* cluster_idx,
@@ -339,12 +324,9 @@ __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, u
                              cluster_idx, counter, stage);
         }
         // Nodes, trace nodes, heights and cluster lists written by any lane of the warp, before
-        // the next exchange hands them to another warp: each lane's writes are ordered before
-        // the barrier, the barrier before the exchanging lane's acq_rel exchange, and release is
-        // cumulative (PTX memory model), so the warp needs a release fence, not a full one.
+        // the next exchange hands them to another warp.
         if (merged_any) {
-            if (kFence == HplocFence::full) __threadfence();
-            else if (kFence == HplocFence::release) ::cuda::atomic_thread_fence(::cuda::memory_order_release, ::cuda::thread_scope_device);
+            __threadfence();
             __syncwarp();
         }
         if (root) active = false;
@@ -404,12 +386,8 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool h
         if (n > 1) {
             // (Capping registers for 40 instead of 32 resident warps per SM changed nothing, and
             // for 48 made it 6% slower: H100, 2026-12-13.)
-            const HplocFence fence = hploc_fence();
-            auto kernel = fence == HplocFence::full      ? hploc_kernel<Code, HplocFence::full>
-                          : fence == HplocFence::barrier ? hploc_kernel<Code, HplocFence::barrier>
-                                                         : hploc_kernel<Code, HplocFence::release>;
-            launch("hploc", blocks_for(n, kHplocBlock), kHplocBlock, st, kernel, sorted_codes, n, s.nodes.get(),
-                   s.trace.get(), s.heights.get(), s.parents.get(), s.visits.get(), words);
+            launch("hploc", blocks_for(n, kHplocBlock), kHplocBlock, st, hploc_kernel<Code>, sorted_codes, n,
+                   s.nodes.get(), s.trace.get(), s.heights.get(), s.parents.get(), s.visits.get(), words);
         } else {
             launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()),
                    s.trace.get());
