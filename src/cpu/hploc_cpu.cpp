@@ -1,7 +1,8 @@
-// CPU twin of the H-PLOC kernel (src/cuda/build_gpu.cu, hploc_kernel): the same climb and the same warp-wide
-// PLOC merging, with a warp emulated as 32 lanes run one after another. Warps run in parallel
-// (OpenMP) and meet only through atomic exchanges on the parent slots, as on the GPU, so the tree
-// is the GPU's up to the numbering of internal nodes (which follows the order of allocation).
+// CPU twin of the H-PLOC kernel (hploc_kernel in src/cuda/build_gpu.cu): the same climb and the
+// same warp-wide PLOC merging, with a warp emulated as 32 lanes run one after another. Warps run
+// in parallel (OpenMP) and meet only through atomic exchanges on the parent slots, as on the GPU,
+// so the tree is the GPU's up to the numbering of internal nodes (which follows the order of
+// allocation).
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
