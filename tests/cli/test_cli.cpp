@@ -2,12 +2,14 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstring>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "bvhforge/cuda.h"
+#include "bvhforge/scene.h"
 #include "support/test_support.h"
 
 namespace {
@@ -130,4 +132,102 @@ TEST(Cli, CudaWithoutAGpuSaysSo) {
     const Result a = run("render procedural:triangles=2000 --width 16 --height 16 --out " + dir);
     EXPECT_EQ(a.code, 0) << a.out;
     EXPECT_NE(a.out.find("device    cpu"), std::string::npos) << a.out;
+}
+
+namespace {
+
+/// The (a, b) pairs of a uint32 (pairs, 2) .npy written by `overlaps --out`.
+std::vector<std::pair<uint32_t, uint32_t>> read_pairs_npy(const std::string& path, std::string& header) {
+    const std::string bytes = read_all(path);
+    const uint16_t len = static_cast<uint16_t>(uint8_t(bytes.at(8)) | (uint8_t(bytes.at(9)) << 8));
+    header = bytes.substr(10, len);
+    std::vector<uint32_t> words((bytes.size() - 10 - len) / 4);
+    std::memcpy(words.data(), bytes.data() + 10 + len, words.size() * 4);
+    std::vector<std::pair<uint32_t, uint32_t>> pairs;
+    for (size_t k = 0; k + 1 < words.size(); k += 2) pairs.push_back({words[k], words[k + 1]});
+    return pairs;
+}
+
+}  // namespace
+
+TEST(Cli, OverlapsOfRandomBoxesEqualBruteForce) {
+    const std::string dir = bvhf_test::scratch_dir("cli-overlaps");
+    const Result r = run("overlaps boxes:1500,overlaps=8,seed=4 --device cpu --builder hploc --out " + dir + "/p.npy");
+    ASSERT_EQ(r.code, 0) << r.out;
+    std::string header;
+    const auto pairs = read_pairs_npy(dir + "/p.npy", header);
+    EXPECT_NE(header.find("'descr': '<u4'"), std::string::npos) << header;
+    const std::string shape = std::to_string(pairs.size()) + ", 2)";
+    EXPECT_NE(header.find("'shape': (" + shape), std::string::npos) << header;
+    // The same boxes, overlapping pairs by brute force (closed boxes).
+    bvhforge::RandomBoxesOptions o;
+    o.count = 1500;
+    o.overlaps_per_box = 8;
+    o.seed = 4;
+    const std::vector<bvhforge::Aabb> boxes = bvhforge::make_random_boxes(o);
+    std::vector<std::pair<uint32_t, uint32_t>> want;
+    for (uint32_t i = 0; i < boxes.size(); ++i) {
+        for (uint32_t j = i + 1; j < boxes.size(); ++j) {
+            const bvhforge::Aabb &a = boxes[i], &b = boxes[j];
+            if (a.lo.x <= b.hi.x && b.lo.x <= a.hi.x && a.lo.y <= b.hi.y && b.lo.y <= a.hi.y && a.lo.z <= b.hi.z &&
+                b.lo.z <= a.hi.z) {
+                want.push_back({i, j});
+            }
+        }
+    }
+    EXPECT_EQ(pairs, want);
+    // About 8 overlaps per box were asked for: 4 pairs per box, less near the cube's faces.
+    EXPECT_GT(want.size(), 1500u * 3);
+    EXPECT_LT(want.size(), 1500u * 5);
+    EXPECT_NE(r.out.find("pairs " + std::to_string(want.size())), std::string::npos) << r.out;
+}
+
+TEST(Cli, OverlapsOverTheLimitFailWithTheCount) {
+    const std::string dir = bvhf_test::scratch_dir("cli-overlaps-limit");
+    const Result full = run("overlaps boxes:800 --device cpu");
+    ASSERT_EQ(full.code, 0) << full.out;
+    const Result r = run("overlaps boxes:800 --device cpu --max-pairs 5 --out " + dir + "/p.npy");
+    EXPECT_EQ(r.code, 4) << r.out;
+    EXPECT_NE(r.out.find("exceed --max-pairs 5"), std::string::npos) << r.out;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/p.npy"));
+    // The count reported over the limit is the full result's.
+    std::istringstream lines(full.out);
+    std::string line, count;
+    while (std::getline(lines, line)) {
+        if (line.rfind("pairs ", 0) == 0) count = line.substr(6);
+    }
+    ASSERT_FALSE(count.empty()) << full.out;
+    EXPECT_NE(r.out.find(count + " pairs exceed"), std::string::npos) << r.out;
+}
+
+TEST(Cli, OverlapsOfAMeshDropAdjacentTriangles) {
+    // A closed surface: every triangle touches its neighbours, so without --keep-adjacent the
+    // procedural scene's pairs are far fewer than with it.
+    const Result dropped = run("overlaps procedural:triangles=5000 --device cpu");
+    const Result kept = run("overlaps procedural:triangles=5000 --device cpu --keep-adjacent --margin 0");
+    ASSERT_EQ(dropped.code, 0) << dropped.out;
+    ASSERT_EQ(kept.code, 0) << kept.out;
+    EXPECT_NE(dropped.out.find("pairs sharing a vertex dropped"), std::string::npos) << dropped.out;
+    auto count = [](const std::string& out) {
+        const size_t at = out.find("\npairs ");
+        return at == std::string::npos ? -1.0 : std::stod(out.substr(at + 7));
+    };
+    EXPECT_GT(count(kept.out), count(dropped.out));
+    EXPECT_GE(count(dropped.out), 0);
+}
+
+TEST(Cli, OverlapsBadArgumentsSayWhy) {
+    Result r = run("overlaps boxes:0 --device cpu");
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("boxes: the count"), std::string::npos) << r.out;
+    r = run("overlaps boxes:100,density=3 --device cpu");
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("unknown key 'density'"), std::string::npos) << r.out;
+    r = run("overlaps boxes:100 --device cpu --margin -1");
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("margin must be finite and >= 0"), std::string::npos) << r.out;
+    r = run("overlaps boxes:100 --device cpu --margin abc");
+    EXPECT_EQ(r.code, 2) << r.out;
+    r = run("overlaps --device cpu");
+    EXPECT_EQ(r.code, 2) << r.out;
 }
