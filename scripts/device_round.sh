@@ -45,7 +45,7 @@ if [ "$mode" = "focus" ]; then
     log "bench ${BVHF_BENCH}"
     # shellcheck disable=SC2086
     timeout 300 "$cli" bench --device cuda ${BVHF_BENCH} --json "$out/bench_focus.json" > "$out/bench_focus.log" 2>&1
-    sed -n '/^scene  /,$p' "$out/bench_focus.log"; tail -3 "$out/bench_focus.log"
+    sed -n '/^scene  /,$p' "$out/bench_focus.log"
   fi
   echo "tests rc=$tests_rc"
   exit $tests_rc

@@ -68,6 +68,9 @@ void write_pairs_npy(const OverlapResult& result, const std::string& path);
 /// Throws Error naming the first box (as "<what>: box i ...") that is NaN, infinite or empty.
 void check_boxes(const std::vector<Aabb>& boxes, const std::string& what);
 
+/// Throws Error when a tree of this depth bound is deeper than the overlap traversal's stack.
+void check_overlap_depth(uint32_t depth_bound);
+
 /// Throws Error unless the margin is finite and >= 0.
 void check_overlap_options(const OverlapOptions& options);
 

@@ -48,7 +48,7 @@ BVHF_HD Aabb trace_right_box(const TraceNode& n) {
     return Aabb{{n.r_lo_x, n.r_lo_y, n.r_lo_z}, {n.r_hi_x, n.r_hi_y, n.r_hi_z}};
 }
 
-/// Calls emit(slot) for every primitive under child reference `ref` (a trace node index, or
+/// Calls emit(triangle) for every primitive under child reference `ref` (a trace node index, or
 /// kLeafFlag | first slot with `count` primitives) whose box is within `margin` of `query`; the
 /// caller has already found the child's own box within reach. Returns false if the stack of
 /// kStack entries overflowed (never on a tree of depth <= kStack; callers check the depth first).
@@ -58,7 +58,8 @@ BVHF_HD bool overlap_subtree(const TraceNode* trace, const PackedTriangle* tris,
     auto scan_leaf = [&](uint32_t leaf_ref, uint32_t n) {
         const uint32_t first = leaf_ref & ~kLeafFlag;
         for (uint32_t t = first; t < first + n; ++t) {
-            if (boxes_within(query, primitive_box(load_packed_triangle(tris, t)), margin)) emit(t);
+            const PackedTriangle p = load_packed_triangle(tris, t);
+            if (boxes_within(query, primitive_box(p), margin)) emit(p);
         }
     };
     if (ref & kLeafFlag) {
@@ -116,15 +117,18 @@ BVHF_HD void record_topology(const BvhNode* nodes, uint32_t k, uint32_t* parent,
     }
 }
 
-/// emit(t) for every slot t that forms a self-overlap pair with slot s and is found from s: the
-/// later slots of s's own leaf, then the right siblings' subtrees on the way to the root.
+/// emit(triangle) for every primitive that forms a self-overlap pair with slot s (holding `mine`)
+/// and is found from s: the later slots of s's own leaf, then the right siblings' subtrees on the
+/// way to the root.
 template <int kStack, class Emit>
-BVHF_HD bool self_overlaps_of_slot(const OverlapTopology& tree, uint32_t s, float margin, Emit&& emit) {
-    const Aabb query = primitive_box(load_packed_triangle(tree.tris, s));
+BVHF_HD bool self_overlaps_of_slot(const OverlapTopology& tree, uint32_t s, const PackedTriangle& mine, float margin,
+                                   Emit&& emit) {
+    const Aabb query = primitive_box(mine);
     uint32_t node = tree.slot_leaf[s];
     const BvhNode leaf = tree.nodes[node];
     for (uint32_t t = s + 1; t < leaf.first_slot() + leaf.leaf_count(); ++t) {
-        if (boxes_within(query, primitive_box(load_packed_triangle(tree.tris, t)), margin)) emit(t);
+        const PackedTriangle p = load_packed_triangle(tree.tris, t);
+        if (boxes_within(query, primitive_box(p), margin)) emit(p);
     }
     while (node != 0) {
         const uint32_t p = tree.parent[node];
@@ -139,6 +143,9 @@ BVHF_HD bool self_overlaps_of_slot(const OverlapTopology& tree, uint32_t s, floa
     }
     return true;
 }
+
+/// The deepest tree the overlap traversals take (their stack holds one entry per level).
+inline constexpr uint32_t kOverlapMaxDepth = 128;
 
 /// A self pair as a sort key: (smaller id, larger id) in the high and low words.
 BVHF_HD uint64_t self_pair_key(uint32_t id_a, uint32_t id_b) {

@@ -53,6 +53,13 @@ Mesh box_mesh(const std::vector<Aabb>& boxes) {
     return mesh;
 }
 
+void check_overlap_depth(uint32_t depth_bound) {
+    if (depth_bound > core::kOverlapMaxDepth) {
+        throw Error("overlap queries: the tree's depth " + std::to_string(depth_bound) + " exceeds the traversal stack of " +
+                    std::to_string(core::kOverlapMaxDepth));
+    }
+}
+
 void check_overlap_options(const OverlapOptions& options) {
     if (!std::isfinite(options.margin) || options.margin < 0.0f) {
         throw Error("overlap queries: the margin must be finite and >= 0, got " + std::to_string(options.margin));
@@ -74,10 +81,7 @@ namespace {
 /// The depth check every overlap traversal makes before it runs (on both devices).
 void require_traversable(const Bvh& bvh) {
     if (bvh.nodes.empty() || bvh.trace.empty()) throw Error("overlap queries: the tree is empty");
-    if (bvh.depth_bound > 128) {
-        throw Error("overlap queries: the tree's depth " + std::to_string(bvh.depth_bound) +
-                    " exceeds the traversal stack of 128");
-    }
+    check_overlap_depth(bvh.depth_bound);
 }
 
 /// Runs `walk(index, emit)` for every index in [0, count) on all threads, emit(key) collecting
@@ -120,7 +124,7 @@ OverlapResult collect_pairs(int64_t count, const OverlapOptions& options, PhaseT
     return result;
 }
 
-constexpr int kOverlapStack = 128;
+constexpr int kOverlapStack = core::kOverlapMaxDepth;
 
 }  // namespace
 
@@ -140,9 +144,9 @@ OverlapResult self_overlaps_cpu(const Bvh& bvh, const OverlapOptions& options) {
     const PackedTriangle* tris = bvh.triangles.data();
     return collect_pairs(n, options, timer, phases, [&](uint32_t s, auto&& out) {
         const PackedTriangle& mine = tris[s];
-        return core::self_overlaps_of_slot<kOverlapStack>(tree, s, options.margin, [&](uint32_t t) {
-            if (options.skip_shared_vertex && core::share_vertex(mine, tris[t])) return;
-            out(core::self_pair_key(mine.id, tris[t].id));
+        return core::self_overlaps_of_slot<kOverlapStack>(tree, s, mine, options.margin, [&](const PackedTriangle& other) {
+            if (options.skip_shared_vertex && core::share_vertex(mine, other)) return;
+            out(core::self_pair_key(mine.id, other.id));
         });
     });
 }
@@ -158,7 +162,7 @@ OverlapResult query_overlaps_cpu(const Bvh& bvh, const std::vector<Aabb>& querie
     return collect_pairs(static_cast<int64_t>(queries.size()), options, timer, phases, [&](uint32_t q, auto&& out) {
         // The root is always a trace node (a one-leaf tree's root holds the leaf and an empty child).
         return core::overlap_subtree<kOverlapStack>(bvh.trace.data(), tris, 0, 0, queries[q], options.margin,
-                                                    [&](uint32_t t) { out(core::query_pair_key(q, tris[t].id)); });
+                                                    [&](const PackedTriangle& p) { out(core::query_pair_key(q, p.id)); });
     });
 }
 

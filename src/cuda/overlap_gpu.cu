@@ -74,8 +74,7 @@ __global__ void __launch_bounds__(kOverlapBlock) self_overlap_kernel(core::Overl
     PairBatch batch;
     if (s < n) {
         const PackedTriangle mine = core::load_packed_triangle(tree.tris, s);
-        const bool ok = core::self_overlaps_of_slot<kStack>(tree, s, margin, [&](uint32_t t) {
-            const PackedTriangle other = core::load_packed_triangle(tree.tris, t);
+        const bool ok = core::self_overlaps_of_slot<kStack>(tree, s, mine, margin, [&](const PackedTriangle& other) {
             if (skip_shared_vertex && core::share_vertex(mine, other)) return;
             batch.push(sink, core::self_pair_key(mine.id, other.id));
         });
@@ -92,8 +91,8 @@ __global__ void __launch_bounds__(kOverlapBlock) query_overlap_kernel(const Trac
     PairBatch batch;
     if (q < count) {
         const Aabb box = queries[q];
-        const bool ok = core::overlap_subtree<kStack>(trace, tris, 0, 0, box, margin, [&](uint32_t t) {
-            batch.push(sink, core::query_pair_key(q, core::load_packed_triangle(tris, t).id));
+        const bool ok = core::overlap_subtree<kStack>(trace, tris, 0, 0, box, margin, [&](const PackedTriangle& p) {
+            batch.push(sink, core::query_pair_key(q, p.id));
         });
         if (!ok) atomicOr(sink.flags, 1u);
     }
@@ -156,16 +155,14 @@ OverlapResult collect_pairs(DeviceScene::Impl& s, const OverlapOptions& options,
 
 void require_overlap_tree(const DeviceScene::Impl& s) {
     s.require_tree();
-    if (s.depth_bound > 128) {
-        throw Error("overlap queries: the tree's depth " + std::to_string(s.depth_bound) + " exceeds the traversal stack of 128");
-    }
+    check_overlap_depth(s.depth_bound);
 }
 
 /// Calls f(std::integral_constant<int, stack>) with the smaller stack where the depth allows.
 template <class F>
 void with_stack(uint32_t depth_bound, F&& f) {
     if (core::stack_size_for(depth_bound) == 64) f(std::integral_constant<int, 64>{});
-    else f(std::integral_constant<int, 128>{});
+    else f(std::integral_constant<int, static_cast<int>(core::kOverlapMaxDepth)>{});
 }
 
 }  // namespace

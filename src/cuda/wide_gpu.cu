@@ -96,9 +96,14 @@ WideBvh DeviceScene::download_wide() const {
     out.nodes.resize(s.wide_count);
     BVHF_CUDA_CHECK(cudaMemcpyAsync(out.nodes.data(), s.wide_nodes.get(), s.wide_count * sizeof(WideNode),
                                     cudaMemcpyDeviceToHost, s.stream));
-    const Bvh bvh = download_bvh();  // the slots the wide leaves refer to
-    out.prim_ids = bvh.prim_ids;
-    out.triangles = bvh.triangles;
+    // The slots the wide leaves refer to (the BVH2's own nodes are not needed).
+    const uint32_t n = s.num_triangles;
+    out.prim_ids.resize(n);
+    out.triangles.resize(n);
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(out.prim_ids.data(), s.prim_ids.get(), n * sizeof(uint32_t), cudaMemcpyDeviceToHost, s.stream));
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(out.triangles.data(), s.triangles.get(), n * sizeof(PackedTriangle),
+                                    cudaMemcpyDeviceToHost, s.stream));
+    BVHF_CUDA_CHECK(cudaStreamSynchronize(s.stream));
     return out;
 }
 

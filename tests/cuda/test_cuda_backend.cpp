@@ -17,12 +17,6 @@
 
 using namespace bvhforge;
 
-#define BVHF_REQUIRE_GPU()                                             \
-    do {                                                               \
-        std::string why;                                               \
-        if (!cuda::available(&why)) GTEST_SKIP() << "no GPU: " << why; \
-    } while (0)
-
 namespace {
 
 std::vector<BuildOptions> gpu_builders() {

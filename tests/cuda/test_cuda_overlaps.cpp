@@ -20,12 +20,6 @@ using namespace bvhforge;
 using bvhf_test::matches;
 using bvhf_test::same_result;
 
-#define BVHF_REQUIRE_GPU()                                             \
-    do {                                                               \
-        std::string why;                                               \
-        if (!cuda::available(&why)) GTEST_SKIP() << "no GPU: " << why; \
-    } while (0)
-
 namespace {
 
 /// The GPU builders: LBVH and H-PLOC at 30 and 63 bits.

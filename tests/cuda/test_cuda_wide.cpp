@@ -16,12 +16,6 @@
 
 using namespace bvhforge;
 
-#define BVHF_REQUIRE_GPU()                                             \
-    do {                                                               \
-        std::string why;                                               \
-        if (!cuda::available(&why)) GTEST_SKIP() << "no GPU: " << why; \
-    } while (0)
-
 namespace {
 
 /// Walks both trees from their roots; children must match slot for slot, bit for bit.

@@ -5,6 +5,8 @@
 
 #include <string>
 
+#include "bvhforge/cuda.h"
+
 namespace bvhf_test {
 
 /// The shared data folder: $BVHF_SHARED_DIR if set, else ../shared beside the checkout.
@@ -31,3 +33,10 @@ void write_file(const std::string& path, const std::string& bytes);
         GTEST_SKIP() << "shared data not found: " << (relative) << " under "                 \
                      << ::bvhf_test::shared_dir() << " (set BVHF_SHARED_DIR)";               \
     }
+
+/// Skips the current test, saying why, where no usable GPU is present (CPU-only builds, CI).
+#define BVHF_REQUIRE_GPU()                                                 \
+    do {                                                                   \
+        std::string why;                                                   \
+        if (!::bvhforge::cuda::available(&why)) GTEST_SKIP() << "no GPU: " << why; \
+    } while (0)
