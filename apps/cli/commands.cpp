@@ -37,6 +37,11 @@ BuildOptions build_options_from(Args& args, const std::string& builder) {
     if (morton == "30") o.morton = MortonBits::bits30;
     else if (morton == "63") o.morton = MortonBits::bits63;
     else throw UsageError("--morton must be 30 or 63");
+    const std::string layout = args.option_or("--morton-layout", "auto");
+    if (layout == "auto") o.morton_layout = MortonLayout::automatic;
+    else if (layout == "course") o.morton_layout = MortonLayout::course;
+    else if (layout == "cubic") o.morton_layout = MortonLayout::cubic;
+    else throw UsageError("--morton-layout must be auto, course or cubic");
     o.sah_bins = static_cast<uint32_t>(args.uint_option("--sah-bins", 2, 64).value_or(o.sah_bins));
     o.max_leaf_size = static_cast<uint32_t>(args.uint_option("--max-leaf", 1, 64).value_or(o.max_leaf_size));
     return o;
@@ -338,6 +343,7 @@ int run_bench(Args& args) {
             json.begin_object();
             json.value("scene", scene.name).value("triangles", tris).value("builder", builder);
             json.value("morton_bits", uint64_t(static_cast<int>(bo.morton)));
+            json.value("morton_layout", resolved_morton_layout(bo) == MortonLayout::cubic ? "cubic" : "course");
             json.value("build_ms_median", build_ms).value("build_mtris_per_s", tris / build_ms / 1e3);
             json.begin_object("phases_ms_median");
             for (const std::string& name : phase_order) json.value(name.c_str(), median(phase_ms[name]));

@@ -27,7 +27,10 @@ procedural-10M, procedural-30M), read from the shared folder with its camera.
 common options:
   --device cpu|cuda|auto     where to build and trace (auto: the GPU when present)
   --builder lbvh|hploc|sah   tree builder (bench: a list, default lbvh,hploc,sah)
-  --morton 30|63             Morton code bits of the LBVH (default 30)
+  --morton 30|63             Morton code bits of the LBVH and H-PLOC (default 30)
+  --morton-layout auto|course|cubic  the point each triangle sorts by and the cells:
+                             course = centroid, each axis scaled alone (lbvh's default);
+                             cubic = box centre, cubic cells (hploc's default)
   --sah-bins N, --max-leaf N binned-SAH builder settings (defaults 32, 8)
   --test watertight|moller-trumbore   triangle test (default watertight)
   --ao-samples N             AO rays per hit pixel (default 8, as the course)

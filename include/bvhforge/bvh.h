@@ -23,6 +23,13 @@ enum class MortonBits {
     bits63 = 63,  ///< 21 bits per axis
 };
 
+/// Which point of a triangle the Morton curve orders, and how space is cut into cells.
+enum class MortonLayout {
+    automatic,  ///< course for lbvh (the course's conventions), cubic for hploc
+    course,     ///< triangle centroid, each axis normalised to the point bounds (course-task.md)
+    cubic,      ///< centre of the triangle's box; one scale for every axis, so cells are cubes
+};
+
 /// High bit of BvhNode::b marks a leaf.
 inline constexpr uint32_t kLeafFlag = 0x80000000u;
 
@@ -70,9 +77,18 @@ static_assert(sizeof(PackedTriangle) == 48, "PackedTriangle must stay 48 bytes")
 struct BuildOptions {
     Builder builder = Builder::lbvh;
     MortonBits morton = MortonBits::bits30;
+    MortonLayout morton_layout = MortonLayout::automatic;
     uint32_t sah_bins = 32;       ///< bins per axis for the binned-SAH builder (2..64)
     uint32_t max_leaf_size = 8;   ///< SAH builder: leaves never hold more triangles than this
 };
+
+/// The layout a build uses: `automatic` resolved by the builder. H-PLOC gets cubic cells over box
+/// centres, which on the standard scenes lowers its SAH cost by 4-19% (San Francisco, a flat
+/// city of large and small triangles, the most; docs/performance.md); LBVH keeps the course's.
+inline MortonLayout resolved_morton_layout(const BuildOptions& o) {
+    if (o.morton_layout != MortonLayout::automatic) return o.morton_layout;
+    return o.builder == Builder::hploc ? MortonLayout::cubic : MortonLayout::course;
+}
 
 /// One timed build phase.
 struct Phase {

@@ -9,10 +9,10 @@
 // children's clusters (at most 2 x 16 = 32, one per lane): nearest neighbours by the surface area
 // of the merged box within kHplocRadius lanes, mutual pairs merge, survivors are compacted in
 // order, until at most 16 clusters are left (1 at the root). (Capping the last round so that
-// exactly 16 remain, which lets one atomic number a node's merges, made the kernel 7% slower on
-// dragon9 for 0.4% lower SAH: H100, 2026-12-13.) The pair key and nearest-neighbour rule below
-// are shared by the warp kernel (which evaluates each pair once, by shuffles) and the CPU twin,
-// so both make the same decisions.
+// exactly 16 remain made the kernel 7% slower on dragon9 for 0.4% lower SAH: H100, 2026-12-13.)
+// The pair key, the nearest-neighbour rule and the node numbering below are shared by the warp
+// kernel (which evaluates each pair once, by shuffles) and the CPU twin, so both make the same
+// decisions and number the nodes alike.
 #pragma once
 
 #include <cstdint>
@@ -73,6 +73,26 @@ BVHF_HD uint32_t ploc_nearest(const Aabb* boxes, uint32_t n, uint32_t lane) {
         }
     }
     return best == ~0ull ? lane : ploc_key_partner(best, lane);
+}
+
+/// Node ids without a counter. The internal node ids 0..N-2 are the split boundaries (boundary b
+/// lies between sorted positions b and b + 1), and the range [L, R] owns boundaries L..R-1: one id
+/// for each merge that can happen inside it. Boundary 0 is kept for the root, the last merge of
+/// all. A range that still holds c clusters has used all but c - 1 of its ids (c - 2 when L = 0),
+/// and hands those on with its clusters; a parent's free ids are its children's plus its own
+/// boundary. So every merge takes an id that no other warp can take, with no atomic on the merge
+/// loop's critical path, and the numbering does not depend on the order in which warps run.
+/// (Replaces one atomicAdd per merge round on one counter that every warp shared.)
+inline constexpr uint32_t kHplocFreeSlots = kHplocThreshold - 1;  // free ids a merged range keeps
+
+/// True when the range [begin, end] was merged, so that its lists are stored at position begin;
+/// a smaller range still holds its primitives as leaves.
+BVHF_HD bool hploc_was_merged(uint32_t begin, uint32_t end) { return end - begin + 1 > kHplocThreshold; }
+
+/// Free id k of a range that was never merged: its boundaries, boundary 0 excepted.
+BVHF_HD uint32_t hploc_unmerged_free_id(uint32_t begin, uint32_t end, uint32_t k) {
+    const uint32_t first = begin == 0 ? 1u : begin;
+    return first + k < end ? first + k : kHplocInvalid;
 }
 
 /// Clusters a node gets from its children: the left child's from cluster list position L, the

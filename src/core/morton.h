@@ -1,4 +1,4 @@
-// Morton codes (Z-order) of triangle centroids, 30-bit and 63-bit.
+// Morton codes (Z-order) of triangles, 30-bit and 63-bit, in two layouts (MortonFrame).
 //
 // Bit layout of the 30-bit code (x in the highest interleaved position, as the course's
 // morton3D and Karras's "Thinking Parallel, Part III"):
@@ -72,17 +72,35 @@ BVHF_HD uint64_t morton3d_63(float x, float y, float z) {
     return (xx << 2) | (yy << 1) | zz;
 }
 
-/// Maps centroids into the unit cube of the centroid bounds: per axis (c - lo) / extent with
-/// extent = max(hi - lo, 1e-9), clamped to [0, 1] (course-task.md, "Morton codes").
+/// The point of a triangle that the curve orders. The course layout takes the centroid; the
+/// cubic layout the centre of the triangle's box, as most BVH builders do (PBRT, Embree), which
+/// keeps a large triangle near the others its box overlaps.
+BVHF_HD Vec3 morton_point(bool cubic, Vec3 a, Vec3 b, Vec3 c) {
+    if (!cubic) return triangle_centroid(a, b, c);
+    const Vec3 lo{fmin_nn(fmin_nn(a.x, b.x), c.x), fmin_nn(fmin_nn(a.y, b.y), c.y), fmin_nn(fmin_nn(a.z, b.z), c.z)};
+    const Vec3 hi{fmax_nn(fmax_nn(a.x, b.x), c.x), fmax_nn(fmax_nn(a.y, b.y), c.y), fmax_nn(fmax_nn(a.z, b.z), c.z)};
+    return {fmul(fadd(lo.x, hi.x), 0.5f), fmul(fadd(lo.y, hi.y), 0.5f), fmul(fadd(lo.z, hi.z), 0.5f)};
+}
+
+/// Maps Morton points into the unit cube of their bounds: per axis (p - lo) / extent, clamped to
+/// [0, 1]. The course layout normalises each axis on its own, extent = max(hi - lo, 1e-9)
+/// (course-task.md, "Morton codes"), so a flat scene's cells are as flat as the scene; the cubic
+/// layout divides every axis by the longest extent, so cells are cubes and the curve's first
+/// splits cut the long axes (Vinkler et al. 2017, "Extended Morton codes", section 4, gets the
+/// same cells while also spending all bits; 63-bit codes in that layout measured no better).
 struct MortonFrame {
     Vec3 lo;
     Vec3 extent;
+    bool cubic;  ///< the point is the box centre (morton_point)
 };
 
-BVHF_HD MortonFrame morton_frame(Aabb centroid_bounds) {
-    const Vec3 e = centroid_bounds.hi - centroid_bounds.lo;
-    return MortonFrame{centroid_bounds.lo,
-                       {fmax_nn(e.x, 1e-9f), fmax_nn(e.y, 1e-9f), fmax_nn(e.z, 1e-9f)}};
+BVHF_HD MortonFrame morton_frame(Aabb point_bounds, bool cubic = false) {
+    const Vec3 e = point_bounds.hi - point_bounds.lo;
+    if (cubic) {
+        const float m = fmax_nn(fmax_nn(fmax_nn(e.x, e.y), e.z), 1e-9f);
+        return MortonFrame{point_bounds.lo, {m, m, m}, true};
+    }
+    return MortonFrame{point_bounds.lo, {fmax_nn(e.x, 1e-9f), fmax_nn(e.y, 1e-9f), fmax_nn(e.z, 1e-9f)}, false};
 }
 
 BVHF_HD float unit_coordinate(float c, float lo, float extent) {
@@ -95,10 +113,10 @@ BVHF_HD Vec3 to_unit_cube(const MortonFrame& f, Vec3 c) {
             unit_coordinate(c.z, f.lo.z, f.extent.z)};
 }
 
-/// Morton code of a triangle's centroid: the per-element work of the Morton phase.
+/// Morton code of a triangle (its morton_point): the per-element work of the Morton phase.
 template <class Code>
 BVHF_HD Code triangle_morton(const MortonFrame& f, Vec3 a, Vec3 b, Vec3 c) {
-    const Vec3 u = to_unit_cube(f, triangle_centroid(a, b, c));
+    const Vec3 u = to_unit_cube(f, morton_point(f.cubic, a, b, c));
     if constexpr (sizeof(Code) == 4) {
         return morton3d_30(u.x, u.y, u.z);
     } else {

@@ -15,9 +15,11 @@ void build_lbvh(const Mesh& mesh, const BuildOptions& options, Bvh& out);
 /// H-PLOC (Benthin et al. 2024) with the warp emulated as 32 lanes: the CPU twin of the GPU kernel.
 void build_hploc(const Mesh& mesh, const BuildOptions& options, Bvh& out);
 
-/// The first three LBVH phases (bounds, morton, sort): Morton codes sorted with their triangle ids.
+/// The first three LBVH phases (bounds, morton, sort): Morton codes sorted with their triangle ids,
+/// in the layout that resolved_morton_layout(options) names.
 template <class Code>
-void morton_order(const Mesh& mesh, PhaseTimer& timer, std::vector<Code>& codes, std::vector<uint32_t>& ids);
+void morton_order(const Mesh& mesh, const BuildOptions& options, PhaseTimer& timer, std::vector<Code>& codes,
+                  std::vector<uint32_t>& ids);
 
 /// Leaf k (node N-1+k) and packed triangle k for the k-th sorted id; sizes nodes to 2N-1.
 void make_sorted_leaves(const Mesh& mesh, std::vector<uint32_t> ids, Bvh& out);
@@ -28,7 +30,7 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out);
 /// Fills bvh.trace from bvh.nodes (one TraceNode per node index; leaves' entries unused).
 void build_trace_layout(Bvh& bvh);
 
-/// Centroid bounds of all triangles (exact: min/max do not round).
-Aabb centroid_bounds(const Mesh& mesh);
+/// Bounds of all triangles' Morton points (core::morton_point; exact: min/max do not round).
+Aabb morton_point_bounds(const Mesh& mesh, bool cubic);
 
 }  // namespace bvhforge::cpu

@@ -1,8 +1,8 @@
 // CPU twin of the H-PLOC kernel (hploc_kernel in src/cuda/build_gpu.cu): the same climb and the
 // same warp-wide PLOC merging, with a warp emulated as 32 lanes run one after another. Warps run
 // in parallel (OpenMP) and meet only through atomic exchanges on the parent slots, as on the GPU,
-// so the tree is the GPU's up to the numbering of internal nodes (which follows the order of
-// allocation).
+// so the tree is the GPU's node for node: merges take their ids from the free ids that ranges
+// hand up (core/hploc.h), which do not depend on the order in which warps run.
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
@@ -30,11 +30,25 @@ struct HplocState {
     uint8_t* heights;
     uint32_t* parent_slot;  // one per split boundary, kHplocInvalid until the first child arrives
     uint32_t* cluster_idx;  // per sorted position: the cluster list of the node starting there
-    std::atomic<uint32_t>* counter;
+    uint32_t* free_idx;     // and its unused node ids (core::hploc_was_merged)
 };
 
+uint32_t load_relaxed(uint32_t* p) { return std::atomic_ref<uint32_t>(*p).load(std::memory_order_relaxed); }
+void store_relaxed(uint32_t* p, uint32_t v) { std::atomic_ref<uint32_t>(*p).store(v, std::memory_order_relaxed); }
+
+/// Appends the free node ids of the child [begin, end] to ids[count...].
+void append_free_ids(uint32_t begin, uint32_t end, uint32_t* free_idx, uint32_t* ids, uint32_t& count) {
+    for (uint32_t k = 0; k < core::kHplocFreeSlots; ++k) {
+        const uint32_t id = core::hploc_was_merged(begin, end) ? load_relaxed(free_idx + begin + k)
+                                                               : core::hploc_unmerged_free_id(begin, end, k);
+        if (id == kHplocInvalid) break;
+        ids[count++] = id;
+    }
+}
+
 /// PLOC over the clusters of the node [L, R] split at `split` until `target` remain; writes them
-/// back to cluster_idx[L ...] (padded with kHplocInvalid to kHplocThreshold entries).
+/// back to cluster_idx[L ...] (padded with kHplocInvalid to kHplocThreshold entries) and the node
+/// ids it did not use to free_idx[L ...] (core::hploc_was_merged).
 template <class Code>
 void merge_node(HplocState<Code>& s, uint32_t L, uint32_t R, uint32_t split, uint32_t target) {
     const core::HplocWindow w = core::hploc_window(L, R, split);
@@ -42,27 +56,31 @@ void merge_node(HplocState<Code>& s, uint32_t L, uint32_t R, uint32_t split, uin
     Aabb boxes[kHplocWarp];
     uint32_t count = 0;
     for (uint32_t k = 0; k < w.left_max; ++k) {
-        const uint32_t c = std::atomic_ref<uint32_t>(s.cluster_idx[w.left_begin + k]).load(std::memory_order_relaxed);
+        const uint32_t c = load_relaxed(s.cluster_idx + w.left_begin + k);
         if (c != kHplocInvalid) ids[count++] = c;
     }
     for (uint32_t k = 0; k < w.right_max; ++k) {
-        const uint32_t c = std::atomic_ref<uint32_t>(s.cluster_idx[w.right_begin + k]).load(std::memory_order_relaxed);
+        const uint32_t c = load_relaxed(s.cluster_idx + w.right_begin + k);
         if (c != kHplocInvalid) ids[count++] = c;
     }
+    // Free ids: the left child's, this node's boundary (unless 0, the root's), the right child's.
+    uint32_t free_ids[kHplocWarp];
+    uint32_t free_count = 0, used = 0;
+    append_free_ids(L, split - 1, s.free_idx, free_ids, free_count);
+    if (split - 1 != 0) free_ids[free_count++] = split - 1;
+    append_free_ids(split, R, s.free_idx, free_ids, free_count);
     for (uint32_t l = 0; l < count; ++l) boxes[l] = s.nodes[ids[l]].bounds;
 
     uint32_t nearest[kHplocWarp];
     while (count > target) {
         for (uint32_t l = 0; l < count; ++l) nearest[l] = core::ploc_nearest(boxes, count, l);
-        uint32_t merges = 0;
-        for (uint32_t l = 0; l < count; ++l) merges += nearest[nearest[l]] == l && l < nearest[l];
-        const uint32_t base = s.counter->fetch_add(merges, std::memory_order_relaxed);
-        uint32_t rank = 0, kept = 0;
+        uint32_t kept = 0;
         for (uint32_t l = 0; l < count; ++l) {
             const bool mutual = nearest[nearest[l]] == l;
             if (mutual && l < nearest[l]) {
-                // New node allocated downward from N-2, so the last one, the root, lands at 0.
-                const uint32_t id = s.n - 2 - (base + rank++);
+                // The merges take the free ids in order; the very last (the root's) takes id 0.
+                const uint32_t id = used < free_count ? free_ids[used] : 0u;
+                ++used;
                 const uint32_t a = ids[l], b = ids[nearest[l]];
                 const BvhNode left = s.nodes[a], right = s.nodes[b];
                 s.nodes[id] = BvhNode{core::merge(left.bounds, right.bounds), a, b};
@@ -77,8 +95,9 @@ void merge_node(HplocState<Code>& s, uint32_t L, uint32_t R, uint32_t split, uin
         }
         count = kept;
     }
-    for (uint32_t k = 0; k < kHplocThreshold && L + k <= R; ++k) {
-        std::atomic_ref<uint32_t>(s.cluster_idx[L + k]).store(k < count ? ids[k] : kHplocInvalid, std::memory_order_relaxed);
+    for (uint32_t k = 0; k < kHplocThreshold && L + k <= R; ++k) store_relaxed(s.cluster_idx + L + k, k < count ? ids[k] : kHplocInvalid);
+    for (uint32_t k = 0; k < core::kHplocFreeSlots && L + k <= R; ++k) {
+        store_relaxed(s.free_idx + L + k, used + k < free_count ? free_ids[used + k] : kHplocInvalid);
     }
 }
 
@@ -120,12 +139,12 @@ void run_warp(HplocState<Code>& s, uint32_t first) {
 }
 
 template <class Code>
-void build_hploc_with(const Mesh& mesh, Bvh& out) {
+void build_hploc_with(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
     PhaseTimer timer(out.phases);
     std::vector<Code> codes;
     std::vector<uint32_t> ids;
-    morton_order(mesh, timer, codes, ids);  // bounds, morton, sort
+    morton_order(mesh, options, timer, codes, ids);  // bounds, morton, sort
     make_sorted_leaves(mesh, std::move(ids), out);
     out.trace.resize(n > 1 ? n - 1 : 1);
     std::vector<uint8_t> heights(out.nodes.size(), 0);
@@ -137,11 +156,10 @@ void build_hploc_with(const Mesh& mesh, Bvh& out) {
         return;
     }
     std::vector<uint32_t> parent_slot(n - 1, kHplocInvalid);
-    std::vector<uint32_t> cluster_idx(n);
+    std::vector<uint32_t> cluster_idx(n), free_idx(n, kHplocInvalid);
     for (uint32_t k = 0; k < n; ++k) cluster_idx[k] = n - 1 + k;
-    std::atomic<uint32_t> counter{0};
     HplocState<Code> state{codes.data(), n, out.nodes.data(), out.trace.data(), heights.data(),
-                           parent_slot.data(), cluster_idx.data(), &counter};
+                           parent_slot.data(), cluster_idx.data(), free_idx.data()};
     const int64_t warps = (int64_t(n) + kHplocWarp - 1) / kHplocWarp;
 #pragma omp parallel for schedule(dynamic, 64) if (n > kMinParallelWork)
     for (int64_t w = 0; w < warps; ++w) run_warp(state, static_cast<uint32_t>(w * kHplocWarp));
@@ -152,8 +170,8 @@ void build_hploc_with(const Mesh& mesh, Bvh& out) {
 }  // namespace
 
 void build_hploc(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
-    if (options.morton == MortonBits::bits30) build_hploc_with<uint32_t>(mesh, out);
-    else build_hploc_with<uint64_t>(mesh, out);
+    if (options.morton == MortonBits::bits30) build_hploc_with<uint32_t>(mesh, options, out);
+    else build_hploc_with<uint64_t>(mesh, options, out);
 }
 
 }  // namespace bvhforge::cpu

@@ -53,12 +53,12 @@ void sort_codes(std::vector<uint64_t>& codes, std::vector<uint32_t>& ids) {
 }
 
 template <class Code>
-void build_lbvh_with(const Mesh& mesh, Bvh& out) {
+void build_lbvh_with(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
     PhaseTimer timer(out.phases);
     std::vector<Code> codes;
     std::vector<uint32_t> ids;
-    morton_order(mesh, timer, codes, ids);  // phases bounds, morton, sort
+    morton_order(mesh, options, timer, codes, ids);  // phases bounds, morton, sort
 
     // 4. Hierarchy: one task per internal node, parent links for the fit.
     out.nodes.resize(2 * static_cast<size_t>(n) - 1);
@@ -98,14 +98,16 @@ void build_lbvh_with(const Mesh& mesh, Bvh& out) {
 }  // namespace
 
 template <class Code>
-void morton_order(const Mesh& mesh, PhaseTimer& timer, std::vector<Code>& codes, std::vector<uint32_t>& ids) {
+void morton_order(const Mesh& mesh, const BuildOptions& options, PhaseTimer& timer, std::vector<Code>& codes,
+                  std::vector<uint32_t>& ids) {
     const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
     const Vec3* vertices = mesh.vertices.data();
     const TriangleIndices* triangles = mesh.triangles.data();
-    // 1. Centroid bounds.
-    const core::MortonFrame frame = core::morton_frame(centroid_bounds(mesh));
+    // 1. Bounds of the Morton points.
+    const bool cubic = resolved_morton_layout(options) == MortonLayout::cubic;
+    const core::MortonFrame frame = core::morton_frame(morton_point_bounds(mesh, cubic), cubic);
     timer.end("bounds");
-    // 2. Morton codes of the centroids.
+    // 2. Morton codes of those points.
     codes.resize(n);
 #pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) {
@@ -118,8 +120,10 @@ void morton_order(const Mesh& mesh, PhaseTimer& timer, std::vector<Code>& codes,
     sort_codes(codes, ids);
     timer.end("sort");
 }
-template void morton_order<uint32_t>(const Mesh&, PhaseTimer&, std::vector<uint32_t>&, std::vector<uint32_t>&);
-template void morton_order<uint64_t>(const Mesh&, PhaseTimer&, std::vector<uint64_t>&, std::vector<uint32_t>&);
+template void morton_order<uint32_t>(const Mesh&, const BuildOptions&, PhaseTimer&, std::vector<uint32_t>&,
+                                     std::vector<uint32_t>&);
+template void morton_order<uint64_t>(const Mesh&, const BuildOptions&, PhaseTimer&, std::vector<uint64_t>&,
+                                     std::vector<uint32_t>&);
 
 void make_sorted_leaves(const Mesh& mesh, std::vector<uint32_t> ids, Bvh& out) {
     const uint32_t n = static_cast<uint32_t>(ids.size());
@@ -133,7 +137,7 @@ void make_sorted_leaves(const Mesh& mesh, std::vector<uint32_t> ids, Bvh& out) {
     }
 }
 
-Aabb centroid_bounds(const Mesh& mesh) {
+Aabb morton_point_bounds(const Mesh& mesh, bool cubic) {
     const int64_t n = static_cast<int64_t>(mesh.triangles.size());
     Aabb bounds = core::empty_aabb();
 #pragma omp parallel if (n > kMinParallelWork)
@@ -142,10 +146,10 @@ Aabb centroid_bounds(const Mesh& mesh) {
 #pragma omp for schedule(static) nowait
         for (int64_t i = 0; i < n; ++i) {
             const TriangleIndices t = mesh.triangles[i];
-            local = core::grow(local, core::triangle_centroid(mesh.vertices[t.v0], mesh.vertices[t.v1],
-                                                              mesh.vertices[t.v2]));
+            local = core::grow(local, core::morton_point(cubic, mesh.vertices[t.v0], mesh.vertices[t.v1],
+                                                         mesh.vertices[t.v2]));
         }
-#pragma omp critical(bvhf_centroid_bounds)
+#pragma omp critical(bvhf_morton_point_bounds)
         bounds = core::merge(bounds, local);
     }
     return bounds;
@@ -153,10 +157,10 @@ Aabb centroid_bounds(const Mesh& mesh) {
 
 void build_lbvh(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     if (options.morton == MortonBits::bits30) {
-        build_lbvh_with<uint32_t>(mesh, out);
+        build_lbvh_with<uint32_t>(mesh, options, out);
         out.depth_bound = 60;
     } else {
-        build_lbvh_with<uint64_t>(mesh, out);
+        build_lbvh_with<uint64_t>(mesh, options, out);
         out.depth_bound = 93;
     }
 }

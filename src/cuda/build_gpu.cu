@@ -1,7 +1,8 @@
 // GPU builds. LBVH (Karras 2012) in six kernels around the shared per-element core:
 //   1 bounds     triangles packed in id order (one coalesced pass over indices and vertices) and
-//                their centroid bounds (CUB block reduction, one atomic min/max per block)
-//   2 morton     Morton code of each centroid, and the identity permutation
+//                the bounds of their Morton points (CUB block reduction, one atomic min/max per block)
+//   2 morton     Morton code of each point (core::morton_point: course or cubic layout), and the
+//                identity permutation
 //   3 sort       CUB DeviceRadixSort of (code, id) pairs over the bits in use
 //   4 hierarchy  one thread per internal node: core::karras_node, parent links
 //   5 leaves     packed triangles gathered into sorted order (48 useful bytes per gather instead
@@ -9,9 +10,10 @@
 //   6 fit        bottom-up AABB fit with atomic visit counters (core::fit_climb_from_leaf)
 // The same functions, fed the same sorted (code, id) pairs, give the CPU's tree bit for bit.
 // H-PLOC (Benthin et al. 2024) shares phases 1-3 and 5, then builds the BVH2 and its trace nodes
-// in one kernel (hploc_kernel); the CPU twin (src/cpu/hploc_cpu.cpp) gives the same tree up to the
-// numbering of internal nodes.
+// in one kernel (hploc_kernel); the CPU twin (src/cpu/hploc_cpu.cpp) gives the same tree, node for
+// node.
 #include <algorithm>
+#include <cstdlib>
 
 #include <cub/block/block_reduce.cuh>
 #include <cuda/atomic>
@@ -50,7 +52,7 @@ __global__ void init_bounds_kernel(uint32_t* words) {
     else if (threadIdx.x < 6) words[threadIdx.x] = float_to_ordered(__uint_as_float(0xff800000u));
 }
 
-__global__ void pack_and_bound_kernel(const Vec3* vertices, const TriangleIndices* tris, uint32_t n,
+__global__ void pack_and_bound_kernel(const Vec3* vertices, const TriangleIndices* tris, uint32_t n, bool cubic,
                                       PackedTriangle* packed, uint32_t* words) {
     using Reduce = cub::BlockReduce<Aabb, kBlock>;
     __shared__ typename Reduce::TempStorage temp;
@@ -58,7 +60,7 @@ __global__ void pack_and_bound_kernel(const Vec3* vertices, const TriangleIndice
     for (uint32_t i = blockIdx.x * kBlock + threadIdx.x; i < n; i += gridDim.x * kBlock) {
         const PackedTriangle p = core::pack_triangle(vertices, tris, i);
         packed[i] = p;
-        local = core::grow(local, core::triangle_centroid(p.v0, p.v1, p.v2));
+        local = core::grow(local, core::morton_point(cubic, p.v0, p.v1, p.v2));
     }
     const Aabb block = Reduce(temp).Reduce(local, AabbMerge{});
     if (threadIdx.x == 0) {
@@ -72,13 +74,13 @@ __global__ void pack_and_bound_kernel(const Vec3* vertices, const TriangleIndice
 }
 
 template <class Code>
-__global__ void morton_kernel(const PackedTriangle* packed, uint32_t n, const uint32_t* words, Code* codes,
-                              uint32_t* ids) {
+__global__ void morton_kernel(const PackedTriangle* packed, uint32_t n, bool cubic, const uint32_t* words,
+                              Code* codes, uint32_t* ids) {
     const uint32_t i = blockIdx.x * kBlock + threadIdx.x;
     if (i >= n) return;
     const Aabb cb{{ordered_to_float(words[0]), ordered_to_float(words[1]), ordered_to_float(words[2])},
                   {ordered_to_float(words[3]), ordered_to_float(words[4]), ordered_to_float(words[5])}};
-    const core::MortonFrame frame = core::morton_frame(cb);
+    const core::MortonFrame frame = core::morton_frame(cb, cubic);
     const PackedTriangle p = packed[i];
     codes[i] = core::triangle_morton<Code>(frame, p.v0, p.v1, p.v2);
     ids[i] = i;
@@ -202,13 +204,22 @@ __device__ __forceinline__ uint32_t warp_nearest(const Aabb& box, uint32_t lane,
     return best == ~0ull ? lane : core::ploc_key_partner(best, lane);
 }
 
+/// Free node ids of the child [begin, end] at lane k < kHplocFreeSlots (core::hploc_was_merged).
+__device__ __forceinline__ uint32_t child_free_id(uint32_t begin, uint32_t end, uint32_t k, const uint32_t* free_idx) {
+    if (k >= core::kHplocFreeSlots) return core::kHplocInvalid;
+    return core::hploc_was_merged(begin, end) ? __ldcg(free_idx + begin + k) : core::hploc_unmerged_free_id(begin, end, k);
+}
+
 /// Warp-wide PLOC over the clusters of node [L, R] split at `split`, down to `target` clusters,
-/// written back to cluster_idx[L ...]. Every lane of the warp calls it with the same arguments.
-/// Clusters live in registers (one per lane: id, box, height); only the compaction goes through
-/// shared memory. The caller fences before the next exchange publishes what was written here.
+/// written back to cluster_idx[L ...] and the unused node ids to free_idx[L ...]. Every lane of
+/// the warp calls it with the same arguments. Clusters live in registers (one per lane: id, box,
+/// height), and so do the free ids; only the compaction goes through shared memory. The caller
+/// fences before the next exchange publishes what was written here. kCounter: the earlier
+/// numbering, one atomicAdd per round on a shared counter (kept for the comparison benchmark).
+template <bool kCounter>
 __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_t target, uint32_t n,
                                  BvhNode* nodes, TraceNode* trace, uint8_t* heights, uint32_t* cluster_idx,
-                                 uint32_t* counter, HplocWarpStage& stage) {
+                                 uint32_t* free_idx, uint32_t* counter, HplocWarpStage& stage) {
     using core::kHplocInvalid;
     const uint32_t lane = threadIdx.x & 31u;
     const uint32_t lanes_below = (1u << lane) - 1u;
@@ -221,6 +232,18 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
     const uint32_t moved = __shfl_sync(kFullMask, r, (lane - left_count) & 31u);
     if (lane >= left_count && lane < left_count + right_count) c = moved;
     uint32_t count = left_count + right_count;
+    // Free ids: the left child's, this node's own boundary (unless it is 0, the root's), the right
+    // child's, packed into lanes 0.. (core::kHplocFreeSlots).
+    uint32_t free_id = child_free_id(L, split - 1, lane, free_idx);
+    const uint32_t left_free = __popc(__ballot_sync(kFullMask, free_id != kHplocInvalid));
+    const uint32_t right_id = child_free_id(split, R, lane, free_idx);
+    const uint32_t right_free = __popc(__ballot_sync(kFullMask, right_id != kHplocInvalid));
+    const uint32_t own = split - 1 != 0 ? 1u : 0u;
+    if (own && lane == left_free) free_id = split - 1;
+    const uint32_t moved_id = __shfl_sync(kFullMask, right_id, (lane - left_free - own) & 31u);
+    if (lane >= left_free + own && lane < left_free + own + right_free) free_id = moved_id;
+    const uint32_t free_count = left_free + own + right_free;
+    uint32_t used = 0;
     Aabb box = core::empty_aabb();
     uint32_t height = 0;
     if (lane < count) {
@@ -234,14 +257,22 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
         const bool mutual = lane < count && nearest_of_nearest == lane;
         const bool merging = mutual && lane < nearest;  // a mutual pair merges at its lower lane
         const uint32_t merge_mask = __ballot_sync(kFullMask, merging);
-        uint32_t base = 0;
-        if (lane == 0) base = atomicAdd(counter, __popc(merge_mask));
-        base = __shfl_sync(kFullMask, base, 0);
+        const uint32_t rank = __popc(merge_mask & lanes_below);
+        uint32_t id = 0;
+        if constexpr (kCounter) {
+            uint32_t base = 0;
+            if (lane == 0) base = atomicAdd(counter, __popc(merge_mask));
+            id = n - 2 - (__shfl_sync(kFullMask, base, 0) + rank);
+        } else {
+            // The merges take the free ids in order; the very last (the root's) takes id 0.
+            const uint32_t take = __shfl_sync(kFullMask, free_id, (used + rank) & 31u);
+            id = used + rank < free_count ? take : 0u;
+            used += __popc(merge_mask);
+        }
         const uint32_t partner = __shfl_sync(kFullMask, c, nearest & 31u);
         const uint32_t partner_height = __shfl_sync(kFullMask, height, nearest & 31u);
         const Aabb other = shfl_box(box, nearest & 31u);
         if (merging) {
-            const uint32_t id = n - 2 - (base + __popc(merge_mask & lanes_below));
             const Aabb merged = core::merge(box, other);
             nodes[id] = BvhNode{merged, c, partner};
             trace[id] = core::make_trace_node(cluster_as_child(box, c, n), c, cluster_as_child(other, partner, n), partner);
@@ -277,13 +308,19 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
         __syncwarp();  // every lane has read the stage before the next round writes it
     }
     if (lane < core::kHplocThreshold && L + lane <= R) __stcg(cluster_idx + L + lane, lane < count ? c : kHplocInvalid);
+    if constexpr (!kCounter) {
+        const uint32_t rest = __shfl_sync(kFullMask, free_id, (lane + used) & 31u);  // the ids not taken
+        if (lane < core::kHplocFreeSlots && L + lane <= R) {
+            __stcg(free_idx + L + lane, lane + used < free_count ? rest : kHplocInvalid);
+        }
+    }
 }
 
-template <class Code>
+template <class Code, bool kCounter>
 __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, uint32_t n, BvhNode* nodes,
                                                              TraceNode* trace, uint8_t* heights,
                                                              uint32_t* parent_slot, uint32_t* cluster_idx,
-                                                             uint32_t* counter) {
+                                                             uint32_t* free_idx, uint32_t* counter) {
     __shared__ HplocWarpStage s_stage[kHplocBlock / 32];
     HplocWarpStage& stage = s_stage[threadIdx.x / 32];
     const uint32_t i = blockIdx.x * kHplocBlock + threadIdx.x;
@@ -320,8 +357,8 @@ __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, u
             const uint32_t bL = __shfl_sync(kFullMask, L, b), bR = __shfl_sync(kFullMask, R, b);
             const uint32_t bsplit = __shfl_sync(kFullMask, split, b);
             const bool broot = __shfl_sync(kFullMask, root ? 1u : 0u, b) != 0;
-            hploc_merge_warp(bL, bR, bsplit, broot ? 1u : core::kHplocThreshold, n, nodes, trace, heights,
-                             cluster_idx, counter, stage);
+            hploc_merge_warp<kCounter>(bL, bR, bsplit, broot ? 1u : core::kHplocThreshold, n, nodes, trace, heights,
+                                       cluster_idx, free_idx, counter, stage);
         }
         // Nodes, trace nodes, heights and cluster lists written by any lane of the warp, before
         // the next exchange hands them to another warp.
@@ -333,8 +370,19 @@ __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, u
     }
 }
 
+/// BVHF_HPLOC_COUNTER=1 numbers H-PLOC's nodes with the earlier shared counter (benchmarks only).
+bool hploc_counter_numbering() {
+    static const bool on = [] {
+        const char* v = std::getenv("BVHF_HPLOC_COUNTER");
+        return v && *v == '1';
+    }();
+    return on;
+}
+
 template <class Code>
-void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool hploc) {
+void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], const BuildOptions& options) {
+    const bool hploc = options.builder == Builder::hploc;
+    const bool cubic = resolved_morton_layout(options) == MortonLayout::cubic;
     const uint32_t n = s.num_triangles;
     const cudaStream_t st = s.stream;
     const uint32_t grid = blocks_for(n, kBlock);
@@ -354,7 +402,7 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool h
         s.parents.ensure(2 * size_t(n) - 1);
         s.visits.ensure(n > 1 ? n - 1 : 1);
     }
-    uint32_t* words = reinterpret_cast<uint32_t*>(s.centroid_bounds.ensure(1));
+    uint32_t* words = reinterpret_cast<uint32_t*>(s.point_bounds.ensure(1));
     cub::DoubleBuffer<Code> keys(codes[0].get(), codes[1].get());
     cub::DoubleBuffer<uint32_t> values(s.prim_ids.get(), s.ids_alt.get());
     const int end_bit = sizeof(Code) == 4 ? 30 : 63;
@@ -366,11 +414,11 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool h
     launch("init_bounds", 1, 32, st, init_bounds_kernel, words);
     const uint32_t reduce_grid = std::min<uint32_t>(grid, 1024);
     launch("pack_and_bound", reduce_grid, kBlock, st, pack_and_bound_kernel, s.vertices.get(), s.indices.get(), n,
-           s.id_order.get(), words);
+           cubic, s.id_order.get(), words);
     s.id_order_valid = true;
     s.events.mark("bounds", st);
     launch("morton", grid, kBlock, st, morton_kernel<Code>, static_cast<const PackedTriangle*>(s.id_order.get()), n,
-           static_cast<const uint32_t*>(words), keys.Current(), values.Current());
+           cubic, static_cast<const uint32_t*>(words), keys.Current(), values.Current());
     s.events.mark("morton", st);
     BVHF_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(s.sort_temp.get(), temp_bytes, keys, values, n, 0, end_bit, st));
     s.events.mark("sort", st);
@@ -381,13 +429,16 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], bool h
                sorted_ids, n, s.triangles.get(), s.nodes.get(), s.visits.get());
         BVHF_CUDA_CHECK(cudaMemsetAsync(s.parents.get(), 0xFF, n * sizeof(uint32_t), st));
         BVHF_CUDA_CHECK(cudaMemsetAsync(s.heights.get(), 0, (2 * size_t(n) - 1) * sizeof(uint8_t), st));
-        BVHF_CUDA_CHECK(cudaMemsetAsync(words, 0, sizeof(uint32_t), st));  // the node counter
+        const bool counter = hploc_counter_numbering();
+        if (counter) BVHF_CUDA_CHECK(cudaMemsetAsync(words, 0, sizeof(uint32_t), st));
         s.events.mark("leaves", st);
         if (n > 1) {
             // (Capping registers for 40 instead of 32 resident warps per SM changed nothing, and
             // for 48 made it 6% slower: H100, 2026-12-13.)
-            launch("hploc", blocks_for(n, kHplocBlock), kHplocBlock, st, hploc_kernel<Code>, sorted_codes, n,
-                   s.nodes.get(), s.trace.get(), s.heights.get(), s.parents.get(), s.visits.get(), words);
+            // The free node ids live in the sort's spare id buffer.
+            launch("hploc", blocks_for(n, kHplocBlock), kHplocBlock, st,
+                   counter ? hploc_kernel<Code, true> : hploc_kernel<Code, false>, sorted_codes, n, s.nodes.get(),
+                   s.trace.get(), s.heights.get(), s.parents.get(), s.visits.get(), values.Alternate(), words);
         } else {
             launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()),
                    s.trace.get());
@@ -427,10 +478,10 @@ std::vector<Phase> DeviceScene::Impl::build(const BuildOptions& options) {
     wide_count = 0;  // a wide tree belongs to the BVH2 it was converted from
     const bool hploc = options.builder == Builder::hploc;
     if (options.morton == MortonBits::bits30) {
-        build_gpu_tree(*this, codes32, hploc);
+        build_gpu_tree(*this, codes32, options);
         depth_bound = 60;
     } else {
-        build_gpu_tree(*this, codes64, hploc);
+        build_gpu_tree(*this, codes64, options);
         depth_bound = 93;
     }
     std::vector<Phase> phases = events.read();

@@ -44,7 +44,7 @@ struct DeviceScene::Impl {
     bool built = false;
 
     // Build workspace, reused across builds.
-    DeviceBuffer<Aabb> centroid_bounds{"centroid bounds"};
+    DeviceBuffer<Aabb> point_bounds{"Morton point bounds"};
     DeviceBuffer<uint32_t> codes32[2]{DeviceBuffer<uint32_t>{"Morton codes"}, DeviceBuffer<uint32_t>{"Morton codes"}};
     DeviceBuffer<uint64_t> codes64[2]{DeviceBuffer<uint64_t>{"Morton codes"}, DeviceBuffer<uint64_t>{"Morton codes"}};
     DeviceBuffer<uint32_t> ids_alt{"sort values"};

@@ -91,3 +91,44 @@ TEST(Morton, NormalisationClampsAndSurvivesDegenerateExtent) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     EXPECT_EQ(unit_coordinate(nan, 0.0f, 1.0f), 0.0f);  // never UB in the integer conversion
 }
+
+TEST(Morton, CourseLayoutOrdersCentroidsCubicLayoutBoxCentres) {
+    const Vec3 a{0, 0, 0}, b{6, 0, 0}, c{0, 3, 9};
+    const Vec3 centroid = morton_point(false, a, b, c);
+    EXPECT_EQ(centroid.x, 2.0f);
+    EXPECT_EQ(centroid.y, 1.0f);
+    EXPECT_EQ(centroid.z, 3.0f);
+    const Vec3 centre = morton_point(true, a, b, c);  // box (0,0,0)-(6,3,9)
+    EXPECT_EQ(centre.x, 3.0f);
+    EXPECT_EQ(centre.y, 1.5f);
+    EXPECT_EQ(centre.z, 4.5f);
+}
+
+TEST(Morton, CubicFrameScalesEveryAxisByTheLongestExtent) {
+    const MortonFrame cubic = morton_frame(Aabb{{1, 2, 3}, {9, 4, 3}}, true);
+    EXPECT_EQ(cubic.extent.x, 8.0f);
+    EXPECT_EQ(cubic.extent.y, 8.0f);
+    EXPECT_EQ(cubic.extent.z, 8.0f);
+    const MortonFrame course = morton_frame(Aabb{{1, 2, 3}, {9, 4, 3}});
+    EXPECT_EQ(course.extent.y, 2.0f);
+    EXPECT_EQ(course.extent.z, 1e-9f);
+    const MortonFrame point = morton_frame(Aabb{{1, 2, 3}, {1, 2, 3}}, true);  // all points equal
+    EXPECT_EQ(point.extent.x, 1e-9f);
+    const Vec3 u = to_unit_cube(point, Vec3{1, 2, 3});
+    EXPECT_EQ(u.x, 0.0f);
+}
+
+TEST(Morton, CubicLayoutCutsTheLongAxisFirst) {
+    // A flat scene, 8 x 1: p is near the top of y, q a little further along x. The course layout
+    // stretches y to the unit interval, so its first y bit puts p after q; in cubic cells the
+    // first three levels cut only x (y < 1/8 of the extent), and q comes after p.
+    const Aabb bounds{{0, 0, 0}, {8, 1, 0}};
+    const Vec3 p{1.0f, 0.9f, 0}, q{1.5f, 0.0f, 0};
+    const auto code = [](const MortonFrame& f, Vec3 v) { return triangle_morton<uint32_t>(f, v, v, v); };
+    const MortonFrame course = morton_frame(bounds), cubic = morton_frame(bounds, true);
+    EXPECT_GT(code(course, p), code(course, q));
+    EXPECT_LT(code(cubic, p), code(cubic, q));
+    // In cubic cells the codes are those of the point divided by the longest extent.
+    const Vec3 up = p * (1.0f / 8.0f);
+    EXPECT_EQ(code(cubic, p), morton3d_30(up.x, up.y, up.z));
+}

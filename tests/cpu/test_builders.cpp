@@ -77,25 +77,41 @@ TEST(Builders, AdversarialCorpusValidates) {
     }
 }
 
-TEST(Builders, LbvhLeavesAreInCodeThenIdOrder) {
-    // The sort phase, checked against codes computed here from scratch.
-    for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
-        const Mesh& mesh = m.mesh;
-        Aabb cb = core::empty_aabb();
-        for (const auto& t : mesh.triangles) {
-            cb = core::grow(cb, core::triangle_centroid(mesh.vertices[t.v0], mesh.vertices[t.v1], mesh.vertices[t.v2]));
+TEST(Builders, LeavesAreInCodeThenIdOrderInEachMortonLayout) {
+    // The sort phase, checked against codes computed here from scratch: the course layout
+    // (centroids, each axis scaled alone) is LBVH's default, the cubic one (box centres, one
+    // scale) H-PLOC's.
+    struct Case {
+        Builder builder;
+        MortonLayout layout;
+        bool cubic;
+    };
+    const Case cases[] = {{Builder::lbvh, MortonLayout::automatic, false}, {Builder::lbvh, MortonLayout::cubic, true},
+                          {Builder::hploc, MortonLayout::automatic, true}, {Builder::hploc, MortonLayout::course, false}};
+    for (const Case& cs : cases) {
+        for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
+            const Mesh& mesh = m.mesh;
+            const auto point = [&](const TriangleIndices& t) {
+                return core::morton_point(cs.cubic, mesh.vertices[t.v0], mesh.vertices[t.v1], mesh.vertices[t.v2]);
+            };
+            Aabb bounds = core::empty_aabb();
+            for (const auto& t : mesh.triangles) bounds = core::grow(bounds, point(t));
+            const core::MortonFrame frame = core::morton_frame(bounds, cs.cubic);
+            std::vector<std::pair<uint32_t, uint32_t>> expected;
+            for (uint32_t i = 0; i < mesh.triangles.size(); ++i) {
+                const Vec3 u = core::to_unit_cube(frame, point(mesh.triangles[i]));
+                expected.push_back({core::morton3d_30(u.x, u.y, u.z), i});
+            }
+            std::sort(expected.begin(), expected.end());
+            BuildOptions options;
+            options.builder = cs.builder;
+            options.morton_layout = cs.layout;
+            const Bvh bvh = build_bvh_cpu(mesh, options);
+            for (size_t k = 0; k < expected.size(); ++k) {
+                ASSERT_EQ(bvh.prim_ids[k], expected[k].second)
+                    << m.name << " slot " << k << " builder " << int(cs.builder) << " cubic " << cs.cubic;
+            }
         }
-        const core::MortonFrame frame = core::morton_frame(cb);
-        std::vector<std::pair<uint32_t, uint32_t>> expected;
-        for (uint32_t i = 0; i < mesh.triangles.size(); ++i) {
-            const auto& t = mesh.triangles[i];
-            const Vec3 c = core::triangle_centroid(mesh.vertices[t.v0], mesh.vertices[t.v1], mesh.vertices[t.v2]);
-            const Vec3 u = core::to_unit_cube(frame, c);
-            expected.push_back({core::morton3d_30(u.x, u.y, u.z), i});
-        }
-        std::sort(expected.begin(), expected.end());
-        const Bvh bvh = build_bvh_cpu(mesh);
-        for (size_t k = 0; k < expected.size(); ++k) ASSERT_EQ(bvh.prim_ids[k], expected[k].second) << m.name << " slot " << k;
     }
 }
 
@@ -204,9 +220,9 @@ TEST(Builders, InvalidMeshesAreRejected) {
     }
 }
 
-TEST(Builders, HplocTreesAgreeAcrossRunsUpToNumbering) {
-    // Warps run in parallel and number their nodes in allocation order; the tree itself (which
-    // triangles under which node, and every box) must not depend on the schedule.
+TEST(Builders, HplocTreesAreTheSameAcrossRunsNodeForNode) {
+    // Warps run in parallel, in whatever order the threads take them; the tree and its numbering
+    // (ids taken from the free ids each range hands up) must not depend on the schedule.
     const Mesh mesh = bvhf_test::clustered_soup(40000, 6);
     BuildOptions o;
     o.builder = Builder::hploc;
@@ -214,6 +230,8 @@ TEST(Builders, HplocTreesAgreeAcrossRunsUpToNumbering) {
     const bvhf_test::CanonicalTree ca = bvhf_test::canonical(a), cb = bvhf_test::canonical(b);
     ASSERT_EQ(ca.sets, cb.sets);
     ASSERT_EQ(ca.boxes, cb.boxes);
+    ASSERT_EQ(0, std::memcmp(a.nodes.data(), b.nodes.data(), a.nodes.size() * sizeof(BvhNode)));
+    ASSERT_EQ(0, std::memcmp(a.trace.data(), b.trace.data(), a.trace.size() * sizeof(TraceNode)));
     EXPECT_EQ(bvh_stats(a).sah_cost, bvh_stats(b).sah_cost);
     EXPECT_EQ(a.depth_bound, bvh_stats(a).max_depth);
 }

@@ -212,6 +212,15 @@ void expect_same_tree_up_to_numbering(const Bvh& gpu, const Bvh& cpu, const Mesh
     ASSERT_EQ(gpu.depth_bound, cpu.depth_bound) << what;
 }
 
+/// H-PLOC numbers its nodes from the free ids ranges hand up (core/hploc.h), not in the order
+/// warps happen to run: the GPU's arrays equal the CPU twin's byte for byte.
+void expect_same_tree_node_for_node(const Bvh& gpu, const Bvh& cpu, const Mesh& mesh, const std::string& what) {
+    expect_same_tree_up_to_numbering(gpu, cpu, mesh, what);
+    ASSERT_EQ(0, std::memcmp(gpu.nodes.data(), cpu.nodes.data(), cpu.nodes.size() * sizeof(BvhNode))) << what;
+    ASSERT_EQ(gpu.trace.size(), cpu.trace.size()) << what;
+    ASSERT_EQ(0, std::memcmp(gpu.trace.data(), cpu.trace.data(), cpu.trace.size() * sizeof(TraceNode))) << what;
+}
+
 BuildOptions hploc_options(MortonBits bits) {
     BuildOptions o;
     o.builder = Builder::hploc;
@@ -221,7 +230,7 @@ BuildOptions hploc_options(MortonBits bits) {
 
 }  // namespace
 
-TEST(Cuda, HplocTreesEqualTheCpuTwinUpToNumbering) {
+TEST(Cuda, HplocTreesEqualTheCpuTwinNodeForNode) {
     BVHF_REQUIRE_GPU();
     std::vector<bvhf_test::NamedMesh> meshes = bvhf_test::adversarial_corpus();
     meshes.push_back({"clustered 200000", bvhf_test::clustered_soup(200000, 8)});
@@ -234,8 +243,8 @@ TEST(Cuda, HplocTreesEqualTheCpuTwinUpToNumbering) {
         cuda::DeviceScene scene(m.mesh);
         for (MortonBits bits : {MortonBits::bits30, MortonBits::bits63}) {
             scene.build(hploc_options(bits));
-            expect_same_tree_up_to_numbering(scene.download_bvh(), build_bvh_cpu(m.mesh, hploc_options(bits)), m.mesh,
-                                             m.name + " / morton " + std::to_string(int(bits)));
+            expect_same_tree_node_for_node(scene.download_bvh(), build_bvh_cpu(m.mesh, hploc_options(bits)), m.mesh,
+                                           m.name + " / morton " + std::to_string(int(bits)));
         }
     }
 }

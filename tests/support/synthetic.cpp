@@ -81,11 +81,12 @@ Mesh duplicated_and_degenerate(uint32_t n, uint32_t seed) {
 }
 
 std::vector<bvhforge::BuildOptions> every_cpu_builder() {
-    bvhforge::BuildOptions lbvh30, lbvh63, sah, hploc;
+    bvhforge::BuildOptions lbvh30, lbvh63, lbvh_cubic, sah, hploc;
     lbvh63.morton = bvhforge::MortonBits::bits63;
+    lbvh_cubic.morton_layout = bvhforge::MortonLayout::cubic;
     sah.builder = bvhforge::Builder::sah;
     hploc.builder = bvhforge::Builder::hploc;
-    return {lbvh30, lbvh63, sah, hploc};
+    return {lbvh30, lbvh63, lbvh_cubic, sah, hploc};
 }
 
 std::vector<NamedMesh> adversarial_corpus() {

@@ -22,8 +22,8 @@ bvhforge::Mesh centroids_on_a_line(uint32_t n);
 /// Random soup with every triangle duplicated, plus degenerate (zero-area) triangles.
 bvhforge::Mesh duplicated_and_degenerate(uint32_t n, uint32_t seed);
 
-/// Every CPU builder configuration the oracle tests run: LBVH at 30 and 63 bits, binned SAH,
-/// H-PLOC.
+/// Every CPU builder configuration the oracle tests run: LBVH at 30 and 63 bits and in the cubic
+/// Morton layout, binned SAH, H-PLOC.
 std::vector<bvhforge::BuildOptions> every_cpu_builder();
 
 /// A named adversarial case.
