@@ -3,8 +3,12 @@
 // its BVH2 node has been published, makes the wide node with the shared greedy rule
 // (core::wide_node_children, core::make_wide_node), reserves indices for its inner children with
 // one atomic and publishes them as new tasks. Tasks are taken in index order and each is written
-// by a task taken before it, so a waiting thread always waits on a thread that is running; a
-// thread whose index lies past the final count leaves once every allocated task is finished.
+// by a task taken before it, so a waiting thread always waits on a thread that is running.
+// Waiting threads poll only their own task slot (with a growing sleep) and, now and then, a flag
+// that the last task to finish raises; the counters sit on separate cache lines. (The first
+// version polled the shared counters on every turn, and the polls queued in L2 ahead of the
+// working threads' atomics: 2.2-2.4 ms on the dragon, 5x its BVH2 build, H200, 2026-12-13.)
+#include <cooperative_groups.h>
 #include <cuda/atomic>
 
 #include "bvhforge/error.h"
@@ -15,8 +19,11 @@
 namespace bvhforge::cuda {
 namespace {
 
+namespace cg = cooperative_groups;
+
 constexpr uint32_t kNoTask = 0xFFFFFFFFu;
-enum Counter : uint32_t { kTaken = 0, kAllocated = 1, kFinished = 2 };
+// One counter per 128-byte line.
+enum Counter : uint32_t { kTaken = 0, kAllocated = 32, kFinished = 64, kDone = 96, kCounterWords = 128 };
 
 using DeviceAtomic = ::cuda::atomic_ref<uint32_t, ::cuda::thread_scope_device>;
 
@@ -25,22 +32,27 @@ __global__ void init_wide_kernel(uint32_t* tasks, uint32_t* counters) {
     counters[kTaken] = 0;
     counters[kAllocated] = 1;
     counters[kFinished] = 0;
+    counters[kDone] = 0;
 }
 
 __global__ void wide_kernel(const BvhNode* nodes, uint32_t width, uint32_t capacity, WideNode* wide, uint32_t* tasks,
                             uint32_t* counters) {
-    DeviceAtomic taken(counters[kTaken]), allocated(counters[kAllocated]), finished(counters[kFinished]);
+    DeviceAtomic taken(counters[kTaken]), allocated(counters[kAllocated]), finished(counters[kFinished]),
+        done(counters[kDone]);
     for (;;) {
-        const uint32_t t = taken.fetch_add(1u, ::cuda::memory_order_relaxed);
+        // The lanes that arrive together take consecutive tasks with one atomic.
+        const cg::coalesced_group arrived = cg::coalesced_threads();
+        uint32_t base = 0;
+        if (arrived.thread_rank() == 0) base = taken.fetch_add(arrived.size(), ::cuda::memory_order_relaxed);
+        const uint32_t t = arrived.shfl(base, 0) + arrived.thread_rank();
         if (t >= capacity) return;
         DeviceAtomic slot(tasks[t]);
-        uint32_t source;
-        while ((source = slot.load(::cuda::memory_order_acquire)) == kNoTask) {
-            // Finished is read before allocated: if they match, no task is running, so none
-            // will be allocated any more.
-            const uint32_t done = finished.load(::cuda::memory_order_acquire);
-            if (done == allocated.load(::cuda::memory_order_acquire) && t >= done) return;
-            __nanosleep(64);
+        uint32_t source, sleep_ns = 32;
+        for (uint32_t polls = 0; (source = slot.load(::cuda::memory_order_acquire)) == kNoTask; ++polls) {
+            // Done: every allocated task has finished, so this slot will never be written.
+            if (polls % 8 == 0 && done.load(::cuda::memory_order_relaxed) != 0) return;
+            __nanosleep(sleep_ns);
+            sleep_ns = sleep_ns < 1024 ? 2 * sleep_ns : sleep_ns;
         }
         uint32_t chosen[WideNode::kMaxWidth];
         const uint32_t count = core::wide_node_children(nodes, source, width, chosen);
@@ -52,7 +64,10 @@ __global__ void wide_kernel(const BvhNode* nodes, uint32_t width, uint32_t capac
         for (uint32_t j = 0; j < count; ++j) {
             if (!nodes[chosen[j]].is_leaf()) DeviceAtomic(tasks[next++]).store(chosen[j], ::cuda::memory_order_release);
         }
-        finished.fetch_add(1u, ::cuda::memory_order_acq_rel);
+        // A task allocates its children before it counts itself finished, so when the finished
+        // count reaches the allocated count no task is left running and none will be allocated.
+        const uint32_t now_finished = finished.fetch_add(1u, ::cuda::memory_order_acq_rel) + 1;
+        if (now_finished == allocated.load(::cuda::memory_order_acquire)) done.store(1u, ::cuda::memory_order_release);
     }
 }
 
@@ -67,7 +82,7 @@ std::vector<Phase> DeviceScene::convert_to_wide(uint32_t width) {
     const uint32_t capacity = s.num_triangles > 1 ? s.num_triangles - 1 : 1;
     s.wide_nodes.ensure(capacity);
     s.wide_tasks.ensure(capacity);
-    s.wide_counters.ensure(3);
+    s.wide_counters.ensure(kCounterWords);
     BVHF_CUDA_CHECK(cudaMemsetAsync(s.wide_tasks.get(), 0xFF, capacity * sizeof(uint32_t), st));
     s.events.start(st);
     launch("init_wide", 1, 1, st, init_wide_kernel, s.wide_tasks.get(), s.wide_counters.get());
