@@ -47,14 +47,23 @@ BVHF_HD bool hploc_parent_is_right(const Code* codes, uint32_t n, uint32_t L, ui
 /// GPU evaluates each pair once and shares it by shuffle). Equal areas (duplicated boxes) never
 /// tie, and the globally smallest key is the best choice of both its lanes, so every round of
 /// merging merges at least that pair and the loop cannot livelock (algorithms.md 1.9).
-BVHF_HD uint64_t ploc_pair_key(const Aabb& lower, const Aabb& higher, uint32_t lo, uint32_t hi) {
+/// Key = uint32_t is HIPRT's shorter form, the lanes in the area's 10 lowest bits (13 mantissa
+/// bits kept), which halves the key shuffles (a variant the GPU benchmark can select).
+template <class Key = uint64_t>
+BVHF_HD Key ploc_pair_key(const Aabb& lower, const Aabb& higher, uint32_t lo, uint32_t hi) {
     const float area = surface_area(merge(lower, higher));
-    return (static_cast<uint64_t>(float_bits(area)) << 32) | (lo << 8) | hi;
+    if constexpr (sizeof(Key) == 8) {
+        return (static_cast<uint64_t>(float_bits(area)) << 32) | (lo << 8) | hi;
+    } else {
+        return (float_bits(area) & ~0x3FFu) | (lo << 5) | hi;
+    }
 }
 
 /// The other lane of the pair that `key` names, seen from `lane` (one of its two lanes).
-BVHF_HD uint32_t ploc_key_partner(uint64_t key, uint32_t lane) {
-    const uint32_t lo = static_cast<uint32_t>(key >> 8) & 0xFFu, hi = static_cast<uint32_t>(key) & 0xFFu;
+template <class Key>
+BVHF_HD uint32_t ploc_key_partner(Key key, uint32_t lane) {
+    const uint32_t lo = sizeof(Key) == 8 ? static_cast<uint32_t>(key >> 8) & 0xFFu : static_cast<uint32_t>(key >> 5) & 31u;
+    const uint32_t hi = sizeof(Key) == 8 ? static_cast<uint32_t>(key) & 0xFFu : static_cast<uint32_t>(key) & 31u;
     return lo == lane ? hi : lo;
 }
 

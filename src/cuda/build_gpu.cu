@@ -14,6 +14,8 @@
 // node.
 #include <algorithm>
 #include <cstdlib>
+#include <string>
+#include <type_traits>
 
 #include <cub/block/block_reduce.cuh>
 #include <cuda/atomic>
@@ -191,18 +193,29 @@ struct HplocWarpStage {
 
 /// Nearest neighbour of every lane < count (core::ploc_nearest's result): each pair (l, l + d) is
 /// evaluated once, by the lower lane, and its key handed to the higher one by shuffle.
+template <class Key>
 __device__ __forceinline__ uint32_t warp_nearest(const Aabb& box, uint32_t lane, uint32_t count) {
-    uint64_t best = ~0ull;
+    constexpr Key kNone = ~Key(0);
+    Key best = kNone;
 #pragma unroll
     for (uint32_t d = 1; d <= core::kHplocRadius; ++d) {
         const Aabb other = shfl_down_box(box, d);
-        const uint64_t key = lane + d < count ? core::ploc_pair_key(box, other, lane, lane + d) : ~0ull;
-        const uint64_t from_below = __shfl_up_sync(kFullMask, key, d);
+        const Key key = lane + d < count ? core::ploc_pair_key<Key>(box, other, lane, lane + d) : kNone;
+        const Key from_below = __shfl_up_sync(kFullMask, key, d);
         best = min(best, key);
         if (lane >= d) best = min(best, from_below);
     }
-    return best == ~0ull ? lane : core::ploc_key_partner(best, lane);
+    return best == kNone ? lane : core::ploc_key_partner(best, lane);
 }
+
+/// Kernel variants for the comparison benchmark (BVHF_HPLOC_VARIANT=counter|key32|release):
+/// each differs from `standard` in one respect.
+enum class HplocVariant {
+    standard,  ///< free-id numbering, 64-bit pair keys, a full fence per climb step
+    counter,   ///< the earlier numbering: one atomicAdd per merge round on a shared counter
+    key32,     ///< 32-bit pair keys (core::ploc_pair_key<uint32_t>; the CPU twin's tree differs)
+    release,   ///< a release fence instead of __threadfence before the next exchange
+};
 
 /// Free node ids of the child [begin, end] at lane k < kHplocFreeSlots (core::hploc_was_merged).
 __device__ __forceinline__ uint32_t child_free_id(uint32_t begin, uint32_t end, uint32_t k, const uint32_t* free_idx) {
@@ -214,9 +227,8 @@ __device__ __forceinline__ uint32_t child_free_id(uint32_t begin, uint32_t end, 
 /// written back to cluster_idx[L ...] and the unused node ids to free_idx[L ...]. Every lane of
 /// the warp calls it with the same arguments. Clusters live in registers (one per lane: id, box,
 /// height), and so do the free ids; only the compaction goes through shared memory. The caller
-/// fences before the next exchange publishes what was written here. kCounter: the earlier
-/// numbering, one atomicAdd per round on a shared counter (kept for the comparison benchmark).
-template <bool kCounter>
+/// fences before the next exchange publishes what was written here. kVariant: HplocVariant.
+template <HplocVariant kVariant>
 __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_t target, uint32_t n,
                                  BvhNode* nodes, TraceNode* trace, uint8_t* heights, uint32_t* cluster_idx,
                                  uint32_t* free_idx, uint32_t* counter, HplocWarpStage& stage) {
@@ -252,14 +264,15 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
     }
 
     while (count > target) {
-        const uint32_t nearest = warp_nearest(box, lane, count);  // lanes >= count get themselves
+        using Key = std::conditional_t<kVariant == HplocVariant::key32, uint32_t, uint64_t>;
+        const uint32_t nearest = warp_nearest<Key>(box, lane, count);  // lanes >= count get themselves
         const uint32_t nearest_of_nearest = __shfl_sync(kFullMask, nearest, nearest & 31u);  // every lane
         const bool mutual = lane < count && nearest_of_nearest == lane;
         const bool merging = mutual && lane < nearest;  // a mutual pair merges at its lower lane
         const uint32_t merge_mask = __ballot_sync(kFullMask, merging);
         const uint32_t rank = __popc(merge_mask & lanes_below);
         uint32_t id = 0;
-        if constexpr (kCounter) {
+        if constexpr (kVariant == HplocVariant::counter) {
             uint32_t base = 0;
             if (lane == 0) base = atomicAdd(counter, __popc(merge_mask));
             id = n - 2 - (__shfl_sync(kFullMask, base, 0) + rank);
@@ -308,7 +321,7 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
         __syncwarp();  // every lane has read the stage before the next round writes it
     }
     if (lane < core::kHplocThreshold && L + lane <= R) __stcg(cluster_idx + L + lane, lane < count ? c : kHplocInvalid);
-    if constexpr (!kCounter) {
+    if constexpr (kVariant != HplocVariant::counter) {
         const uint32_t rest = __shfl_sync(kFullMask, free_id, (lane + used) & 31u);  // the ids not taken
         if (lane < core::kHplocFreeSlots && L + lane <= R) {
             __stcg(free_idx + L + lane, lane + used < free_count ? rest : kHplocInvalid);
@@ -316,7 +329,7 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
     }
 }
 
-template <class Code, bool kCounter>
+template <class Code, HplocVariant kVariant>
 __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, uint32_t n, BvhNode* nodes,
                                                              TraceNode* trace, uint8_t* heights,
                                                              uint32_t* parent_slot, uint32_t* cluster_idx,
@@ -357,26 +370,41 @@ __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, u
             const uint32_t bL = __shfl_sync(kFullMask, L, b), bR = __shfl_sync(kFullMask, R, b);
             const uint32_t bsplit = __shfl_sync(kFullMask, split, b);
             const bool broot = __shfl_sync(kFullMask, root ? 1u : 0u, b) != 0;
-            hploc_merge_warp<kCounter>(bL, bR, bsplit, broot ? 1u : core::kHplocThreshold, n, nodes, trace, heights,
+            hploc_merge_warp<kVariant>(bL, bR, bsplit, broot ? 1u : core::kHplocThreshold, n, nodes, trace, heights,
                                        cluster_idx, free_idx, counter, stage);
         }
         // Nodes, trace nodes, heights and cluster lists written by any lane of the warp, before
         // the next exchange hands them to another warp.
         if (merged_any) {
-            __threadfence();
+            if constexpr (kVariant == HplocVariant::release) {
+                ::cuda::atomic_thread_fence(::cuda::memory_order_release, ::cuda::thread_scope_device);
+            } else {
+                __threadfence();
+            }
             __syncwarp();
         }
         if (root) active = false;
     }
 }
 
-/// BVHF_HPLOC_COUNTER=1 numbers H-PLOC's nodes with the earlier shared counter (benchmarks only).
-bool hploc_counter_numbering() {
-    static const bool on = [] {
-        const char* v = std::getenv("BVHF_HPLOC_COUNTER");
-        return v && *v == '1';
+HplocVariant hploc_variant() {
+    static const HplocVariant variant = [] {
+        const char* env = std::getenv("BVHF_HPLOC_VARIANT");
+        const std::string v = env ? env : "";
+        return v == "counter" ? HplocVariant::counter
+               : v == "key32" ? HplocVariant::key32
+               : v == "release" ? HplocVariant::release
+                                : HplocVariant::standard;
     }();
-    return on;
+    return variant;
+}
+
+template <class Code>
+auto hploc_kernel_for(HplocVariant v) {
+    return v == HplocVariant::counter ? hploc_kernel<Code, HplocVariant::counter>
+           : v == HplocVariant::key32 ? hploc_kernel<Code, HplocVariant::key32>
+           : v == HplocVariant::release ? hploc_kernel<Code, HplocVariant::release>
+                                        : hploc_kernel<Code, HplocVariant::standard>;
 }
 
 template <class Code>
@@ -429,15 +457,15 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], const 
                sorted_ids, n, s.triangles.get(), s.nodes.get(), s.visits.get());
         BVHF_CUDA_CHECK(cudaMemsetAsync(s.parents.get(), 0xFF, n * sizeof(uint32_t), st));
         BVHF_CUDA_CHECK(cudaMemsetAsync(s.heights.get(), 0, (2 * size_t(n) - 1) * sizeof(uint8_t), st));
-        const bool counter = hploc_counter_numbering();
-        if (counter) BVHF_CUDA_CHECK(cudaMemsetAsync(words, 0, sizeof(uint32_t), st));
+        const HplocVariant variant = hploc_variant();
+        if (variant == HplocVariant::counter) BVHF_CUDA_CHECK(cudaMemsetAsync(words, 0, sizeof(uint32_t), st));
         s.events.mark("leaves", st);
         if (n > 1) {
             // (Capping registers for 40 instead of 32 resident warps per SM changed nothing, and
             // for 48 made it 6% slower: H100, 2026-12-13.)
             // The free node ids live in the sort's spare id buffer.
             launch("hploc", blocks_for(n, kHplocBlock), kHplocBlock, st,
-                   counter ? hploc_kernel<Code, true> : hploc_kernel<Code, false>, sorted_codes, n, s.nodes.get(),
+                   hploc_kernel_for<Code>(variant), sorted_codes, n, s.nodes.get(),
                    s.trace.get(), s.heights.get(), s.parents.get(), s.visits.get(), values.Alternate(), words);
         } else {
             launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()),
