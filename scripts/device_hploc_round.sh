@@ -12,12 +12,12 @@ cd "$root"
 BVHF_TESTS='^$' scripts/device_round.sh focus 2>&1 | grep -E "^(NVIDIA|commit)|error"
 cli=build-gpu/bvhforge
 [ -x "$cli" ] || { echo "build failed"; exit 1; }
-builds() { "$cli" bench dragon9 procedural-10M --device cuda --builds 10 --frames 0 "$@" 2>&1 | grep -E "^(dragon9|procedural)|phases"; }
-echo "== H-PLOC (free ids, cubic layout) and LBVH"; builds --builder lbvh,hploc
-echo "== H-PLOC, counter numbering";             BVHF_HPLOC_VARIANT=counter builds --builder hploc
-echo "== H-PLOC, 32-bit pair keys";              BVHF_HPLOC_VARIANT=key32 builds --builder hploc
-echo "== H-PLOC, release fence";                 BVHF_HPLOC_VARIANT=release builds --builder hploc
-echo "== H-PLOC, course layout";                 builds --builder hploc --morton-layout course
+builds() { "$cli" bench "$@" --device cuda --builds 10 --frames 0 2>&1 | grep -E "^(dragon9|procedural)|phases"; }
+echo "== H-PLOC (free ids, cubic layout) and LBVH"; builds dragon9 procedural-10M --builder lbvh,hploc
+for v in counter key32 release; do
+  echo "== H-PLOC variant $v"; BVHF_HPLOC_VARIANT=$v builds dragon9 --builder hploc
+done
+echo "== H-PLOC, course layout"; builds dragon9 --builder hploc --morton-layout course
 echo "== frames"
 "$cli" bench sponza sanfrancisco dragon --device cuda --builder lbvh,hploc --builds 3 --frames 5 2>&1 | grep -E "^(sponza|sanfr|dragon) "
 "$cli" bench sanfrancisco --device cuda --builder hploc --morton-layout course --builds 3 --frames 5 2>&1 | grep -E "^sanfr"
