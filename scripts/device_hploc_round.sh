@@ -21,6 +21,8 @@ echo "== H-PLOC, course layout"; builds dragon9 --builder hploc --morton-layout 
 echo "== frames"
 "$cli" bench sponza sanfrancisco dragon --device cuda --builder lbvh,hploc --builds 3 --frames 5 2>&1 | grep -E "^(sponza|sanfr|dragon) "
 "$cli" bench sanfrancisco --device cuda --builder hploc --morton-layout course --builds 3 --frames 5 2>&1 | grep -E "^sanfr"
+echo "== frames through collapsed trees (leaves <= 8, collapsed on the GPU after each build)"
+"$cli" bench sponza sanfrancisco dragon dragon9 --device cuda --builder lbvh,hploc --collapse --builds 3 --frames 5 2>&1 | grep -E "^(sponza|sanfr|dragon|dragon9) |collapse [0-9]"
 echo "== GPU BVH4/BVH8 conversion"
 "$cli" bench dragon sanfrancisco dragon9 --device cuda --builder hploc --builds 3 --frames 0 --quality 2>&1 | grep -E "conversion"
 echo "== GPU tests"

@@ -34,6 +34,8 @@ public:
     virtual double time_brute_force_frame(const Camera& camera, const RenderOptions& options) = 0;
     /// Converts the last built tree to a BVH4 or BVH8 where the device keeps it; returns the phases.
     virtual std::vector<Phase> convert_to_wide(uint32_t width) = 0;
+    /// SAH leaf collapsing of the last built tree where the device keeps it; returns the phases.
+    virtual std::vector<Phase> collapse_leaves(uint32_t max_leaf_size) = 0;
     /// Self overlaps of the last built tree's primitives.
     virtual OverlapResult self_overlaps(const OverlapOptions& options) = 0;
 };

@@ -41,6 +41,10 @@ public:
         return watch.elapsed_ms();
     }
     std::vector<Phase> convert_to_wide(uint32_t width) override { return bvhforge::convert_to_wide(bvh_, width).phases; }
+    std::vector<Phase> collapse_leaves(uint32_t max_leaf_size) override {
+        bvh_ = bvhforge::collapse_leaves(bvh_, max_leaf_size);
+        return bvh_.phases;
+    }
     OverlapResult self_overlaps(const OverlapOptions& options) override { return self_overlaps_cpu(bvh_, options); }
 
 private:

@@ -47,6 +47,10 @@ public:
         return scene_->time_brute_force_frame(camera, options);
     }
     std::vector<Phase> convert_to_wide(uint32_t width) override { return scene_->convert_to_wide(width); }
+    std::vector<Phase> collapse_leaves(uint32_t max_leaf_size) override {
+        tree_.reset();
+        return scene_->collapse_leaves(max_leaf_size);
+    }
     OverlapResult self_overlaps(const OverlapOptions& options) override { return scene_->self_overlaps(options); }
 
 private:

@@ -199,6 +199,7 @@ int run_bench(Args& args) {
     const bool standard = args.flag("--standard");
     const bool brute_force = args.flag("--brute-force");
     const bool quality = args.flag("--quality");
+    const bool collapse = args.flag("--collapse");  // SAH leaf collapsing after each build, timed with it
     // The common options (--morton, --sah-bins, --max-leaf) are parsed once and apply to every builder.
     const BuildOptions common = build_options_from(args, builders.at(0));
     std::map<std::string, BuildOptions> build_opts;
@@ -250,11 +251,18 @@ int run_bench(Args& args) {
             std::vector<std::string> phase_order;
             {
                 Progress progress("building " + builder + " on " + scene.name);
-                backend->build(bo);  // warm-up
+                const auto build_tree = [&] {
+                    std::vector<Phase> phases = backend->build(bo);
+                    if (collapse) {
+                        for (const Phase& p : backend->collapse_leaves(bo.max_leaf_size)) phases.push_back(p);
+                    }
+                    return phases;
+                };
+                build_tree();  // warm-up
                 validate_bvh(backend->tree(), scene.scene.mesh);
                 for (uint32_t k = 0; k < builds; ++k) {
                     progress.detail(std::to_string(k + 1) + "/" + std::to_string(builds));
-                    const std::vector<Phase> phases = backend->build(bo);
+                    const std::vector<Phase> phases = build_tree();
                     double total = 0;
                     for (const Phase& p : phases) {
                         if (phase_ms.find(p.name) == phase_ms.end()) phase_order.push_back(p.name);
@@ -342,6 +350,7 @@ int run_bench(Args& args) {
 
             json.begin_object();
             json.value("scene", scene.name).value("triangles", tris).value("builder", builder);
+            json.value("collapse_max_leaf_after_build", uint64_t(collapse ? bo.max_leaf_size : 0));
             json.value("morton_bits", uint64_t(static_cast<int>(bo.morton)));
             json.value("morton_layout", resolved_morton_layout(bo) == MortonLayout::cubic ? "cubic" : "course");
             json.value("build_ms_median", build_ms).value("build_mtris_per_s", tris / build_ms / 1e3);

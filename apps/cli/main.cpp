@@ -44,6 +44,8 @@ render:  --out DIR (default out), --save-camera FILE
 bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing),
          --standard (every scene of the standard workload), --json FILE,
          --brute-force (also time brute-force frames: the oracle's speed),
+         --collapse (SAH leaf collapsing to --max-leaf triangles after each build, on the
+         build's device, timed as part of the build; frames then trace the collapsed tree),
          --quality (SAH with collapsed leaves and as BVH4/BVH8, and a table relative to
          the binned-SAH tree when sah is among the builders; with --device cuda, the
          GPU's BVH4/BVH8 conversion is timed too)

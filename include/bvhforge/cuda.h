@@ -76,6 +76,11 @@ public:
     /// numbering of wide nodes follows the kernel's schedule, their contents do not).
     WideBvh download_wide() const;
 
+    /// SAH-driven leaf collapsing of the resident BVH2 on the GPU: the resident tree becomes
+    /// bvhforge::collapse_leaves(tree, max_leaf_size), node for node (leaves of up to max_leaf_size
+    /// triangles, 1..64), and frames, queries and conversions then use it; returns its time.
+    std::vector<Phase> collapse_leaves(uint32_t max_leaf_size);
+
     /// Self overlaps of the resident tree's primitives (bvhforge/overlap.h), on the GPU: one
     /// thread per primitive, pairs appended to a buffer sized by the last call (one retry when it
     /// is too small), then sorted. The result equals self_overlaps_cpu's.

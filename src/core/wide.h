@@ -73,8 +73,25 @@ BVHF_HD uint32_t wide_node_children(const BvhNode* nodes, uint32_t node, uint32_
 }
 
 /// SAH cost of making a subtree of `count` triangles with box area `area` a leaf, and of keeping
-/// an inner node over children of total cost `children_cost` (relative costs, any scale).
-BVHF_HD double leaf_cost(double area, uint32_t count) { return kSahCostTriangle * area * count; }
-BVHF_HD double inner_cost(double area, double children_cost) { return kSahCostInternal * area + children_cost; }
+/// an inner node over children of total cost `children_cost` (relative costs, any scale). Each
+/// operation rounds once on both devices (core/math/fp.h), so the GPU's choices are the CPU's.
+BVHF_HD double leaf_cost(double area, uint32_t count) { return dmul(dmul(kSahCostTriangle, area), double(count)); }
+BVHF_HD double inner_cost(double area, double children_cost) { return dadd(dmul(kSahCostInternal, area), children_cost); }
+
+/// The collapse decision at an inner node over `count` triangles (PLOC's adaptive leaf size,
+/// algorithms.md 5.3): a leaf where that costs no more than the inner node over its children.
+struct CollapseChoice {
+    double cost;    ///< the subtree's cost with the choice made
+    bool collapse;  ///< the node becomes one leaf of `count` triangles
+};
+
+BVHF_HD CollapseChoice collapse_choice(float box_area, uint32_t count, double left_cost, double right_cost,
+                                       uint32_t max_leaf) {
+    const double area = box_area;
+    const double as_inner = inner_cost(area, dadd(left_cost, right_cost));
+    const double as_leaf = leaf_cost(area, count);
+    const bool collapse = count <= max_leaf && as_leaf <= as_inner;
+    return {collapse ? as_leaf : as_inner, collapse};
+}
 
 }  // namespace bvhforge::core

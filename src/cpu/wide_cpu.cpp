@@ -6,6 +6,7 @@
 
 #include "bvhforge/error.h"
 #include "bvhforge/wide.h"
+#include "core/collapse.h"
 #include "core/math/vec.h"
 #include "core/wide.h"
 #include "cpu/builders_cpu.h"
@@ -66,74 +67,61 @@ CollapsePlan plan_collapse(const Bvh& bvh, uint32_t max_leaf) {
             continue;
         }
         const uint32_t count = plan.count[node.left()] + plan.count[node.right()];
-        const double as_inner = core::inner_cost(area, cost[node.left()] + cost[node.right()]);
-        const double as_leaf = core::leaf_cost(area, count);
+        const core::CollapseChoice choice =
+            core::collapse_choice(core::surface_area(node.bounds), count, cost[node.left()], cost[node.right()], max_leaf);
         plan.count[id] = count;
-        plan.collapse[id] = count <= max_leaf && as_leaf <= as_inner;
-        cost[id] = plan.collapse[id] ? as_leaf : as_inner;
+        plan.collapse[id] = choice.collapse;
+        cost[id] = choice.cost;
     }
     return plan;
-}
-
-/// Appends the slots of every leaf under `id`, left to right.
-void gather_slots(const Bvh& bvh, uint32_t id, std::vector<uint32_t>& slots) {
-    std::vector<uint32_t> stack{id};
-    while (!stack.empty()) {
-        const BvhNode& node = bvh.nodes[stack.back()];
-        stack.pop_back();
-        if (node.is_leaf()) {
-            for (uint32_t s = node.first_slot(); s < node.first_slot() + node.leaf_count(); ++s) slots.push_back(s);
-        } else {
-            stack.push_back(node.right());
-            stack.push_back(node.left());
-        }
-    }
 }
 
 }  // namespace
 
 Bvh collapse_leaves(const Bvh& bvh, uint32_t max_leaf_size) {
-    if (max_leaf_size < 1) throw Error("collapse_leaves: max_leaf_size must be at least 1");
+    core::check_collapse_leaf_size(max_leaf_size);
     if (bvh.nodes.empty()) throw Error("collapse_leaves: empty BVH");
     Bvh out;
     out.options = bvh.options;
     PhaseTimer timer(out.phases);
     const CollapsePlan plan = plan_collapse(bvh, max_leaf_size);
-    // Pre-order rebuild: a kept inner node at position p has its left child at p + 1.
-    struct Item {
-        uint32_t source, parent, depth;
-        bool is_right;
-    };
-    std::vector<Item> stack{{0, 0xFFFFFFFFu, 0, false}};
-    std::vector<uint32_t> slots;
-    uint32_t depth = 0;
-    while (!stack.empty()) {
-        const Item it = stack.back();
-        stack.pop_back();
-        const uint32_t here = static_cast<uint32_t>(out.nodes.size());
-        if (it.parent != 0xFFFFFFFFu) {
-            if (it.is_right) out.nodes[it.parent].b = here;
-            else out.nodes[it.parent].a = here;
-        }
-        const BvhNode& node = bvh.nodes[it.source];
-        depth = std::max(depth, it.depth);
-        if (plan.collapse[it.source]) {
-            const uint32_t first = static_cast<uint32_t>(slots.size());
-            gather_slots(bvh, it.source, slots);
-            out.nodes.push_back(BvhNode{node.bounds, first, kLeafFlag | (static_cast<uint32_t>(slots.size()) - first)});
+    const size_t n = bvh.nodes.size();
+    std::vector<uint32_t> parents(n, core::kNoCollapseParent);
+    for (size_t k = 0; k < n; ++k) {
+        if (!bvh.nodes[k].is_leaf()) parents[bvh.nodes[k].left()] = parents[bvh.nodes[k].right()] = uint32_t(k);
+    }
+    // The kept nodes in index order, and the leaves' triangles in the same order (core/collapse.h).
+    std::vector<uint8_t> keeps(n);
+    std::vector<uint32_t> new_id(n, 0), first_slot(n, 0);
+    uint32_t kept = 0, slots = 0;
+    for (size_t k = 0; k < n; ++k) {
+        keeps[k] = core::collapse_keeps(uint32_t(k), parents.data(), plan.count.data(), plan.collapse.data(), max_leaf_size);
+        if (!keeps[k]) continue;
+        new_id[k] = kept++;
+        first_slot[k] = slots;
+        if (plan.collapse[k]) slots += plan.count[k];
+    }
+    out.nodes.resize(kept);
+    out.prim_ids.resize(slots);
+    out.triangles.resize(slots);
+    for (size_t k = 0; k < n; ++k) {
+        if (!keeps[k]) continue;
+        const BvhNode& node = bvh.nodes[k];
+        BvhNode& dst = out.nodes[new_id[k]];
+        if (!plan.collapse[k]) {
+            dst = BvhNode{node.bounds, new_id[node.left()], new_id[node.right()]};
             continue;
         }
-        out.nodes.push_back(BvhNode{node.bounds, 0, 0});
-        stack.push_back({node.right(), here, it.depth + 1, true});
-        stack.push_back({node.left(), here, it.depth + 1, false});
+        uint32_t gathered[core::kMaxCollapseLeaf];
+        const uint32_t count = core::collapse_gather_slots(bvh.nodes.data(), uint32_t(k), gathered);
+        dst = BvhNode{node.bounds, first_slot[k], kLeafFlag | count};
+        for (uint32_t j = 0; j < count; ++j) {
+            out.prim_ids[first_slot[k] + j] = bvh.prim_ids[gathered[j]];
+            out.triangles[first_slot[k] + j] = bvh.triangles[gathered[j]];
+        }
     }
-    out.prim_ids.resize(slots.size());
-    out.triangles.resize(slots.size());
-    for (size_t k = 0; k < slots.size(); ++k) {
-        out.prim_ids[k] = bvh.prim_ids[slots[k]];
-        out.triangles[k] = bvh.triangles[slots[k]];
-    }
-    out.depth_bound = depth;
+    // Collapsing never deepens a tree, so the source's bound still holds.
+    out.depth_bound = bvh.depth_bound;
     cpu::build_trace_layout(out);
     timer.end("collapse");
     return out;

@@ -82,6 +82,25 @@ struct DeviceScene::Impl {
     DeviceBuffer<uint32_t> wide_counters{"wide conversion counters"};
     uint32_t wide_count = 0, wide_width = 0;
 
+    // Leaf collapsing (src/cuda/collapse_gpu.cu): per-node work arrays and the new tree.
+    struct CollapseWork {
+        DeviceBuffer<uint32_t> parents{"collapse parents"}, visits{"collapse visits"}, tri_count{"collapse counts"};
+        DeviceBuffer<double> cost{"collapse costs"};
+        DeviceBuffer<uint8_t> collapse{"collapse choices"};
+        DeviceBuffer<uint32_t> kept{"collapse kept"}, leaf_tris{"collapse leaf triangles"}, new_id{"collapse ids"},
+            first_slot{"collapse slots"};
+        DeviceBuffer<unsigned char> scan_temp{"collapse scan workspace"};
+        DeviceBuffer<BvhNode> nodes{"BVH nodes"};
+        DeviceBuffer<PackedTriangle> triangles{"packed triangles"};
+        DeviceBuffer<uint32_t> prim_ids{"primitive ids"};
+        DeviceBuffer<TraceNode> trace{"trace nodes"};
+        size_t bytes() const {
+            return parents.bytes() + visits.bytes() + tri_count.bytes() + cost.bytes() + collapse.bytes() + kept.bytes() +
+                   leaf_tris.bytes() + new_id.bytes() + first_slot.bytes() + scan_temp.bytes() + nodes.bytes() +
+                   triangles.bytes() + prim_ids.bytes() + trace.bytes();
+        }
+    } collapse;
+
     std::vector<Phase> build(const BuildOptions& options);
     void require_tree() const;
     /// Launches the frame kernel into face_ids / ao (samples 0: primary only).

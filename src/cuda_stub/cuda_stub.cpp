@@ -36,6 +36,7 @@ void DeviceScene::any_hit_device(const Ray*, size_t, uint8_t*, TriangleTest, con
 void DeviceScene::closest_hit_brute_force(const Ray*, size_t, Hit*, TriangleTest) { absent(); }
 std::vector<Phase> DeviceScene::convert_to_wide(uint32_t) { absent(); }
 WideBvh DeviceScene::download_wide() const { absent(); }
+std::vector<Phase> DeviceScene::collapse_leaves(uint32_t) { absent(); }
 OverlapResult DeviceScene::self_overlaps(const OverlapOptions&) { absent(); }
 OverlapResult DeviceScene::query_overlaps(const std::vector<Aabb>&, const OverlapOptions&) { absent(); }
 size_t DeviceScene::device_bytes() const { absent(); }

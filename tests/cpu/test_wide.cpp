@@ -112,3 +112,43 @@ TEST(Collapse, QueriesThroughCollapsedTreesEqualBruteForce) {
         ASSERT_EQ(0, std::memcmp(f.ao.data(), oracle.ao.data(), f.ao.size() * sizeof(float)));
     }
 }
+
+namespace {
+
+/// Independent reference for the collapse: the cheapest cost of the subtree at `id` when any
+/// inner node over at most max_leaf triangles may become a leaf (plain recursion, no shared code).
+std::pair<double, uint32_t> best_cost(const Bvh& bvh, uint32_t id, uint32_t max_leaf) {
+    const BvhNode& n = bvh.nodes[id];
+    const double area = core::surface_area(n.bounds);
+    if (n.is_leaf()) return {kSahCostTriangle * area * n.leaf_count(), n.leaf_count()};
+    const auto [lc, ln] = best_cost(bvh, n.left(), max_leaf);
+    const auto [rc, rn] = best_cost(bvh, n.right(), max_leaf);
+    const double inner = kSahCostInternal * area + (lc + rc);
+    const double leaf = kSahCostTriangle * area * (ln + rn);
+    return {ln + rn <= max_leaf && leaf <= inner ? leaf : inner, ln + rn};
+}
+
+}  // namespace
+
+TEST(Collapse, CostIsTheCheapestCollapseOfTheTree) {
+    for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
+        if (m.mesh.triangles.size() < 2) continue;
+        for (const BuildOptions& o : bvhf_test::every_cpu_builder()) {
+            const Bvh bvh = build_bvh_cpu(m.mesh, o);
+            const double root = core::surface_area(bvh.nodes[0].bounds);
+            if (!(root > 0)) continue;
+            for (uint32_t max_leaf : {2u, 8u, 64u}) {
+                const double expected = best_cost(bvh, 0, max_leaf).first / root;
+                const double got = bvh_stats(collapse_leaves(bvh, max_leaf)).sah_cost;
+                EXPECT_NEAR(got, expected, 1e-9 * expected) << m.name << " / " << builder_name(o.builder) << " / " << max_leaf;
+            }
+        }
+    }
+}
+
+TEST(Collapse, RefusesLeafSizesOutsideOneToSixtyFour) {
+    const Bvh bvh = build_bvh_cpu(bvhf_test::random_soup(50, 2));
+    EXPECT_THROW(collapse_leaves(bvh, 0), Error);
+    EXPECT_THROW(collapse_leaves(bvh, 65), Error);
+    EXPECT_NO_THROW(collapse_leaves(bvh, 64));
+}

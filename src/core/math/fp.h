@@ -61,6 +61,14 @@ BVHF_HD double dmul(double a, double b) {
 #endif
 }
 
+BVHF_HD double dadd(double a, double b) {
+#if BVHF_DEVICE_PASS
+    return __dadd_rn(a, b);
+#else
+    return a + b;
+#endif
+}
+
 BVHF_HD double dsub(double a, double b) {
 #if BVHF_DEVICE_PASS
     return __dsub_rn(a, b);

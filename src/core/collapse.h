@@ -1,0 +1,61 @@
+// SAH-driven leaf collapsing (PLOC's adaptive leaf size; algorithms.md 5.3): the per-node steps
+// shared by the CPU pass (src/cpu/wide_cpu.cpp) and the GPU kernels (src/cuda/collapse_gpu.cu),
+// so both make the same choices and lay out the result alike, node for node.
+//
+//   1 choice   bottom-up, each inner node over at most max_leaf triangles becomes one leaf where
+//              that costs no more than keeping it (core::collapse_choice in core/wide.h)
+//   2 kept     a node stays when no ancestor collapses: only an ancestor over at most max_leaf
+//              triangles can, so the walk up stops at the first one over more (a few steps)
+//   3 layout   the kept nodes in their old index order (an exclusive scan numbers them; the root
+//              stays 0), and the leaves' triangles in that order too, each leaf's left to right
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "bvhforge/bvh.h"
+#include "bvhforge/error.h"
+#include "core/math/vec.h"
+
+namespace bvhforge::core {
+
+/// The largest leaf collapsing makes (bounds the walks below).
+inline constexpr uint32_t kMaxCollapseLeaf = 64;
+inline constexpr uint32_t kNoCollapseParent = 0xFFFFFFFFu;
+
+inline void check_collapse_leaf_size(uint32_t max_leaf_size) {
+    if (max_leaf_size < 1 || max_leaf_size > kMaxCollapseLeaf) {
+        throw Error("collapse_leaves: max_leaf_size must be 1.." + std::to_string(kMaxCollapseLeaf) + ", got " +
+                    std::to_string(max_leaf_size));
+    }
+}
+
+/// Step 2: true when no ancestor of `node` collapses. `count` and `collapse` come from step 1,
+/// `parents` from the tree (kNoCollapseParent at the root).
+BVHF_HD bool collapse_keeps(uint32_t node, const uint32_t* parents, const uint32_t* count, const uint8_t* collapse,
+                            uint32_t max_leaf) {
+    for (uint32_t p = parents[node]; p != kNoCollapseParent && count[p] <= max_leaf; p = parents[p]) {
+        if (collapse[p]) return false;
+    }
+    return true;
+}
+
+/// Step 3 for a node that becomes a leaf: the slots of the triangles under it, left to right, into
+/// out[0 ..) (at most kMaxCollapseLeaf); returns how many.
+BVHF_HD uint32_t collapse_gather_slots(const BvhNode* nodes, uint32_t node, uint32_t* out) {
+    uint32_t stack[kMaxCollapseLeaf];
+    uint32_t top = 0, count = 0;
+    stack[top++] = node;
+    while (top > 0) {
+        const BvhNode n = nodes[stack[--top]];
+        if (n.is_leaf()) {
+            for (uint32_t s = 0; s < n.leaf_count() && count < kMaxCollapseLeaf; ++s) out[count++] = n.first_slot() + s;
+        } else if (top + 2 <= kMaxCollapseLeaf) {
+            stack[top++] = n.right();
+            stack[top++] = n.left();
+        }
+    }
+    return count;
+}
+
+}  // namespace bvhforge::core
