@@ -234,6 +234,7 @@ int run_bench(Args& args) {
         double build_ms, sah, frame_ms, frame_mrays, primary_mrays, hit;
         double sah_collapsed = 0, sah_bvh4 = 0, sah_bvh8 = 0;
         double convert4_ms = 0, convert8_ms = 0;  // the device's BVH2 -> BVH4 / BVH8 conversion
+        double misc_ms = 0, sort_ms = 0;           // bounds + Morton codes, and the sort (medians)
     };
     std::vector<Row> rows;
     for (const std::string& spec : scenes) {
@@ -275,6 +276,10 @@ int run_bench(Args& args) {
             const BvhStats stats = bvh_stats(backend->tree());
             const double build_ms = median(totals);
             Row row{scene.name, builder, tris, build_ms, stats.sah_cost, 0, 0, 0, 0};
+            for (const char* name : {"bounds", "morton"}) {
+                if (phase_ms.count(name)) row.misc_ms += median(phase_ms[name]);
+            }
+            if (phase_ms.count("sort")) row.sort_ms = median(phase_ms["sort"]);
             // Quality of the wide trees this BVH2 converts to (CPU conversion, after SAH leaf
             // collapsing to the SAH builder's leaf limit, so every tree is compared with leaves of
             // the same maximum size; wide SAH counts one C_i per wide node).
@@ -391,25 +396,29 @@ int run_bench(Args& args) {
                     (unsigned long long)r.tris, r.builder.c_str(), r.build_ms, r.tris / r.build_ms / 1e3, r.sah,
                     r.frame_ms, r.frame_mrays, r.primary_mrays, 100 * r.hit);
     }
-    // The quality report in the shape of the H-PLOC paper's table: SAH relative to the binned-SAH
-    // reference of the same scene (binary trees with collapsed leaves, and as BVH4), frames
-    // relative to the LBVH tree's.
+    // The quality report in the shape of the H-PLOC paper's table: the build's phases (misc =
+    // bounds and Morton codes; BVH2 = the rest of the build to the finished binary tree), the
+    // device's conversion to BVH4, SAH relative to the binned-SAH reference of the same scene
+    // (binary trees with collapsed leaves, and as BVH4), and frames relative to the LBVH tree's.
     std::map<std::string, const Row*> reference, lbvh_row;
     for (const Row& r : rows) {
         if (r.builder == "sah") reference[r.scene] = &r;
         if (r.builder == "lbvh") lbvh_row[r.scene] = &r;
     }
     if (quality && !reference.empty()) {
-        std::printf("\n%-16s %-6s %10s %12s %12s %12s %14s\n", "quality", "build", "SAH leaves", "x binned", "BVH4 SAH",
-                    "x binned", "frame x lbvh");
+        std::printf("\n%-14s %-6s %7s %7s %7s %8s %8s %7s %8s %8s %9s %7s %9s\n", "quality", "build", "misc", "sort",
+                    "BVH2", "build ms", "MTris/s", "conv4", "SAH xbin", "BVH4 xbin", "frame MR/s", "x lbvh",
+                    "prim MR/s");
         for (const Row& r : rows) {
             const auto ref = reference.find(r.scene);
             const auto lb = lbvh_row.find(r.scene);
             if (ref == reference.end()) continue;
-            std::printf("%-16s %-6s %10.2f %12.3f %12.2f %12.3f %14.3f\n", r.scene.c_str(), r.builder.c_str(),
-                        r.sah_collapsed, r.sah_collapsed / ref->second->sah_collapsed, r.sah_bvh4,
-                        r.sah_bvh4 / ref->second->sah_bvh4,
-                        lb != lbvh_row.end() && lb->second->frame_mrays > 0 ? r.frame_mrays / lb->second->frame_mrays : 0.0);
+            std::printf("%-14s %-6s %7.3f %7.3f %7.3f %8.3f %8.1f %7.3f %8.3f %9.3f %10.1f %7.3f %9.1f\n", r.scene.c_str(),
+                        r.builder.c_str(), r.misc_ms, r.sort_ms, r.build_ms - r.misc_ms - r.sort_ms, r.build_ms,
+                        r.tris / r.build_ms / 1e3, r.convert4_ms, r.sah_collapsed / ref->second->sah_collapsed,
+                        r.sah_bvh4 / ref->second->sah_bvh4, r.frame_mrays,
+                        lb != lbvh_row.end() && lb->second->frame_mrays > 0 ? r.frame_mrays / lb->second->frame_mrays : 0.0,
+                        r.primary_mrays);
         }
     }
     if (!json_path.empty()) write_json(json, json_path);

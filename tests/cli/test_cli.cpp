@@ -84,7 +84,23 @@ TEST(Cli, BenchQualityReportComparesWithTheSahTree) {
     const Result r = run("bench procedural:triangles=6000 --device cpu --builds 1 --frames 1 --width 32 --height 24 --quality");
     ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_NE(r.out.find("as BVH4"), std::string::npos) << r.out;
-    EXPECT_NE(r.out.find("x binned"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("SAH xbin"), std::string::npos) << r.out;
+    // The reference row is relative to itself: exactly 1.000 in both SAH columns.
+    const size_t sah_row = r.out.rfind("\nprocedural");
+    ASSERT_NE(sah_row, std::string::npos) << r.out;
+    const std::string last = r.out.substr(sah_row, r.out.find('\n', sah_row + 1) - sah_row);
+    EXPECT_NE(last.find(" sah "), std::string::npos) << last;
+    EXPECT_NE(last.find("1.000     1.000"), std::string::npos) << last;
+}
+
+TEST(Cli, BenchCollapseTimesTheCollapseWithTheBuild) {
+    const std::string dir = bvhf_test::scratch_dir("cli-collapse");
+    const Result r = run("bench procedural:triangles=6000 --device cpu --builder hploc --builds 1 --frames 1 --width 32"
+                         " --height 24 --collapse --max-leaf 4 --json " + dir + "/b.json");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find(" collapse "), std::string::npos) << r.out;
+    const std::string json = read_all(dir + "/b.json");
+    EXPECT_NE(json.find("\"collapse_max_leaf_after_build\": 4"), std::string::npos) << json;
 }
 
 TEST(Cli, InfoReportsCounts) {
