@@ -18,13 +18,14 @@ for v in counter key32 release; do
   echo "== H-PLOC variant $v"; BVHF_HPLOC_VARIANT=$v builds dragon9 --builder hploc
 done
 echo "== H-PLOC, course layout"; builds dragon9 --builder hploc --morton-layout course
-echo "== frames"
-"$cli" bench sponza sanfrancisco dragon --device cuda --builder lbvh,hploc --builds 3 --frames 5 2>&1 | grep -E "^(sponza|sanfr|dragon) "
-"$cli" bench sanfrancisco --device cuda --builder hploc --morton-layout course --builds 3 --frames 5 2>&1 | grep -E "^sanfr"
+echo "== quality report (lbvh, hploc on the GPU; sah on the CPU, traced on the GPU)"
+"$cli" bench sponza sanfrancisco dragon --device cuda --builder lbvh,hploc,sah --builds 3 --frames 5 --quality \
+  --json "${OUT:-/tmp}/quality.json" 2>&1 | sed -n '/^quality /,$p'
 echo "== frames through collapsed trees (leaves <= 8, collapsed on the GPU after each build)"
 "$cli" bench sponza sanfrancisco dragon dragon9 --device cuda --builder lbvh,hploc --collapse --builds 3 --frames 5 2>&1 | grep -E "^(sponza|sanfr|dragon|dragon9) |collapse [0-9]"
-echo "== GPU BVH4/BVH8 conversion"
-"$cli" bench dragon sanfrancisco dragon9 --device cuda --builder hploc --builds 3 --frames 0 --quality 2>&1 | grep -E "conversion"
+echo "== San Francisco, H-PLOC in the course layout; dragon9's BVH4/BVH8 conversion"
+"$cli" bench sanfrancisco --device cuda --builder hploc --morton-layout course --builds 3 --frames 5 2>&1 | grep -E "^sanfr"
+"$cli" bench dragon9 --device cuda --builder hploc --builds 3 --frames 0 --quality 2>&1 | grep -E "conversion"
 echo "== GPU tests"
 ctest --test-dir build-gpu -R Cuda -j4 --timeout 200 > /tmp/cuda-tests.log 2>&1
 grep -E "tests passed|tests failed|Failed|Expected|Which is" /tmp/cuda-tests.log | head -20
@@ -34,9 +35,9 @@ scripts/profile_kernel.sh hploc bench dragon9 --device cuda --builder hploc --bu
 grep -E "Duration|Throughput|Registers|Achieved Occupancy|Theoretical Occupancy|Warp Cycles|Issued|Stall|top source" /tmp/profile.txt | head -30
 sed -n '/top source lines/,$p' /tmp/profile.txt | head -26
 [ -n "${OUT:-}" ] && cp /tmp/profile.txt "$OUT/"
-echo "== compute-sanitizer (H-PLOC build and the wide conversion)"
+echo "== compute-sanitizer (H-PLOC build, leaf collapsing, the wide conversion, a frame)"
 for tool in memcheck racecheck synccheck; do
   timeout 90 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" bench gnome --device cuda --builder hploc \
-    --builds 1 --frames 0 --quality > /tmp/san.log 2>&1
+    --builds 1 --frames 1 --width 64 --height 48 --quality --collapse > /tmp/san.log 2>&1
   echo "$tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' /tmp/san.log | tail -1)"
 done
