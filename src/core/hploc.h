@@ -43,13 +43,15 @@ BVHF_HD bool hploc_parent_is_right(const Code* codes, uint32_t n, uint32_t L, ui
 
 /// The key of the candidate pair of lanes lo < hi with boxes `lower` (lane lo) and `higher` (lane
 /// hi): surface area of the merged box (as ordered bits; a NaN sorts above +inf), then the lanes.
-/// The box is always merged lower-first, so the pair has one key whichever lane evaluates it (the
-/// GPU evaluates each pair once and shares it by shuffle). Equal areas (duplicated boxes) never
-/// tie, and the globally smallest key is the best choice of both its lanes, so every round of
-/// merging merges at least that pair and the loop cannot livelock (algorithms.md 1.9).
-/// Key = uint32_t is HIPRT's shorter form, the lanes in the area's 10 lowest bits (13 mantissa
-/// bits kept), which halves the key shuffles (a variant the GPU benchmark can select).
-template <class Key = uint64_t>
+/// The default, 32 bits, is HIPRT's form: the lanes replace the area's 10 lowest bits (13 mantissa
+/// bits kept). It halves the key shuffles of the 64-bit form (all the area's bits, then the lanes),
+/// which the GPU benchmark can still select; the 32-bit key made the kernel 7% faster on dragon9
+/// at the same SAH (121.41 against 121.53; H100, 2026-12-14). The box is always merged
+/// lower-first, so the pair has one key whichever lane evaluates it (the GPU evaluates each pair
+/// once and shares it by shuffle). Keys of different pairs never tie (their lanes differ), and the
+/// globally smallest key is the best choice of both its lanes, so every round of merging merges at
+/// least that pair and the loop cannot livelock (algorithms.md 1.9).
+template <class Key = uint32_t>
 BVHF_HD Key ploc_pair_key(const Aabb& lower, const Aabb& higher, uint32_t lo, uint32_t hi) {
     const float area = surface_area(merge(lower, higher));
     if constexpr (sizeof(Key) == 8) {
@@ -69,19 +71,21 @@ BVHF_HD uint32_t ploc_key_partner(Key key, uint32_t lane) {
 
 /// Nearest neighbour of `lane` among the n clusters in `boxes`, within kHplocRadius lanes (the
 /// CPU's form; the warp computes the same minimum with shuffles).
+template <class Key = uint32_t>
 BVHF_HD uint32_t ploc_nearest(const Aabb* boxes, uint32_t n, uint32_t lane) {
-    uint64_t best = ~0ull;
+    constexpr Key kNone = ~Key(0);  // above every key: lo < hi, so the lane bits are never all ones
+    Key best = kNone;
     for (uint32_t d = 1; d <= kHplocRadius; ++d) {
         if (lane >= d) {
-            const uint64_t key = ploc_pair_key(boxes[lane - d], boxes[lane], lane - d, lane);
+            const Key key = ploc_pair_key<Key>(boxes[lane - d], boxes[lane], lane - d, lane);
             best = key < best ? key : best;
         }
         if (lane + d < n) {
-            const uint64_t key = ploc_pair_key(boxes[lane], boxes[lane + d], lane, lane + d);
+            const Key key = ploc_pair_key<Key>(boxes[lane], boxes[lane + d], lane, lane + d);
             best = key < best ? key : best;
         }
     }
-    return best == ~0ull ? lane : ploc_key_partner(best, lane);
+    return best == kNone ? lane : ploc_key_partner(best, lane);
 }
 
 /// Node ids without a counter. The internal node ids 0..N-2 are the split boundaries (boundary b

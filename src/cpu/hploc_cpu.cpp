@@ -27,7 +27,7 @@ struct HplocState {
     uint32_t n;
     BvhNode* nodes;
     TraceNode* trace;
-    uint8_t* heights;
+    uint32_t* heights;
     uint32_t* parent_slot;  // one per split boundary, kHplocInvalid until the first child arrives
     uint32_t* cluster_idx;  // per sorted position: the cluster list of the node starting there
     uint32_t* free_idx;     // and its unused node ids (core::hploc_was_merged)
@@ -85,7 +85,7 @@ void merge_node(HplocState<Code>& s, uint32_t L, uint32_t R, uint32_t split, uin
                 const BvhNode left = s.nodes[a], right = s.nodes[b];
                 s.nodes[id] = BvhNode{core::merge(left.bounds, right.bounds), a, b};
                 s.trace[id] = core::make_trace_node(left, a, right, b);
-                s.heights[id] = static_cast<uint8_t>(std::max(s.heights[a], s.heights[b]) + 1);
+                s.heights[id] = std::max(s.heights[a], s.heights[b]) + 1;
                 ids[kept] = id;
                 boxes[kept++] = s.nodes[id].bounds;
             } else if (!mutual) {
@@ -147,7 +147,7 @@ void build_hploc_with(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     morton_order(mesh, options, timer, codes, ids);  // bounds, morton, sort
     make_sorted_leaves(mesh, std::move(ids), out);
     out.trace.resize(n > 1 ? n - 1 : 1);
-    std::vector<uint8_t> heights(out.nodes.size(), 0);
+    std::vector<uint32_t> heights(out.nodes.size(), 0);
     timer.end("leaves");
     if (n == 1) {
         out.trace[0] = core::make_single_leaf_trace(out.nodes[0]);

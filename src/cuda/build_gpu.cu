@@ -100,15 +100,14 @@ __global__ void hierarchy_kernel(const Code* codes, uint32_t n, BvhNode* nodes, 
     if (i == 0) parents[0] = core::kNoParent;
 }
 
-/// Leaf k of the sorted order; H-PLOC also gets its initial cluster list (leaf k at position k).
+/// Leaf k of the sorted order.
 __global__ void leaves_kernel(const PackedTriangle* id_order, const uint32_t* ids, uint32_t n, PackedTriangle* packed,
-                              BvhNode* nodes, uint32_t* cluster_idx) {
+                              BvhNode* nodes) {
     const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
     if (k >= n) return;
     const PackedTriangle p = id_order[ids[k]];
     packed[k] = p;
     nodes[n - 1 + k] = core::single_leaf(p, k);
-    if (cluster_idx) cluster_idx[k] = n - 1 + k;
 }
 
 /// Device memory model of the fit climb: the visit counter is an acquire-release atomic at device
@@ -153,7 +152,6 @@ __global__ void single_leaf_trace_kernel(const BvhNode* nodes, TraceNode* trace)
 
 // ---- H-PLOC (Benthin et al. 2024): one kernel after the sort; see src/core/hploc.h ----------
 
-constexpr uint32_t kHplocBlock = 256;  // 8 warps; no block barriers, warps work independently
 constexpr unsigned kFullMask = 0xFFFFFFFFu;
 
 /// A cluster as a child node for make_trace_node: leaves are nodes N-1.. (one triangle each).
@@ -166,6 +164,30 @@ __device__ __forceinline__ Aabb load_box_cg(const BvhNode* nodes, uint32_t c) {
     const float4 a = __ldcg(p);
     const float2 b = __ldcg(reinterpret_cast<const float2*>(p + 1));
     return Aabb{{a.x, a.y, a.z}, {a.w, b.x, b.y}};
+}
+
+/// A cluster a merged range hands to its parent, stored at the range's first sorted positions:
+/// box, node id and subtree height in 32 bytes, so the parent's lanes load their clusters in two
+/// coalesced 16-byte loads each. (Loading each cluster's box and height from its node instead,
+/// at scattered addresses, made the kernel L2-bound: 75% of L2 throughput, half the sectors
+/// wasted, dragon9 on an H100, 2026-12-14.)
+struct alignas(16) HplocCluster {
+    float lo_x, lo_y, lo_z, hi_x;
+    float hi_y, hi_z;
+    uint32_t id, height;
+};
+
+__device__ __forceinline__ void load_cluster(const HplocCluster* p, Aabb& box, uint32_t& id, uint32_t& height) {
+    const float4 a = __ldcg(reinterpret_cast<const float4*>(p));
+    const uint4 b = __ldcg(reinterpret_cast<const uint4*>(p) + 1);
+    box = Aabb{{a.x, a.y, a.z}, {a.w, __uint_as_float(b.x), __uint_as_float(b.y)}};
+    id = b.z;
+    height = b.w;
+}
+
+__device__ __forceinline__ void store_cluster(HplocCluster* p, const Aabb& box, uint32_t id, uint32_t height) {
+    __stcg(reinterpret_cast<float4*>(p), make_float4(box.lo.x, box.lo.y, box.lo.z, box.hi.x));
+    __stcg(reinterpret_cast<uint4*>(p) + 1, make_uint4(__float_as_uint(box.hi.y), __float_as_uint(box.hi.z), id, height));
 }
 
 __device__ __forceinline__ uint32_t exchange_acq_rel(uint32_t* slot, uint32_t value) {
@@ -188,7 +210,7 @@ __device__ __forceinline__ Aabb shfl_down_box(const Aabb& b, uint32_t d) {
 struct HplocWarpStage {
     float box[6][32];
     uint32_t id[32];
-    uint8_t height[32];
+    uint32_t height[32];
 };
 
 /// Nearest neighbour of every lane < count (core::ploc_nearest's result): each pair (l, l + d) is
@@ -208,63 +230,78 @@ __device__ __forceinline__ uint32_t warp_nearest(const Aabb& box, uint32_t lane,
     return best == kNone ? lane : core::ploc_key_partner(best, lane);
 }
 
-/// Kernel variants for the comparison benchmark (BVHF_HPLOC_VARIANT=counter|key32|release):
+/// Kernel variants for the comparison benchmark (BVHF_HPLOC_VARIANT=counter|key64|block256):
 /// each differs from `standard` in one respect.
 enum class HplocVariant {
-    standard,  ///< free-id numbering, 64-bit pair keys, a full fence per climb step
-    counter,   ///< the earlier numbering: one atomicAdd per merge round on a shared counter
-    key32,     ///< 32-bit pair keys (core::ploc_pair_key<uint32_t>; the CPU twin's tree differs)
-    release,   ///< a release fence instead of __threadfence before the next exchange
+    standard,  ///< free-id numbering, 32-bit pair keys, blocks of 2 warps
+    counter,   ///< the paper's numbering: one atomicAdd per merge round on a shared counter
+    key64,     ///< 64-bit pair keys (the CPU twin's tree differs slightly)
+    block256,  ///< blocks of 8 warps (a block's slot stays taken until its longest climb ends)
 };
 
-/// Free node ids of the child [begin, end] at lane k < kHplocFreeSlots (core::hploc_was_merged).
+template <HplocVariant kVariant>
+inline constexpr uint32_t kHplocBlockFor = kVariant == HplocVariant::block256 ? 256u : 64u;
+
+/// Free node ids of the child [begin, end] at k < kHplocFreeSlots (core::hploc_was_merged).
 __device__ __forceinline__ uint32_t child_free_id(uint32_t begin, uint32_t end, uint32_t k, const uint32_t* free_idx) {
     if (k >= core::kHplocFreeSlots) return core::kHplocInvalid;
     return core::hploc_was_merged(begin, end) ? __ldcg(free_idx + begin + k) : core::hploc_unmerged_free_id(begin, end, k);
 }
 
 /// Warp-wide PLOC over the clusters of node [L, R] split at `split`, down to `target` clusters,
-/// written back to cluster_idx[L ...] and the unused node ids to free_idx[L ...]. Every lane of
-/// the warp calls it with the same arguments. Clusters live in registers (one per lane: id, box,
-/// height), and so do the free ids; only the compaction goes through shared memory. The caller
-/// fences before the next exchange publishes what was written here. kVariant: HplocVariant.
+/// written back as HplocClusters at clusters[L ...] and the unused node ids at free_idx[L ...].
+/// Every lane of the warp calls it with the same arguments. Lanes 0-15 fetch the left child's
+/// clusters, lanes 16-31 the right child's (a child of at most 16 primitives still holds its
+/// leaves); the clusters and the free ids then live in registers, and only the compaction of the
+/// survivors goes through shared memory. The caller fences before the next exchange publishes
+/// what was written here.
 template <HplocVariant kVariant>
 __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_t target, uint32_t n,
-                                 BvhNode* nodes, TraceNode* trace, uint8_t* heights, uint32_t* cluster_idx,
-                                 uint32_t* free_idx, uint32_t* counter, HplocWarpStage& stage) {
+                                 BvhNode* nodes, TraceNode* trace, HplocCluster* clusters, uint32_t* free_idx,
+                                 uint32_t* state, HplocWarpStage& stage) {
     using core::kHplocInvalid;
     const uint32_t lane = threadIdx.x & 31u;
     const uint32_t lanes_below = (1u << lane) - 1u;
-    const core::HplocWindow w = core::hploc_window(L, R, split);
-    // Left child's clusters in lanes 0.., the right child's after them (valid entries are a prefix).
-    uint32_t c = lane < w.left_max ? __ldcg(cluster_idx + w.left_begin + lane) : kHplocInvalid;
-    const uint32_t left_count = __popc(__ballot_sync(kFullMask, c != kHplocInvalid));
-    const uint32_t r = lane < w.right_max ? __ldcg(cluster_idx + w.right_begin + lane) : kHplocInvalid;
-    const uint32_t right_count = __popc(__ballot_sync(kFullMask, r != kHplocInvalid));
-    const uint32_t moved = __shfl_sync(kFullMask, r, (lane - left_count) & 31u);
-    if (lane >= left_count && lane < left_count + right_count) c = moved;
+    const uint32_t k = lane & 15u;
+    const uint32_t begin = lane < 16 ? L : split, end = lane < 16 ? split - 1 : R;
+    uint32_t c = kHplocInvalid, height = 0;
+    Aabb box = core::empty_aabb();
+    if (core::hploc_was_merged(begin, end)) {
+        load_cluster(clusters + begin + k, box, c, height);
+    } else if (begin + k <= end) {
+        c = n - 1 + begin + k;
+        box = load_box_cg(nodes, c);
+    }
+    const uint32_t valid = __ballot_sync(kFullMask, c != kHplocInvalid);  // a prefix of each half
+    const uint32_t left_count = __popc(valid & 0xFFFFu), right_count = __popc(valid >> 16);
     uint32_t count = left_count + right_count;
+    {  // the right child's clusters move down to follow the left child's
+        const uint32_t src = lane < left_count ? lane : (16 + lane - left_count) & 31u;
+        c = __shfl_sync(kFullMask, c, src);
+        height = __shfl_sync(kFullMask, height, src);
+        box = shfl_box(box, src);
+        if (lane >= count) {
+            c = kHplocInvalid;
+            height = 0;
+            box = core::empty_aabb();
+        }
+    }
     // Free ids: the left child's, this node's own boundary (unless it is 0, the root's), the right
     // child's, packed into lanes 0.. (core::kHplocFreeSlots).
-    uint32_t free_id = child_free_id(L, split - 1, lane, free_idx);
-    const uint32_t left_free = __popc(__ballot_sync(kFullMask, free_id != kHplocInvalid));
-    const uint32_t right_id = child_free_id(split, R, lane, free_idx);
-    const uint32_t right_free = __popc(__ballot_sync(kFullMask, right_id != kHplocInvalid));
-    const uint32_t own = split - 1 != 0 ? 1u : 0u;
-    if (own && lane == left_free) free_id = split - 1;
-    const uint32_t moved_id = __shfl_sync(kFullMask, right_id, (lane - left_free - own) & 31u);
-    if (lane >= left_free + own && lane < left_free + own + right_free) free_id = moved_id;
-    const uint32_t free_count = left_free + own + right_free;
-    uint32_t used = 0;
-    Aabb box = core::empty_aabb();
-    uint32_t height = 0;
-    if (lane < count) {
-        box = load_box_cg(nodes, c);
-        height = __ldcg(heights + c);
+    uint32_t free_id = kHplocInvalid, free_count = 0, used = 0;
+    if constexpr (kVariant != HplocVariant::counter) {
+        const uint32_t loaded = child_free_id(begin, end, k, free_idx);
+        const uint32_t loaded_mask = __ballot_sync(kFullMask, loaded != kHplocInvalid);
+        const uint32_t left_free = __popc(loaded_mask & 0xFFFFu), right_free = __popc(loaded_mask >> 16);
+        const uint32_t own = split - 1 != 0 ? 1u : 0u;
+        const uint32_t src = lane < left_free ? lane : (16 + lane - left_free - own) & 31u;
+        const uint32_t moved = __shfl_sync(kFullMask, loaded, src);
+        free_count = left_free + own + right_free;
+        free_id = lane < left_free ? moved : own && lane == left_free ? split - 1 : lane < free_count ? moved : kHplocInvalid;
     }
 
     while (count > target) {
-        using Key = std::conditional_t<kVariant == HplocVariant::key32, uint32_t, uint64_t>;
+        using Key = std::conditional_t<kVariant == HplocVariant::key64, uint64_t, uint32_t>;
         const uint32_t nearest = warp_nearest<Key>(box, lane, count);  // lanes >= count get themselves
         const uint32_t nearest_of_nearest = __shfl_sync(kFullMask, nearest, nearest & 31u);  // every lane
         const bool mutual = lane < count && nearest_of_nearest == lane;
@@ -274,7 +311,7 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
         uint32_t id = 0;
         if constexpr (kVariant == HplocVariant::counter) {
             uint32_t base = 0;
-            if (lane == 0) base = atomicAdd(counter, __popc(merge_mask));
+            if (lane == 0) base = atomicAdd(state + 0, __popc(merge_mask));
             id = n - 2 - (__shfl_sync(kFullMask, base, 0) + rank);
         } else {
             // The merges take the free ids in order; the very last (the root's) takes id 0.
@@ -290,7 +327,7 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
             nodes[id] = BvhNode{merged, c, partner};
             trace[id] = core::make_trace_node(cluster_as_child(box, c, n), c, cluster_as_child(other, partner, n), partner);
             height = max(height, partner_height) + 1;
-            heights[id] = static_cast<uint8_t>(height);
+            if (id == 0) state[1] = height;  // the root's height bounds the traversal stack
             c = id;
             box = merged;
         }
@@ -299,7 +336,7 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
         if (survive) {
             const uint32_t dst = __popc(survive_mask & lanes_below);
             stage.id[dst] = c;
-            stage.height[dst] = static_cast<uint8_t>(height);
+            stage.height[dst] = height;
             stage.box[0][dst] = box.lo.x;
             stage.box[1][dst] = box.lo.y;
             stage.box[2][dst] = box.lo.z;
@@ -316,11 +353,12 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
                        {stage.box[3][lane], stage.box[4][lane], stage.box[5][lane]}};
         } else {
             c = kHplocInvalid;
+            height = 0;
             box = core::empty_aabb();
         }
         __syncwarp();  // every lane has read the stage before the next round writes it
     }
-    if (lane < core::kHplocThreshold && L + lane <= R) __stcg(cluster_idx + L + lane, lane < count ? c : kHplocInvalid);
+    if (lane < core::kHplocThreshold && L + lane <= R) store_cluster(clusters + L + lane, box, c, height);
     if constexpr (kVariant != HplocVariant::counter) {
         const uint32_t rest = __shfl_sync(kFullMask, free_id, (lane + used) & 31u);  // the ids not taken
         if (lane < core::kHplocFreeSlots && L + lane <= R) {
@@ -329,14 +367,15 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
     }
 }
 
+/// state[0]: the counter of the `counter` variant; state[1]: the root's height.
 template <class Code, HplocVariant kVariant>
-__global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, uint32_t n, BvhNode* nodes,
-                                                             TraceNode* trace, uint8_t* heights,
-                                                             uint32_t* parent_slot, uint32_t* cluster_idx,
-                                                             uint32_t* free_idx, uint32_t* counter) {
-    __shared__ HplocWarpStage s_stage[kHplocBlock / 32];
+__global__ void __launch_bounds__(kHplocBlockFor<kVariant>) hploc_kernel(const Code* codes, uint32_t n, BvhNode* nodes,
+                                                                         TraceNode* trace, uint32_t* parent_slot,
+                                                                         HplocCluster* clusters, uint32_t* free_idx,
+                                                                         uint32_t* state) {
+    __shared__ HplocWarpStage s_stage[kHplocBlockFor<kVariant> / 32];
     HplocWarpStage& stage = s_stage[threadIdx.x / 32];
-    const uint32_t i = blockIdx.x * kHplocBlock + threadIdx.x;
+    const uint32_t i = blockIdx.x * kHplocBlockFor<kVariant> + threadIdx.x;
     uint32_t L = i, R = i, split = 0;
     bool active = i < n;
     while (__any_sync(kFullMask, active)) {
@@ -370,17 +409,14 @@ __global__ void __launch_bounds__(kHplocBlock) hploc_kernel(const Code* codes, u
             const uint32_t bL = __shfl_sync(kFullMask, L, b), bR = __shfl_sync(kFullMask, R, b);
             const uint32_t bsplit = __shfl_sync(kFullMask, split, b);
             const bool broot = __shfl_sync(kFullMask, root ? 1u : 0u, b) != 0;
-            hploc_merge_warp<kVariant>(bL, bR, bsplit, broot ? 1u : core::kHplocThreshold, n, nodes, trace, heights,
-                                       cluster_idx, free_idx, counter, stage);
+            hploc_merge_warp<kVariant>(bL, bR, bsplit, broot ? 1u : core::kHplocThreshold, n, nodes, trace, clusters,
+                                       free_idx, state, stage);
         }
-        // Nodes, trace nodes, heights and cluster lists written by any lane of the warp, before
-        // the next exchange hands them to another warp.
+        // Nodes, trace nodes, clusters and free ids written by any lane of the warp, before the
+        // next exchange hands them to another warp. (A release fence in its place measured the
+        // same: H100, 2026-12-14.)
         if (merged_any) {
-            if constexpr (kVariant == HplocVariant::release) {
-                ::cuda::atomic_thread_fence(::cuda::memory_order_release, ::cuda::thread_scope_device);
-            } else {
-                __threadfence();
-            }
+            __threadfence();
             __syncwarp();
         }
         if (root) active = false;
@@ -392,19 +428,19 @@ HplocVariant hploc_variant() {
         const char* env = std::getenv("BVHF_HPLOC_VARIANT");
         const std::string v = env ? env : "";
         return v == "counter" ? HplocVariant::counter
-               : v == "key32" ? HplocVariant::key32
-               : v == "release" ? HplocVariant::release
-                                : HplocVariant::standard;
+               : v == "key64" ? HplocVariant::key64
+               : v == "block256" ? HplocVariant::block256
+                                 : HplocVariant::standard;
     }();
     return variant;
 }
 
-template <class Code>
-auto hploc_kernel_for(HplocVariant v) {
-    return v == HplocVariant::counter ? hploc_kernel<Code, HplocVariant::counter>
-           : v == HplocVariant::key32 ? hploc_kernel<Code, HplocVariant::key32>
-           : v == HplocVariant::release ? hploc_kernel<Code, HplocVariant::release>
-                                        : hploc_kernel<Code, HplocVariant::standard>;
+template <class Code, HplocVariant kVariant>
+void launch_hploc(cudaStream_t st, const Code* codes, uint32_t n, BvhNode* nodes, TraceNode* trace,
+                  uint32_t* parent_slot, HplocCluster* clusters, uint32_t* free_idx, uint32_t* state) {
+    constexpr uint32_t block = kHplocBlockFor<kVariant>;
+    launch("hploc", blocks_for(n, block), block, st, hploc_kernel<Code, kVariant>, codes, n, nodes, trace, parent_slot,
+           clusters, free_idx, state);
 }
 
 template <class Code>
@@ -423,9 +459,9 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], const 
     codes[1].ensure(n);
     s.ids_alt.ensure(n);
     if (hploc) {
-        s.parents.ensure(n);      // parent slots (one per split boundary)
-        s.visits.ensure(n);       // cluster lists
-        s.heights.ensure(2 * size_t(n) - 1);
+        s.parents.ensure(n);  // parent slots (one per split boundary)
+        s.hploc_clusters.ensure(size_t(n) * sizeof(HplocCluster));
+        s.hploc_state.ensure(2);
     } else {
         s.parents.ensure(2 * size_t(n) - 1);
         s.visits.ensure(n > 1 ? n - 1 : 1);
@@ -454,19 +490,26 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], const 
     const uint32_t* sorted_ids = values.Current();
     if (hploc) {
         launch("leaves", grid, kBlock, st, leaves_kernel, static_cast<const PackedTriangle*>(s.id_order.get()),
-               sorted_ids, n, s.triangles.get(), s.nodes.get(), s.visits.get());
+               sorted_ids, n, s.triangles.get(), s.nodes.get());
         BVHF_CUDA_CHECK(cudaMemsetAsync(s.parents.get(), 0xFF, n * sizeof(uint32_t), st));
-        BVHF_CUDA_CHECK(cudaMemsetAsync(s.heights.get(), 0, (2 * size_t(n) - 1) * sizeof(uint8_t), st));
-        const HplocVariant variant = hploc_variant();
-        if (variant == HplocVariant::counter) BVHF_CUDA_CHECK(cudaMemsetAsync(words, 0, sizeof(uint32_t), st));
+        BVHF_CUDA_CHECK(cudaMemsetAsync(s.hploc_state.get(), 0, 2 * sizeof(uint32_t), st));
         s.events.mark("leaves", st);
         if (n > 1) {
             // (Capping registers for 40 instead of 32 resident warps per SM changed nothing, and
-            // for 48 made it 6% slower: H100, 2026-12-13.)
-            // The free node ids live in the sort's spare id buffer.
-            launch("hploc", blocks_for(n, kHplocBlock), kHplocBlock, st,
-                   hploc_kernel_for<Code>(variant), sorted_codes, n, s.nodes.get(),
-                   s.trace.get(), s.heights.get(), s.parents.get(), s.visits.get(), values.Alternate(), words);
+            // for 48 made it 6% slower: H100, 2026-12-13.) The free node ids live in the sort's
+            // spare id buffer.
+            auto* clusters = reinterpret_cast<HplocCluster*>(s.hploc_clusters.get());
+            const auto run = [&](auto variant_tag) {
+                launch_hploc<Code, decltype(variant_tag)::value>(st, sorted_codes, n, s.nodes.get(), s.trace.get(),
+                                                                s.parents.get(), clusters, values.Alternate(),
+                                                                s.hploc_state.get());
+            };
+            switch (hploc_variant()) {
+                case HplocVariant::counter: run(std::integral_constant<HplocVariant, HplocVariant::counter>{}); break;
+                case HplocVariant::key64: run(std::integral_constant<HplocVariant, HplocVariant::key64>{}); break;
+                case HplocVariant::block256: run(std::integral_constant<HplocVariant, HplocVariant::block256>{}); break;
+                default: run(std::integral_constant<HplocVariant, HplocVariant::standard>{}); break;
+            }
         } else {
             launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()),
                    s.trace.get());
@@ -481,7 +524,7 @@ void build_gpu_tree(DeviceScene::Impl& s, DeviceBuffer<Code> (&codes)[2], const 
     }
     s.events.mark("hierarchy", st);
     launch("leaves", grid, kBlock, st, leaves_kernel, static_cast<const PackedTriangle*>(s.id_order.get()), sorted_ids,
-           n, s.triangles.get(), s.nodes.get(), static_cast<uint32_t*>(nullptr));
+           n, s.triangles.get(), s.nodes.get());
     if (n > 1) BVHF_CUDA_CHECK(cudaMemsetAsync(s.visits.get(), 0, (n - 1) * sizeof(uint32_t), st));
     s.events.mark("leaves", st);
     if (n > 1) {
@@ -514,9 +557,9 @@ std::vector<Phase> DeviceScene::Impl::build(const BuildOptions& options) {
     }
     std::vector<Phase> phases = events.read();
     if (hploc) {  // the root's height, recorded by the kernel, bounds the traversal stack
-        uint8_t root_height = 0;
+        uint32_t root_height = 0;
         if (num_triangles > 1) {
-            BVHF_CUDA_CHECK(cudaMemcpy(&root_height, heights.get(), 1, cudaMemcpyDeviceToHost));
+            BVHF_CUDA_CHECK(cudaMemcpy(&root_height, hploc_state.get() + 1, sizeof root_height, cudaMemcpyDeviceToHost));
         }
         depth_bound = root_height;
     }

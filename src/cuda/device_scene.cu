@@ -224,7 +224,7 @@ size_t DeviceScene::device_bytes() const {
     const Impl& s = *impl_;
     return s.vertices.bytes() + s.indices.bytes() + s.nodes.bytes() + s.trace.bytes() + s.triangles.bytes() + s.prim_ids.bytes() +
            s.point_bounds.bytes() + s.codes32[0].bytes() + s.codes32[1].bytes() + s.codes64[0].bytes() +
-           s.codes64[1].bytes() + s.ids_alt.bytes() + s.parents.bytes() + s.visits.bytes() + s.heights.bytes() + s.sort_temp.bytes() +
+           s.codes64[1].bytes() + s.ids_alt.bytes() + s.parents.bytes() + s.visits.bytes() + s.hploc_clusters.bytes() + s.hploc_state.bytes() + s.sort_temp.bytes() +
            s.face_ids.bytes() + s.depth.bytes() + s.ao.bytes() + s.flags.bytes() + s.id_order.bytes() + s.rays.bytes() + s.hits.bytes() +
            s.occluded.bytes() + s.ignore.bytes() + s.overlap_parent.bytes() + s.slot_leaf.bytes() + s.query_boxes.bytes() +
            s.pair_keys[0].bytes() + s.pair_keys[1].bytes() + s.pair_counter.bytes() + s.pair_sort_temp.bytes() +

@@ -49,8 +49,9 @@ struct DeviceScene::Impl {
     DeviceBuffer<uint64_t> codes64[2]{DeviceBuffer<uint64_t>{"Morton codes"}, DeviceBuffer<uint64_t>{"Morton codes"}};
     DeviceBuffer<uint32_t> ids_alt{"sort values"};
     DeviceBuffer<uint32_t> parents{"parent links"};
-    DeviceBuffer<uint32_t> visits{"visit counters"};  // H-PLOC: the cluster lists
-    DeviceBuffer<uint8_t> heights{"node heights"};   // H-PLOC: subtree heights
+    DeviceBuffer<uint32_t> visits{"visit counters"};
+    DeviceBuffer<unsigned char> hploc_clusters{"H-PLOC clusters"};  // 32 bytes per sorted position
+    DeviceBuffer<uint32_t> hploc_state{"H-PLOC counter and root height"};
     DeviceBuffer<unsigned char> sort_temp{"radix sort workspace"};
     PhaseEvents events;
 
