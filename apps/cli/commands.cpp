@@ -131,7 +131,7 @@ int run_info(Args& args) {
 int run_render(Args& args) {
     const std::string shared = shared_dir_from(args);
     const CameraOptions cam_opts = camera_options_from(args);
-    const BuildOptions build_opts = build_options_from(args, args.option_or("--builder", "lbvh"));
+    const BuildOptions build_opts = build_options_from(args, args.option_or("--builder", "hploc"));
     const RenderOptions render_opts = render_options_from(args);
     const std::string out_dir = args.option_or("--out", "out");
     const std::string device = args.option_or("--device", "auto");
@@ -434,7 +434,7 @@ namespace bvhforge::cli {
 int run_overlaps(Args& args) {
     const std::string shared = shared_dir_from(args);
     const std::string device = args.option_or("--device", "auto");
-    const BuildOptions build_opts = build_options_from(args, args.option_or("--builder", "lbvh"));
+    const BuildOptions build_opts = build_options_from(args, args.option_or("--builder", "hploc"));
     const std::string out_path = args.option_or("--out", "");
     const std::string json_path = args.option_or("--json", "");
     const uint32_t repeats = static_cast<uint32_t>(args.uint_option("--repeat", 1, 10000).value_or(1));

@@ -26,7 +26,7 @@ procedural-10M, procedural-30M), read from the shared folder with its camera.
 
 common options:
   --device cpu|cuda|auto     where to build and trace (auto: the GPU when present)
-  --builder lbvh|hploc|sah   tree builder (bench: a list, default lbvh,hploc,sah)
+  --builder lbvh|hploc|sah   tree builder (default hploc; bench: a list, default lbvh,hploc,sah)
   --morton 30|63             Morton code bits of the LBVH and H-PLOC (default 30)
   --morton-layout auto|course|cubic  the point each triangle sorts by and the cells:
                              course = centroid, each axis scaled alone (lbvh's default);

@@ -73,9 +73,12 @@ struct alignas(16) PackedTriangle {
 };
 static_assert(sizeof(PackedTriangle) == 48, "PackedTriangle must stay 48 bytes");
 
-/// Builder options. Defaults give the course's LBVH.
+/// Builder options. The default builder is H-PLOC: on the standard scenes its trees trace 1.1-1.5x
+/// faster than LBVH's for 1.5-1.6x LBVH's build time (docs/performance.md), so it wins from the
+/// first frame on all but the largest scene. Builder::lbvh with the other defaults gives the
+/// course's LBVH, bit for bit.
 struct BuildOptions {
-    Builder builder = Builder::lbvh;
+    Builder builder = Builder::hploc;
     MortonBits morton = MortonBits::bits30;
     MortonLayout morton_layout = MortonLayout::automatic;
     uint32_t sah_bins = 32;       ///< bins per axis for the binned-SAH builder (2..64)
@@ -83,7 +86,7 @@ struct BuildOptions {
 };
 
 /// The layout a build uses: `automatic` resolved by the builder. H-PLOC gets cubic cells over box
-/// centres, which on the standard scenes lowers its SAH cost by 4-19% (San Francisco, a flat
+/// centres, which on the standard scenes lowers its SAH cost by 3-18% (San Francisco, a flat
 /// city of large and small triangles, the most; docs/performance.md); LBVH keeps the course's.
 inline MortonLayout resolved_morton_layout(const BuildOptions& o) {
     if (o.morton_layout != MortonLayout::automatic) return o.morton_layout;

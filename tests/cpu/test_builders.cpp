@@ -180,8 +180,10 @@ TEST(Builders, SahLeavesRespectTheLimitAndBeatLbvh) {
     const Mesh mesh = bvhf_test::random_soup(50000, 5, 0.02f);
     BuildOptions sah;
     sah.builder = Builder::sah;
+    BuildOptions lbvh;
+    lbvh.builder = Builder::lbvh;
     const BvhStats s = bvh_stats(build_bvh_cpu(mesh, sah));
-    const BvhStats l = bvh_stats(build_bvh_cpu(mesh));
+    const BvhStats l = bvh_stats(build_bvh_cpu(mesh, lbvh));
     ASSERT_LE(s.leaf_size_histogram.size(), sah.max_leaf_size + 1);
     EXPECT_LT(s.sah_cost, l.sah_cost) << "binned SAH should beat LBVH on SAH cost";
     EXPECT_GT(s.sah_cost, 1.0);
@@ -241,6 +243,8 @@ TEST(Builders, HplocBeatsLbvhOnSah) {
     BuildOptions hploc;
     hploc.builder = Builder::hploc;
     const double h = bvh_stats(build_bvh_cpu(mesh, hploc)).sah_cost;
-    const double l = bvh_stats(build_bvh_cpu(mesh)).sah_cost;
+    BuildOptions lbvh;
+    lbvh.builder = Builder::lbvh;
+    const double l = bvh_stats(build_bvh_cpu(mesh, lbvh)).sah_cost;
     EXPECT_LT(h, l);
 }

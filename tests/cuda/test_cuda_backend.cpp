@@ -21,6 +21,7 @@ namespace {
 
 std::vector<BuildOptions> gpu_builders() {
     BuildOptions lbvh30, lbvh63;
+    lbvh30.builder = lbvh63.builder = Builder::lbvh;
     lbvh63.morton = MortonBits::bits63;
     return {lbvh30, lbvh63};
 }

@@ -42,7 +42,8 @@ TEST(Quality, SanFranciscoHplocBeatsLbvhAndNearsSah) {
 }
 
 TEST(Quality, CubicLayoutKeepsItsGainOnSanFrancisco) {
-    // Measured (2026-12-14): collapsed SAH 55.2 with the course layout, 45.6 with the cubic one.
+    // Measured (2026-12-14): collapsed SAH 54.8 with the course layout, 45.0 with the cubic one
+    // (binary 57.2 and 48.5).
     BVHF_SHARED_OR_SKIP(path, "data/meshes/architectural/sionna-san-francisco.ply");
     const Mesh mesh = load_mesh(path);
     const Costs course = costs(mesh, Builder::hploc, MortonLayout::course);

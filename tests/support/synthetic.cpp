@@ -82,6 +82,7 @@ Mesh duplicated_and_degenerate(uint32_t n, uint32_t seed) {
 
 std::vector<bvhforge::BuildOptions> every_cpu_builder() {
     bvhforge::BuildOptions lbvh30, lbvh63, lbvh_cubic, sah, hploc;
+    lbvh30.builder = lbvh63.builder = lbvh_cubic.builder = bvhforge::Builder::lbvh;
     lbvh63.morton = bvhforge::MortonBits::bits63;
     lbvh_cubic.morton_layout = bvhforge::MortonLayout::cubic;
     sah.builder = bvhforge::Builder::sah;
