@@ -74,9 +74,9 @@ struct alignas(16) PackedTriangle {
 static_assert(sizeof(PackedTriangle) == 48, "PackedTriangle must stay 48 bytes");
 
 /// Builder options. The default builder is H-PLOC: on the standard scenes its trees trace 1.1-1.5x
-/// faster than LBVH's for 1.5-1.6x LBVH's build time (docs/performance.md), so it wins from the
-/// first frame on all but the largest scene. Builder::lbvh with the other defaults gives the
-/// course's LBVH, bit for bit.
+/// faster than LBVH's for 1.3-1.5x LBVH's build time on the GPU (docs/performance.md), so build
+/// plus frames take less from the first frame on (from the second on dragon9, 7.8 M triangles).
+/// Builder::lbvh with the other defaults gives the course's LBVH, bit for bit.
 struct BuildOptions {
     Builder builder = Builder::hploc;
     MortonBits morton = MortonBits::bits30;

@@ -45,8 +45,9 @@ BVHF_HD bool hploc_parent_is_right(const Code* codes, uint32_t n, uint32_t L, ui
 /// hi): surface area of the merged box (as ordered bits; a NaN sorts above +inf), then the lanes.
 /// The default, 32 bits, is HIPRT's form: the lanes replace the area's 10 lowest bits (13 mantissa
 /// bits kept). It halves the key shuffles of the 64-bit form (all the area's bits, then the lanes),
-/// which the GPU benchmark can still select; the 32-bit key made the kernel 7% faster on dragon9
-/// at the same SAH (121.41 against 121.53; H100, 2026-12-14). The box is always merged
+/// which the GPU benchmark can still select; the 32-bit key made the kernel 14% faster on dragon9
+/// at the same SAH (2.69 against 3.12 ms, SAH 121.41 against 121.53; H100, 2026-12-14). The box
+/// is always merged
 /// lower-first, so the pair has one key whichever lane evaluates it (the GPU evaluates each pair
 /// once and shares it by shuffle). Keys of different pairs never tie (their lanes differ), and the
 /// globally smallest key is the best choice of both its lanes, so every round of merging merges at
@@ -93,9 +94,10 @@ BVHF_HD uint32_t ploc_nearest(const Aabb* boxes, uint32_t n, uint32_t lane) {
 /// for each merge that can happen inside it. Boundary 0 is kept for the root, the last merge of
 /// all. A range that still holds c clusters has used all but c - 1 of its ids (c - 2 when L = 0),
 /// and hands those on with its clusters; a parent's free ids are its children's plus its own
-/// boundary. So every merge takes an id that no other warp can take, with no atomic on the merge
-/// loop's critical path, and the numbering does not depend on the order in which warps run.
-/// (Replaces one atomicAdd per merge round on one counter that every warp shared.)
+/// boundary. So every merge takes an id that no other warp can take, with no atomic in the merge
+/// loop, and the numbering does not depend on the order in which warps run. (In place of one
+/// atomicAdd per merge round on a counter every warp shares: 2.69 against 2.79 ms on dragon9,
+/// H100, 2026-12-14.)
 inline constexpr uint32_t kHplocFreeSlots = kHplocThreshold - 1;  // free ids a merged range keeps
 
 /// True when the range [begin, end] was merged, so that its lists are stored at position begin;

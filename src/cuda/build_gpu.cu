@@ -170,7 +170,8 @@ __device__ __forceinline__ Aabb load_box_cg(const BvhNode* nodes, uint32_t c) {
 /// box, node id and subtree height in 32 bytes, so the parent's lanes load their clusters in two
 /// coalesced 16-byte loads each. (Loading each cluster's box and height from its node instead,
 /// at scattered addresses, made the kernel L2-bound: 75% of L2 throughput, half the sectors
-/// wasted, dragon9 on an H100, 2026-12-14.)
+/// wasted. With the records, 32-bit keys and 2-warp blocks the kernel went from 3.19 to 2.69 ms
+/// on dragon9: H100, 2026-12-14, rounds 7 and 8.)
 struct alignas(16) HplocCluster {
     float lo_x, lo_y, lo_z, hi_x;
     float hi_y, hi_z;
@@ -231,12 +232,15 @@ __device__ __forceinline__ uint32_t warp_nearest(const Aabb& box, uint32_t lane,
 }
 
 /// Kernel variants for the comparison benchmark (BVHF_HPLOC_VARIANT=counter|key64|block256):
-/// each differs from `standard` in one respect.
+/// each differs from `standard` in one respect. Dragon9 kernel times, H100, 2026-12-14 (round 8):
+/// standard 2.69 ms, counter 2.79, key64 3.12; block256 not measured on its own yet (blocks of 8
+/// warps left the SMs at 32% occupancy against 62% possible in round 7, warps of a block waiting
+/// for its longest climb).
 enum class HplocVariant {
     standard,  ///< free-id numbering, 32-bit pair keys, blocks of 2 warps
     counter,   ///< the paper's numbering: one atomicAdd per merge round on a shared counter
     key64,     ///< 64-bit pair keys (the CPU twin's tree differs slightly)
-    block256,  ///< blocks of 8 warps (a block's slot stays taken until its longest climb ends)
+    block256,  ///< blocks of 8 warps
 };
 
 template <HplocVariant kVariant>
