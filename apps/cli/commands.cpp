@@ -357,7 +357,9 @@ int run_bench(Args& args) {
             json.value("scene", scene.name).value("triangles", tris).value("builder", builder);
             json.value("collapse_max_leaf_after_build", uint64_t(collapse ? bo.max_leaf_size : 0));
             json.value("morton_bits", uint64_t(static_cast<int>(bo.morton)));
-            json.value("morton_layout", resolved_morton_layout(bo) == MortonLayout::cubic ? "cubic" : "course");
+            json.value("morton_layout", bo.builder == Builder::sah                           ? "none"
+                                        : resolved_morton_layout(bo) == MortonLayout::cubic ? "cubic"
+                                                                                             : "course");
             json.value("build_ms_median", build_ms).value("build_mtris_per_s", tris / build_ms / 1e3);
             json.begin_object("phases_ms_median");
             for (const std::string& name : phase_order) json.value(name.c_str(), median(phase_ms[name]));
@@ -397,7 +399,9 @@ int run_bench(Args& args) {
                     r.frame_ms, r.frame_mrays, r.primary_mrays, 100 * r.hit);
     }
     // The quality report in the shape of the H-PLOC paper's table: the build's phases (misc =
-    // bounds and Morton codes; BVH2 = the rest of the build to the finished binary tree), the
+    // bounds and Morton codes; BVH2 = the rest of the build to the finished binary tree, its
+    // leaves and, with --collapse, the collapse; each a median, so BVH2 is the median total less
+    // the other two medians), the
     // device's conversion to BVH4, SAH relative to the binned-SAH reference of the same scene
     // (binary trees with collapsed leaves, and as BVH4), and frames relative to the LBVH tree's.
     std::map<std::string, const Row*> reference, lbvh_row;

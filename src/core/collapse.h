@@ -40,17 +40,21 @@ BVHF_HD bool collapse_keeps(uint32_t node, const uint32_t* parents, const uint32
     return true;
 }
 
-/// Step 3 for a node that becomes a leaf: the slots of the triangles under it, left to right, into
-/// out[0 ..) (at most kMaxCollapseLeaf); returns how many.
-BVHF_HD uint32_t collapse_gather_slots(const BvhNode* nodes, uint32_t node, uint32_t* out) {
-    uint32_t stack[kMaxCollapseLeaf];
+/// Step 3 for a node that becomes a leaf: emit(j, slot) for the j-th triangle under it, left to
+/// right; returns how many. A leaf of the source tree keeps its slots however many they are (an
+/// SAH tree's leaves may exceed max_leaf); an inner node collapses only over at most max_leaf <=
+/// kMaxCollapseLeaf triangles, so its subtree is less than kMaxCollapseLeaf deep and the walk's
+/// stack (the pending right children along the path, and one more) cannot overflow.
+template <class Emit>
+BVHF_HD uint32_t collapse_for_each_slot(const BvhNode* nodes, uint32_t node, Emit&& emit) {
+    uint32_t stack[kMaxCollapseLeaf + 1];
     uint32_t top = 0, count = 0;
     stack[top++] = node;
     while (top > 0) {
         const BvhNode n = nodes[stack[--top]];
         if (n.is_leaf()) {
-            for (uint32_t s = 0; s < n.leaf_count() && count < kMaxCollapseLeaf; ++s) out[count++] = n.first_slot() + s;
-        } else if (top + 2 <= kMaxCollapseLeaf) {
+            for (uint32_t s = 0; s < n.leaf_count(); ++s) emit(count++, n.first_slot() + s);
+        } else {
             stack[top++] = n.right();
             stack[top++] = n.left();
         }

@@ -42,7 +42,8 @@ BVHF_HD bool hploc_parent_is_right(const Code* codes, uint32_t n, uint32_t L, ui
 }
 
 /// The key of the candidate pair of lanes lo < hi with boxes `lower` (lane lo) and `higher` (lane
-/// hi): surface area of the merged box (as ordered bits; a NaN sorts above +inf), then the lanes.
+/// hi): the surface area of the merged box as float bits (areas are >= 0, so their bits sort as
+/// the areas do; a NaN area, from a degenerate box, sorts at or above +inf), then the lanes.
 /// The default, 32 bits, is HIPRT's form: the lanes replace the area's 10 lowest bits (13 mantissa
 /// bits kept). It halves the key shuffles of the 64-bit form (all the area's bits, then the lanes),
 /// which the GPU benchmark can still select; the 32-bit key made the kernel 14% faster on dragon9

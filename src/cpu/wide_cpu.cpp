@@ -112,13 +112,12 @@ Bvh collapse_leaves(const Bvh& bvh, uint32_t max_leaf_size) {
             dst = BvhNode{node.bounds, new_id[node.left()], new_id[node.right()]};
             continue;
         }
-        uint32_t gathered[core::kMaxCollapseLeaf];
-        const uint32_t count = core::collapse_gather_slots(bvh.nodes.data(), uint32_t(k), gathered);
-        dst = BvhNode{node.bounds, first_slot[k], kLeafFlag | count};
-        for (uint32_t j = 0; j < count; ++j) {
-            out.prim_ids[first_slot[k] + j] = bvh.prim_ids[gathered[j]];
-            out.triangles[first_slot[k] + j] = bvh.triangles[gathered[j]];
-        }
+        const uint32_t first = first_slot[k];
+        const uint32_t count = core::collapse_for_each_slot(bvh.nodes.data(), uint32_t(k), [&](uint32_t j, uint32_t slot) {
+            out.prim_ids[first + j] = bvh.prim_ids[slot];
+            out.triangles[first + j] = bvh.triangles[slot];
+        });
+        dst = BvhNode{node.bounds, first, kLeafFlag | count};
     }
     // Collapsing never deepens a tree, so the source's bound still holds.
     out.depth_bound = bvh.depth_bound;

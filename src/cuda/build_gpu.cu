@@ -11,8 +11,9 @@
 // The same functions, fed the same sorted (code, id) pairs, give the CPU's tree bit for bit.
 // H-PLOC (Benthin et al. 2024) shares phases 1-3 and 5, then builds the BVH2 and its trace nodes
 // in one kernel (hploc_kernel); the CPU twin (src/cpu/hploc_cpu.cpp) gives the same tree, node for
-// node.
+// node (with the standard kernel; BVHF_HPLOC_VARIANT selects others for benchmarks).
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <type_traits>
@@ -407,6 +408,9 @@ __global__ void __launch_bounds__(kHplocBlockFor<kVariant>) hploc_kernel(const C
         const bool root = active && size == n;
         uint32_t mask = __ballot_sync(kFullMask, active && (size > core::kHplocThreshold || root));
         const bool merged_any = mask != 0;
+        // The lane whose exchange met the sibling acquired what the sibling's warp published; the
+        // barrier orders that before the other lanes' loads of it in the merge.
+        if (merged_any) __syncwarp();
         while (mask) {
             const uint32_t b = __ffs(mask) - 1;
             mask &= mask - 1;
@@ -427,14 +431,24 @@ __global__ void __launch_bounds__(kHplocBlockFor<kVariant>) hploc_kernel(const C
     }
 }
 
+/// The benchmark hook: BVHF_HPLOC_VARIANT names a variant; anything else is the standard kernel.
+/// Either way a set variable is reported once on stderr, since key64 trees differ from the CPU
+/// twin's and counter numbers the nodes differently.
 HplocVariant hploc_variant() {
     static const HplocVariant variant = [] {
         const char* env = std::getenv("BVHF_HPLOC_VARIANT");
         const std::string v = env ? env : "";
-        return v == "counter" ? HplocVariant::counter
-               : v == "key64" ? HplocVariant::key64
-               : v == "block256" ? HplocVariant::block256
-                                 : HplocVariant::standard;
+        const HplocVariant chosen = v == "counter"    ? HplocVariant::counter
+                                    : v == "key64"    ? HplocVariant::key64
+                                    : v == "block256" ? HplocVariant::block256
+                                                      : HplocVariant::standard;
+        if (!v.empty() && v != "standard") {
+            std::fprintf(stderr, chosen == HplocVariant::standard
+                                     ? "bvhforge: BVHF_HPLOC_VARIANT=%s is not counter, key64 or block256: standard kernel\n"
+                                     : "bvhforge: H-PLOC benchmark variant %s (BVHF_HPLOC_VARIANT)\n",
+                         v.c_str());
+        }
+        return chosen;
     }();
     return variant;
 }

@@ -7,7 +7,7 @@
 //               many triangles it contributes as a leaf; two exclusive scans (CUB) number the kept
 //               nodes and place the leaves' triangles
 //   4 emit      one thread per kept node writes it and gathers a leaf's triangles
-//               (core::collapse_gather_slots); then the trace layout of the new tree
+//               (core::collapse_for_each_slot); then the trace layout of the new tree
 #include <cub/device/device_scan.cuh>
 #include <cuda/atomic>
 
@@ -77,14 +77,12 @@ __global__ void collapse_emit_kernel(const BvhNode* nodes, const PackedTriangle*
         out_nodes[new_id[k]] = BvhNode{n.bounds, new_id[n.left()], new_id[n.right()]};
         return;
     }
-    uint32_t gathered[core::kMaxCollapseLeaf];
-    const uint32_t c = core::collapse_gather_slots(nodes, k, gathered);
     const uint32_t first = first_slot[k];
+    const uint32_t c = core::collapse_for_each_slot(nodes, k, [&](uint32_t j, uint32_t slot) {
+        out_triangles[first + j] = triangles[slot];
+        out_ids[first + j] = prim_ids[slot];
+    });
     out_nodes[new_id[k]] = BvhNode{n.bounds, first, kLeafFlag | c};
-    for (uint32_t j = 0; j < c; ++j) {
-        out_triangles[first + j] = triangles[gathered[j]];
-        out_ids[first + j] = prim_ids[gathered[j]];
-    }
 }
 
 /// The trace layout of the new tree (cpu::build_trace_layout's rule, leaves' entries zero), over

@@ -1,6 +1,7 @@
 // Wide-BVH conversion and SAH leaf collapsing: structure, exact SAH relations, queries unchanged.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <random>
 
@@ -8,6 +9,7 @@
 #include "bvhforge/query.h"
 #include "bvhforge/render.h"
 #include "bvhforge/wide.h"
+#include "core/collapse.h"
 #include "core/math/vec.h"
 #include "support/synthetic.h"
 
@@ -151,4 +153,22 @@ TEST(Collapse, RefusesLeafSizesOutsideOneToSixtyFour) {
     EXPECT_THROW(collapse_leaves(bvh, 0), Error);
     EXPECT_THROW(collapse_leaves(bvh, 65), Error);
     EXPECT_NO_THROW(collapse_leaves(bvh, 64));
+}
+
+TEST(Collapse, KeepsSourceLeavesLargerThanTheLimitWhole) {
+    // An SAH tree with leaves of up to 200 triangles, collapsed to 8: its large leaves stay as
+    // they are (more than the 64 a collapsed leaf may hold), and no triangle is lost or repeated.
+    const Mesh mesh = bvhf_test::identical_triangles(1000);
+    BuildOptions sah;
+    sah.builder = Builder::sah;
+    sah.max_leaf_size = 200;
+    const Bvh bvh = build_bvh_cpu(mesh, sah);
+    const BvhStats source = bvh_stats(bvh);
+    ASSERT_GT(source.leaf_size_histogram.size() - 1, core::kMaxCollapseLeaf) << "the corpus should give large leaves";
+    const Bvh c = collapse_leaves(bvh, 8);
+    ASSERT_NO_THROW(validate_bvh(c, mesh));
+    std::vector<uint32_t> ids = c.prim_ids;
+    std::sort(ids.begin(), ids.end());
+    for (uint32_t k = 0; k < ids.size(); ++k) ASSERT_EQ(ids[k], k);
+    EXPECT_EQ(bvh_stats(c).leaf_size_histogram.size(), source.leaf_size_histogram.size());
 }
