@@ -15,13 +15,13 @@
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/error.h"
+#include "core/fit.h"
 #include "core/math/vec.h"
 
 namespace bvhforge::core {
 
 /// The largest leaf collapsing makes (bounds the walks below).
 inline constexpr uint32_t kMaxCollapseLeaf = 64;
-inline constexpr uint32_t kNoCollapseParent = 0xFFFFFFFFu;
 
 inline void check_collapse_leaf_size(uint32_t max_leaf_size) {
     if (max_leaf_size < 1 || max_leaf_size > kMaxCollapseLeaf) {
@@ -31,10 +31,10 @@ inline void check_collapse_leaf_size(uint32_t max_leaf_size) {
 }
 
 /// Step 2: true when no ancestor of `node` collapses. `count` and `collapse` come from step 1,
-/// `parents` from the tree (kNoCollapseParent at the root).
+/// `parents` from the tree (core::link_children; kNoParent at the root).
 BVHF_HD bool collapse_keeps(uint32_t node, const uint32_t* parents, const uint32_t* count, const uint8_t* collapse,
                             uint32_t max_leaf) {
-    for (uint32_t p = parents[node]; p != kNoCollapseParent && count[p] <= max_leaf; p = parents[p]) {
+    for (uint32_t p = parents[node]; p != kNoParent && count[p] <= max_leaf; p = parents[p]) {
         if (collapse[p]) return false;
     }
     return true;

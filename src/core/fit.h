@@ -14,6 +14,15 @@ namespace bvhforge::core {
 
 inline constexpr uint32_t kNoParent = 0xFFFFFFFFu;
 
+/// Records inner node k as its children's parent (a leaf has none to record): the parent links of
+/// any BVH2, one call per node, for the passes that walk a finished tree upward.
+BVHF_HD void link_children(const BvhNode* nodes, uint32_t k, uint32_t* parents) {
+    const BvhNode n = nodes[k];
+    if (n.is_leaf()) return;
+    parents[n.left()] = k;
+    parents[n.right()] = k;
+}
+
 /// The climb from one leaf. `Sync` supplies the memory model of the backend:
 ///   uint32_t arrive(uint32_t* counter)  - atomic fetch-add of 1 with release/acquire ordering,
 ///                                         returning the previous value

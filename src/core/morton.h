@@ -77,9 +77,8 @@ BVHF_HD uint64_t morton3d_63(float x, float y, float z) {
 /// keeps a large triangle near the others its box overlaps.
 BVHF_HD Vec3 morton_point(bool cubic, Vec3 a, Vec3 b, Vec3 c) {
     if (!cubic) return triangle_centroid(a, b, c);
-    const Vec3 lo{fmin_nn(fmin_nn(a.x, b.x), c.x), fmin_nn(fmin_nn(a.y, b.y), c.y), fmin_nn(fmin_nn(a.z, b.z), c.z)};
-    const Vec3 hi{fmax_nn(fmax_nn(a.x, b.x), c.x), fmax_nn(fmax_nn(a.y, b.y), c.y), fmax_nn(fmax_nn(a.z, b.z), c.z)};
-    return {fmul(fadd(lo.x, hi.x), 0.5f), fmul(fadd(lo.y, hi.y), 0.5f), fmul(fadd(lo.z, hi.z), 0.5f)};
+    const Aabb box = triangle_bounds(a, b, c);
+    return (box.lo + box.hi) * 0.5f;
 }
 
 /// Maps Morton points into the unit cube of their bounds: per axis (p - lo) / extent, clamped to

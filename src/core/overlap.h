@@ -11,6 +11,7 @@
 #include <cstdint>
 
 #include "bvhforge/bvh.h"
+#include "core/fit.h"
 #include "core/math/vec.h"
 #include "core/traverse.h"
 
@@ -112,8 +113,7 @@ BVHF_HD void record_topology(const BvhNode* nodes, uint32_t k, uint32_t* parent,
     if (n.is_leaf()) {
         for (uint32_t s = n.first_slot(); s < n.first_slot() + n.leaf_count(); ++s) slot_leaf[s] = k;
     } else {
-        parent[n.left()] = k;
-        parent[n.right()] = k;
+        link_children(nodes, k, parent);
     }
 }
 

@@ -25,11 +25,8 @@ constexpr uint32_t kBlock = 256;
 __global__ void collapse_parents_kernel(const BvhNode* nodes, uint32_t count, uint32_t* parents) {
     const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
     if (k >= count) return;
-    if (k == 0) parents[0] = core::kNoCollapseParent;
-    const BvhNode n = nodes[k];
-    if (n.is_leaf()) return;
-    parents[n.left()] = k;
-    parents[n.right()] = k;
+    if (k == 0) parents[0] = core::kNoParent;
+    core::link_children(nodes, k, parents);
 }
 
 /// Step 2. The visit counter is an acquire-release atomic at device scope, so the count and cost
@@ -42,7 +39,7 @@ __global__ void collapse_choice_kernel(const BvhNode* nodes, uint32_t count, con
     tri_count[k] = leaf.leaf_count();
     cost[k] = core::leaf_cost(core::surface_area(leaf.bounds), leaf.leaf_count());
     collapse[k] = 1;
-    for (uint32_t node = parents[k]; node != core::kNoCollapseParent; node = parents[node]) {
+    for (uint32_t node = parents[k]; node != core::kNoParent; node = parents[node]) {
         ::cuda::atomic_ref<uint32_t, ::cuda::thread_scope_device> visit(visits[node]);
         if (visit.fetch_add(1u, ::cuda::memory_order_acq_rel) == 0) return;  // the sibling finishes it
         const BvhNode n = nodes[node];

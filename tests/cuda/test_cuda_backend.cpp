@@ -39,15 +39,6 @@ void expect_same_tree(const Bvh& gpu, const Bvh& cpu, const std::string& what) {
     ASSERT_EQ(0, std::memcmp(gpu.trace.data(), cpu.trace.data(), cpu.trace.size() * sizeof(TraceNode))) << what;
 }
 
-size_t count_differences(const Frame& a, const Frame& b, bool ao) {
-    size_t d = 0;
-    for (size_t p = 0; p < a.face_ids.size(); ++p) {
-        d += a.face_ids[p] != b.face_ids[p] || std::memcmp(&a.t[p], &b.t[p], sizeof(float)) != 0 ||
-             (ao && std::memcmp(&a.ao[p], &b.ao[p], sizeof(float)) != 0);
-    }
-    return d;
-}
-
 }  // namespace
 
 TEST(Cuda, TreesEqualTheCpuTreesOnTheAdversarialCorpus) {
@@ -110,7 +101,7 @@ TEST(Cuda, FramesEqualTheCpuFramesOnTheStandardScenes) {
             size_t hit = 0;
             for (int32_t id : cpu.face_ids) hit += id >= 0;
             EXPECT_GT(hit, cpu.face_ids.size() / 20) << name;
-            EXPECT_EQ(count_differences(gpu, cpu, true), 0u) << name << " / " << triangle_test_name(test)
+            EXPECT_EQ(bvhf_test::count_frame_differences(gpu, cpu, true), 0u) << name << " / " << triangle_test_name(test)
                                                              << ": pixels differing from the CPU frame";
         }
     }
@@ -128,7 +119,7 @@ TEST(Cuda, CpuBuiltSahTreesTraceTheSameOnTheGpu) {
     const Bvh bvh = build_bvh_cpu(s.mesh, sah);
     cuda::DeviceScene scene(s.mesh);
     scene.upload_bvh(bvh);
-    EXPECT_EQ(count_differences(scene.render(camera), render_cpu(bvh, camera), true), 0u);
+    EXPECT_EQ(bvhf_test::count_frame_differences(scene.render(camera), render_cpu(bvh, camera), true), 0u);
 }
 
 TEST(Cuda, GpuBruteForceEqualsGpuBvhAndCpuBruteForce) {
@@ -143,10 +134,10 @@ TEST(Cuda, GpuBruteForceEqualsGpuBvhAndCpuBruteForce) {
         RenderOptions ro;
         ro.test = test;
         const Frame brute = scene.render_brute_force(camera, ro);
-        EXPECT_EQ(count_differences(brute, scene.render(camera, ro), true), 0u) << triangle_test_name(test);
+        EXPECT_EQ(bvhf_test::count_frame_differences(brute, scene.render(camera, ro), true), 0u) << triangle_test_name(test);
         // And the CPU oracle over the full course frame.
         const Frame cpu_brute = render_brute_force_cpu(mesh, camera, ro);
-        EXPECT_EQ(count_differences(brute, cpu_brute, true), 0u) << triangle_test_name(test);
+        EXPECT_EQ(bvhf_test::count_frame_differences(brute, cpu_brute, true), 0u) << triangle_test_name(test);
     }
 }
 
@@ -261,9 +252,9 @@ TEST(Cuda, HplocFramesEqualTheCpuAndBruteForce) {
         cuda::DeviceScene scene(s.mesh);
         scene.build(hploc_options(MortonBits::bits30));
         const Frame gpu = scene.render(camera);
-        EXPECT_EQ(count_differences(gpu, render_cpu(build_bvh_cpu(s.mesh, hploc_options(MortonBits::bits30)), camera), true), 0u) << name;
+        EXPECT_EQ(bvhf_test::count_frame_differences(gpu, render_cpu(build_bvh_cpu(s.mesh, hploc_options(MortonBits::bits30)), camera), true), 0u) << name;
         if (s.mesh.triangles.size() < 100000) {  // brute force over more triangles takes seconds per frame
-            EXPECT_EQ(count_differences(gpu, scene.render_brute_force(camera), true), 0u) << name;
+            EXPECT_EQ(bvhf_test::count_frame_differences(gpu, scene.render_brute_force(camera), true), 0u) << name;
         }
     }
 }

@@ -40,15 +40,6 @@ void check_collapse(cuda::DeviceScene& scene, const Mesh& mesh, uint32_t max_lea
     EXPECT_LE(bvh_stats(gpu).max_depth, gpu.depth_bound) << what;
 }
 
-size_t count_differences(const Frame& a, const Frame& b) {
-    size_t d = 0;
-    for (size_t p = 0; p < a.face_ids.size(); ++p) {
-        d += a.face_ids[p] != b.face_ids[p] || std::memcmp(&a.t[p], &b.t[p], sizeof(float)) != 0 ||
-             std::memcmp(&a.ao[p], &b.ao[p], sizeof(float)) != 0;
-    }
-    return d;
-}
-
 }  // namespace
 
 TEST(CudaCollapse, EqualsTheCpuOnTheAdversarialCorpus) {
@@ -80,9 +71,9 @@ TEST(CudaCollapse, EqualsTheCpuOnRealMeshesAndUploadedSahTreesAndFramesStayExact
         const Frame before = scene.render(camera);
         check_collapse(scene, s.mesh, 8, std::string(name) + " / hploc");
         const Frame after = scene.render(camera);
-        EXPECT_EQ(count_differences(after, before), 0u) << name << ": frames through the collapsed tree";
+        EXPECT_EQ(bvhf_test::count_frame_differences(after, before, true), 0u) << name << ": frames through the collapsed tree";
         if (s.mesh.triangles.size() < 100000) {  // brute force over more triangles takes seconds per frame
-            EXPECT_EQ(count_differences(after, scene.render_brute_force(camera)), 0u) << name;
+            EXPECT_EQ(bvhf_test::count_frame_differences(after, scene.render_brute_force(camera), true), 0u) << name;
         }
         BuildOptions sah;
         sah.builder = Builder::sah;

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -38,6 +39,15 @@ void write_file(const std::string& path, const std::string& bytes) {
     std::ofstream out(path, std::ios::binary);
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     if (!out) throw std::runtime_error("cannot write " + path);
+}
+
+size_t count_frame_differences(const bvhforge::Frame& a, const bvhforge::Frame& b, bool ao) {
+    size_t d = 0;
+    for (size_t p = 0; p < a.face_ids.size(); ++p) {
+        d += a.face_ids[p] != b.face_ids[p] || std::memcmp(&a.t[p], &b.t[p], sizeof(float)) != 0 ||
+             (ao && std::memcmp(&a.ao[p], &b.ao[p], sizeof(float)) != 0);
+    }
+    return d;
 }
 
 }  // namespace bvhf_test

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "bvhforge/cuda.h"
+#include "bvhforge/render.h"
 
 namespace bvhf_test {
 
@@ -23,6 +24,10 @@ std::string test_data(const std::string& relative);
 
 /// Writes bytes to a file (creating it), for corpora built inside tests.
 void write_file(const std::string& path, const std::string& bytes);
+
+/// Pixels whose face id or hit distance differ between two frames of one size (and, with `ao`,
+/// whose AO value differs), compared bit for bit.
+size_t count_frame_differences(const bvhforge::Frame& a, const bvhforge::Frame& b, bool ao);
 
 }  // namespace bvhf_test
 
