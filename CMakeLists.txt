@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.24)
-project(bvhforge VERSION 0.1.0 LANGUAGES C CXX
+project(bvhforge VERSION 0.2.0 LANGUAGES C CXX
         DESCRIPTION "Real-time BVH construction and ray queries on CUDA GPUs and multi-core CPUs")
 
 set(CMAKE_CXX_STANDARD 20)
@@ -8,12 +8,19 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
+# Position-independent code everywhere, so the static libraries link into the Python module and
+# into users' shared libraries.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 # CUDA: AUTO enables it when a CUDA compiler is found (CI compiles the kernels it cannot run).
 set(BVHF_CUDA AUTO CACHE STRING "Build the CUDA backend: AUTO, ON or OFF")
 set_property(CACHE BVHF_CUDA PROPERTY STRINGS AUTO ON OFF)
+set(BVHF_PYTHON AUTO CACHE STRING "Build the Python module: AUTO (when Python and nanobind are found), ON or OFF")
+set_property(CACHE BVHF_PYTHON PROPERTY STRINGS AUTO ON OFF)
 set(BVHF_SANITIZE "" CACHE STRING "Sanitizers for host code, e.g. address,undefined")
 option(BVHF_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
+option(BVHF_BUILD_CLI "Build the bvhforge command" ${PROJECT_IS_TOP_LEVEL})
+option(BVHF_INSTALL "Install the libraries, headers and CMake package" ${PROJECT_IS_TOP_LEVEL})
 
 set(BVHF_HAVE_CUDA OFF)
 if(NOT BVHF_CUDA STREQUAL "OFF")
@@ -25,9 +32,15 @@ if(NOT BVHF_CUDA STREQUAL "OFF")
       set(CMAKE_CUDA_ARCHITECTURES 90)
     endif()
     enable_language(CUDA)
-    # Device code is C++17 (CMake before 3.26 knows no CUDA20 dialect for nvcc); headers that
-    # .cu files include stay C++17-clean.
-    set(CMAKE_CUDA_STANDARD 17)
+    # Device code is C++20 like the host code (the public headers use std::span). CMake before
+    # 3.26 knows no CUDA20 dialect for nvcc (which has it since CUDA 12), so there it is taught.
+    if(CMAKE_VERSION VERSION_LESS 3.26 AND NOT CMAKE_CUDA20_STANDARD_COMPILE_OPTION)
+      set(CMAKE_CUDA20_STANDARD_COMPILE_OPTION "-std=c++20")
+      set(CMAKE_CUDA20_EXTENSION_COMPILE_OPTION "-std=c++20")
+      list(APPEND CMAKE_CUDA_COMPILE_FEATURES cuda_std_20)
+      set(CMAKE_CUDA20_COMPILE_FEATURES cuda_std_20)
+    endif()
+    set(CMAKE_CUDA_STANDARD 20)
     set(CMAKE_CUDA_STANDARD_REQUIRED ON)
     find_package(CUDAToolkit REQUIRED)
     set(BVHF_HAVE_CUDA ON)
@@ -38,8 +51,6 @@ endif()
 message(STATUS "bvhforge: CUDA backend ${BVHF_HAVE_CUDA}")
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)
-find_package(ZLIB REQUIRED)
-find_package(PNG REQUIRED)
 
 # Host code never contracts a*b+c into an FMA: the shared core must give the same bits on the
 # CPU and the GPU (device code uses explicitly rounded intrinsics, see src/core/math/fp.h).
@@ -49,8 +60,8 @@ if(BVHF_SANITIZE)
   set(BVHF_SANITIZE_FLAGS -fsanitize=${BVHF_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
 endif()
 
-file(GLOB BVHF_LIB_SOURCES CONFIGURE_DEPENDS
-     src/cpu/*.cpp src/io/*.cpp src/render/*.cpp src/report/*.cpp src/scene/*.cpp)
+# ---- bvhforge: the library (build, refit, queries on both devices; no file formats) ------------
+file(GLOB BVHF_LIB_SOURCES CONFIGURE_DEPENDS src/accel/*.cpp src/cpu/*.cpp)
 if(BVHF_HAVE_CUDA)
   file(GLOB BVHF_CUDA_SOURCES CONFIGURE_DEPENDS src/cuda/*.cu src/cuda/*.cpp)
 else()
@@ -58,11 +69,17 @@ else()
 endif()
 
 add_library(bvhforge STATIC ${BVHF_LIB_SOURCES} ${BVHF_CUDA_SOURCES})
-target_include_directories(bvhforge PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(bvhforge PUBLIC OpenMP::OpenMP_CXX PRIVATE ZLIB::ZLIB PNG::PNG)
+add_library(bvhforge::bvhforge ALIAS bvhforge)
+target_include_directories(bvhforge
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
+  PRIVATE ${PROJECT_SOURCE_DIR}/src)
+# Users of the installed package compile against the C++20 headers (the own sources get it from
+# CMAKE_CXX_STANDARD; a PUBLIC feature would also ask CMake for a CUDA20 dialect it may not know).
+target_compile_features(bvhforge INTERFACE cxx_std_20)
+target_link_libraries(bvhforge PUBLIC OpenMP::OpenMP_CXX)
 target_compile_options(bvhforge PRIVATE
   $<$<COMPILE_LANGUAGE:CXX>:${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS}>)
-target_link_options(bvhforge PUBLIC ${BVHF_SANITIZE_FLAGS})
+target_link_options(bvhforge PUBLIC $<BUILD_INTERFACE:${BVHF_SANITIZE_FLAGS}>)
 if(BVHF_HAVE_CUDA)
   target_compile_definitions(bvhforge PUBLIC BVHF_HAVE_CUDA=1)
   target_link_libraries(bvhforge PUBLIC CUDA::cudart_static)
@@ -71,21 +88,71 @@ if(BVHF_HAVE_CUDA)
     $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr --extended-lambda -Xcompiler=-ffp-contract=off,-fopenmp -lineinfo>)
 endif()
 
+# ---- bvhforge_tools: mesh files, cameras, procedural scenes, images, reports --------------------
+find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
+file(GLOB BVHF_TOOLS_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/scene/*.cpp src/render/*.cpp)
+add_library(bvhforge_tools STATIC ${BVHF_TOOLS_SOURCES})
+add_library(bvhforge::tools ALIAS bvhforge_tools)
+set_target_properties(bvhforge_tools PROPERTIES EXPORT_NAME tools)
+target_include_directories(bvhforge_tools PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(bvhforge_tools PUBLIC bvhforge PRIVATE ZLIB::ZLIB PNG::PNG)
+target_compile_options(bvhforge_tools PRIVATE ${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS})
+
+# ---- the bvhforge command -----------------------------------------------------------------------
 # The commit the binaries were built from, refreshed on every build (for benchmark records).
 set(BVHF_VERSION_HEADER ${CMAKE_BINARY_DIR}/generated/bvhf_git_version.h)
 add_custom_target(bvhf_git_version
   COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${BVHF_VERSION_HEADER} -P ${PROJECT_SOURCE_DIR}/cmake/git_version.cmake
   BYPRODUCTS ${BVHF_VERSION_HEADER} COMMENT "Recording the git commit")
 
-file(GLOB BVHF_CLI_SOURCES CONFIGURE_DEPENDS apps/cli/*.cpp)
-add_executable(bvhforge_cli ${BVHF_CLI_SOURCES})
-set_target_properties(bvhforge_cli PROPERTIES OUTPUT_NAME bvhforge)
-target_link_libraries(bvhforge_cli PRIVATE bvhforge)
-add_dependencies(bvhforge_cli bvhf_git_version)
-target_include_directories(bvhforge_cli PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/apps ${CMAKE_BINARY_DIR}/generated)
-target_compile_definitions(bvhforge_cli PRIVATE BVHF_VERSION="${PROJECT_VERSION}"
-  BVHF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_compile_options(bvhforge_cli PRIVATE ${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS})
+if(BVHF_BUILD_CLI)
+  file(GLOB BVHF_CLI_SOURCES CONFIGURE_DEPENDS apps/cli/*.cpp)
+  add_executable(bvhforge_cli ${BVHF_CLI_SOURCES})
+  set_target_properties(bvhforge_cli PROPERTIES OUTPUT_NAME bvhforge)
+  target_link_libraries(bvhforge_cli PRIVATE bvhforge_tools)
+  add_dependencies(bvhforge_cli bvhf_git_version)
+  # The CLI includes the public headers, its own folder, and of src/ only the timers (util/) and
+  # the JSON writer (report/), never a backend's internals.
+  target_include_directories(bvhforge_cli PRIVATE ${PROJECT_SOURCE_DIR}/apps ${PROJECT_SOURCE_DIR}/src
+                             ${CMAKE_BINARY_DIR}/generated)
+  target_compile_definitions(bvhforge_cli PRIVATE BVHF_VERSION="${PROJECT_VERSION}"
+    BVHF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_options(bvhforge_cli PRIVATE ${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS})
+endif()
+
+# ---- Python (nanobind) --------------------------------------------------------------------------
+set(BVHF_HAVE_PYTHON OFF)
+if(NOT BVHF_PYTHON STREQUAL "OFF")
+  include(cmake/find_nanobind.cmake)
+  if(BVHF_NANOBIND_FOUND)
+    set(BVHF_HAVE_PYTHON ON)
+    add_subdirectory(python)
+  elseif(BVHF_PYTHON STREQUAL "ON")
+    message(FATAL_ERROR "BVHF_PYTHON=ON but Python's development files or nanobind were not found")
+  endif()
+endif()
+message(STATUS "bvhforge: Python module ${BVHF_HAVE_PYTHON}")
+
+# ---- install and the CMake package --------------------------------------------------------------
+if(BVHF_INSTALL)
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  install(TARGETS bvhforge bvhforge_tools EXPORT bvhforgeTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev)
+  install(DIRECTORY include/bvhforge DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT dev)
+  if(BVHF_BUILD_CLI)
+    install(TARGETS bvhforge_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cli)
+  endif()
+  set(BVHF_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/bvhforge)
+  install(EXPORT bvhforgeTargets NAMESPACE bvhforge:: DESTINATION ${BVHF_CMAKE_DIR} COMPONENT dev)
+  configure_package_config_file(cmake/bvhforgeConfig.cmake.in ${CMAKE_BINARY_DIR}/bvhforgeConfig.cmake
+                                INSTALL_DESTINATION ${BVHF_CMAKE_DIR})
+  write_basic_package_version_file(${CMAKE_BINARY_DIR}/bvhforgeConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_BINARY_DIR}/bvhforgeConfig.cmake ${CMAKE_BINARY_DIR}/bvhforgeConfigVersion.cmake
+          DESTINATION ${BVHF_CMAKE_DIR} COMPONENT dev)
+endif()
 
 if(BVHF_BUILD_TESTS)
   enable_testing()

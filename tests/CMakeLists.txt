@@ -20,7 +20,7 @@ include(GoogleTest)
 get_filename_component(BVHF_SHARED_DEFAULT "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 
 add_library(bvhf_test_support STATIC support/test_support.cpp support/synthetic.cpp support/tree_compare.cpp)
-target_link_libraries(bvhf_test_support PUBLIC bvhforge GTest::gtest)
+target_link_libraries(bvhf_test_support PUBLIC bvhforge_tools GTest::gtest)
 target_include_directories(bvhf_test_support PUBLIC ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(bvhf_test_support PUBLIC
   BVHF_SHARED_DEFAULT="${BVHF_SHARED_DEFAULT}"

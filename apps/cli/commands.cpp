@@ -9,12 +9,11 @@
 #include <map>
 
 #include "bvhf_git_version.h"
+#include "bvhforge/accel.h"
 #include "bvhforge/error.h"
-#include "bvhforge/overlap.h"
-#include "bvhforge/query.h"
-#include "bvhforge/scene.h"
-#include "bvhforge/wide.h"
-#include "cli/backend.h"
+#include "bvhforge/tools/camera_io.h"
+#include "bvhforge/tools/image.h"
+#include "bvhforge/tools/scene.h"
 #include "cli/progress.h"
 #include "cli/scene_setup.h"
 #include "report/json.h"
@@ -44,14 +43,41 @@ BuildOptions build_options_from(Args& args, const std::string& builder) {
     else throw UsageError("--morton-layout must be auto, course or cubic");
     o.sah_bins = static_cast<uint32_t>(args.uint_option("--sah-bins", 2, 64).value_or(o.sah_bins));
     o.max_leaf_size = static_cast<uint32_t>(args.uint_option("--max-leaf", 1, 64).value_or(o.max_leaf_size));
+    o.hploc_kernel = parse_hploc_kernel(args.option_or("--hploc-kernel", "standard"));
     return o;
 }
+
+/// The Accel on --device (cpu, cuda, cuda:N, auto): auto falls back to the CPU without a GPU.
+Accel make_accel(const std::string& device) {
+    try {
+        return Accel(parse_device(device));
+    } catch (const Error& e) {
+        throw Error("--device " + device + ": " + e.what());
+    }
+}
+
+/// "cpu" or "cuda", as reports name the device kind.
+const char* device_kind(const Accel& accel) { return accel.device().is_cpu() ? "cpu" : "cuda"; }
 
 RenderOptions render_options_from(Args& args) {
     RenderOptions o;
     o.test = parse_triangle_test(args.option_or("--test", "watertight"));
     o.ao_samples = static_cast<uint32_t>(args.uint_option("--ao-samples", 0, 1024).value_or(8));
+    if (const auto tile = args.option("--frame-tile")) {  // a benchmark knob: the GPU's pixels per block
+        unsigned w = 0, h = 0;
+        char extra = 0;
+        if (std::sscanf(tile->c_str(), "%ux%u%c", &w, &h, &extra) != 2 || w == 0 || h == 0 || w * h > 1024) {
+            throw UsageError("--frame-tile must be WxH with 1..1024 pixels, got '" + *tile + "'");
+        }
+        o.tile_width = w;
+        o.tile_height = h;
+    }
     return o;
+}
+
+/// Milliseconds of one frame on the Accel's device, the result discarded (no copy back).
+double time_frame(Accel& accel, const Camera& camera, const RenderOptions& options) {
+    return accel.time_ms([&] { accel.render(camera, options, FrameOutputs{}); });
 }
 
 std::string phases_text(const std::vector<Phase>& phases) {
@@ -143,19 +169,18 @@ int run_render(Args& args) {
     const LoadedScene scene = load_scene_arg(spec, shared);
     std::string camera_source;
     const Camera camera = choose_camera(cam_opts, scene, camera_source);
-    std::unique_ptr<Backend> backend = make_backend(device);
+    Accel accel = make_accel(device);
     std::printf("scene     %s: %zu triangles, %zu vertices (loaded in %.1f ms)\n", scene.name.c_str(),
                 scene.scene.mesh.triangles.size(), scene.scene.mesh.vertices.size(), scene.load_ms);
-    std::printf("device    %s: %s\n", backend->kind().c_str(), backend->device_name().c_str());
-    backend->set_mesh(scene.scene.mesh);
+    std::printf("device    %s: %s\n", device_kind(accel), device_description(accel.device()).c_str());
     std::vector<Phase> phases;
     {
         Progress progress(std::string("building ") + builder_name(build_opts.builder));
-        phases = backend->build(build_opts);
+        accel.build(scene.scene.mesh, build_opts);
+        phases = accel.last_phases();
     }
-    double build_ms = 0;
-    for (const Phase& p : phases) build_ms += p.ms;
-    const BvhStats stats = bvh_stats(backend->tree());
+    const double build_ms = total_ms(phases);
+    const BvhStats stats = accel.stats();
     std::printf("build     %s: %.2f ms (%.1f MTris/s) [%s]\n", builder_name(build_opts.builder), build_ms,
                 build_ms > 0 ? scene.scene.mesh.triangles.size() / build_ms / 1e3 : 0.0, phases_text(phases).c_str());
     std::printf("tree      SAH %.2f (C_i = %.1f, C_t = %.1f), %llu nodes, %llu leaves, depth %u (mean leaf %.1f), %.1f MB\n",
@@ -168,7 +193,7 @@ int run_render(Args& args) {
     {
         Progress progress("rendering");
         Stopwatch watch;
-        frame = backend->render(camera, render_opts);
+        frame = accel.render(camera, render_opts);
         frame_ms = watch.elapsed_ms();
     }
     const FrameSummary sum = summarize(frame);
@@ -213,17 +238,17 @@ int run_bench(Args& args) {
     }
     if (scenes.empty()) throw UsageError("bench needs SCENE arguments or --standard");
 
-    std::unique_ptr<Backend> backend = make_backend(device);
-    const std::string hardware = backend->device_name();
+    Accel accel = make_accel(device);
+    const std::string hardware = device_description(accel.device());
     std::printf("bvhforge %s (%s), %s, device %s: %s\n", BVHF_VERSION, BVHF_GIT_COMMIT, today().c_str(),
-                backend->kind().c_str(), hardware.c_str());
+                device_kind(accel), hardware.c_str());
     std::printf("median of %u builds and %u frames after one warm-up each; frame metric = W*H*%u AO rays / frame time\n",
                 builds, frames, render_opts.ao_samples);
 
     JsonWriter json;
     json.begin_object();
     json.value("tool", "bvhforge bench").value("version", BVHF_VERSION).value("commit", BVHF_GIT_COMMIT);
-    json.value("date", today()).value("device", backend->kind()).value("hardware", hardware);
+    json.value("date", today()).value("device", device_kind(accel)).value("hardware", hardware);
     json.value("triangle_test", triangle_test_name(render_opts.test)).value("ao_samples", uint64_t(render_opts.ao_samples));
     json.value("builds", uint64_t(builds)).value("frames", uint64_t(frames));
     json.begin_array("results");
@@ -242,7 +267,7 @@ int run_bench(Args& args) {
         std::string camera_source;
         const Camera camera = choose_camera(cam_opts, scene, camera_source);
         const uint64_t tris = scene.scene.mesh.triangles.size();
-        backend->set_mesh(scene.scene.mesh);
+        accel.build(scene.scene.mesh, build_opts[builders.at(0)]);  // the geometry in (and a first build)
         std::printf("\n%s: %llu triangles, camera %u x %u from %s\n", scene.name.c_str(), (unsigned long long)tris,
                     camera.width, camera.height, camera_source.c_str());
         for (const std::string& builder : builders) {
@@ -253,14 +278,15 @@ int run_bench(Args& args) {
             {
                 Progress progress("building " + builder + " on " + scene.name);
                 const auto build_tree = [&] {
-                    std::vector<Phase> phases = backend->build(bo);
+                    accel.rebuild(bo);
+                    std::vector<Phase> phases = accel.last_phases();
                     if (collapse) {
-                        for (const Phase& p : backend->collapse_leaves(bo.max_leaf_size)) phases.push_back(p);
+                        for (const Phase& p : accel.collapse_leaves(bo.max_leaf_size)) phases.push_back(p);
                     }
                     return phases;
                 };
                 build_tree();  // warm-up
-                validate_bvh(backend->tree(), scene.scene.mesh);
+                accel.validate();
                 for (uint32_t k = 0; k < builds; ++k) {
                     progress.detail(std::to_string(k + 1) + "/" + std::to_string(builds));
                     const std::vector<Phase> phases = build_tree();
@@ -273,7 +299,7 @@ int run_bench(Args& args) {
                     totals.push_back(total);
                 }
             }
-            const BvhStats stats = bvh_stats(backend->tree());
+            const BvhStats stats = accel.stats();
             const double build_ms = median(totals);
             Row row{scene.name, builder, tris, build_ms, stats.sah_cost, 0, 0, 0, 0};
             for (const char* name : {"bounds", "morton"}) {
@@ -284,21 +310,16 @@ int run_bench(Args& args) {
             // collapsing to the SAH builder's leaf limit, so every tree is compared with leaves of
             // the same maximum size; wide SAH counts one C_i per wide node).
             if (quality) {
-                const Bvh collapsed = collapse_leaves(backend->tree(), bo.max_leaf_size);
-                row.sah_collapsed = bvh_stats(collapsed).sah_cost;
-                const WideBvh bvh4 = convert_to_wide(collapsed, 4), bvh8 = convert_to_wide(collapsed, 8);
-                validate_wide_bvh(bvh8, scene.scene.mesh);
-                row.sah_bvh4 = wide_stats(bvh4).sah_cost;
-                row.sah_bvh8 = wide_stats(bvh8).sah_cost;
+                Accel collapsed = accel.to(Device::cpu());
+                collapsed.collapse_leaves(bo.max_leaf_size);
+                row.sah_collapsed = collapsed.sah_cost();
+                row.sah_bvh4 = collapsed.convert_to_wide(4).sah_cost;
+                row.sah_bvh8 = collapsed.convert_to_wide(8).sah_cost;
                 // The conversion as the device does it, of the tree as built (median of `builds`).
                 for (uint32_t width : {4u, 8u}) {
                     std::vector<double> ms;
-                    backend->convert_to_wide(width);  // warm-up
-                    for (uint32_t k = 0; k < builds; ++k) {
-                        double sum = 0;
-                        for (const Phase& p : backend->convert_to_wide(width)) sum += p.ms;
-                        ms.push_back(sum);
-                    }
+                    accel.convert_to_wide(width);  // warm-up
+                    for (uint32_t k = 0; k < builds; ++k) ms.push_back(total_ms(accel.convert_to_wide(width).phases));
                     (width == 4 ? row.convert4_ms : row.convert8_ms) = median(ms);
                 }
             }
@@ -307,15 +328,17 @@ int run_bench(Args& args) {
             FrameSummary fs;
             if (frames > 0) {
                 Progress progress("tracing " + scene.name + " with " + builder);
-                fs = summarize(backend->render(camera, render_opts));  // warm-up, and the frame's figures
+                fs = summarize(accel.render(camera, render_opts));  // warm-up, and the frame's figures
                 for (uint32_t k = 0; k < frames; ++k) {
                     progress.detail("frame " + std::to_string(k + 1) + "/" + std::to_string(frames));
-                    frame_times.push_back(backend->time_frame(camera, render_opts));
+                    frame_times.push_back(time_frame(accel, camera, render_opts));
                 }
-                backend->time_primary(camera, render_opts);
+                RenderOptions primary = render_opts;
+                primary.ao_samples = 0;
+                time_frame(accel, camera, primary);
                 for (uint32_t k = 0; k < frames; ++k) {
                     progress.detail("primary " + std::to_string(k + 1) + "/" + std::to_string(frames));
-                    primary_times.push_back(backend->time_primary(camera, render_opts));
+                    primary_times.push_back(time_frame(accel, camera, primary));
                 }
                 const double pixels = double(camera.width) * camera.height;
                 row.frame_ms = median(frame_times);
@@ -333,10 +356,10 @@ int run_bench(Args& args) {
             if (brute_force && frames > 0) {
                 std::vector<double> brute_times;
                 Progress progress("brute-force frames of " + scene.name);
-                backend->time_brute_force_frame(camera, render_opts);
-                for (uint32_t k = 0; k < std::min<uint32_t>(frames, 3); ++k) {
-                    brute_times.push_back(backend->time_brute_force_frame(camera, render_opts));
-                }
+                RenderOptions brute = render_opts;
+                brute.brute_force = true;
+                time_frame(accel, camera, brute);
+                for (uint32_t k = 0; k < std::min<uint32_t>(frames, 3); ++k) brute_times.push_back(time_frame(accel, camera, brute));
                 const double brute_ms = median(brute_times);
                 std::printf("\n        brute force: frame %.2f ms (%.1f MRays/s), BVH %.1fx faster", brute_ms,
                             double(camera.width) * camera.height * render_opts.ao_samples / brute_ms / 1e3,
@@ -455,23 +478,25 @@ int run_overlaps(Args& args) {
     const std::string spec = pos[0];
     check_overlap_options(options);
 
-    Mesh mesh;
+    Accel accel = make_accel(device);
     std::string what;
+    uint64_t primitives = 0;
     if (is_random_boxes_spec(spec)) {
-        const RandomBoxesOptions bo = parse_random_boxes_spec(spec);
-        mesh = box_mesh(make_random_boxes(bo));
+        const std::vector<Aabb> boxes = make_random_boxes(parse_random_boxes_spec(spec));
+        accel.build_boxes(field_view(&boxes.data()->lo.x, boxes.size(), 6, sizeof(Aabb)), build_opts);
+        primitives = boxes.size();
         what = "boxes";
     } else {
-        mesh = load_scene_arg(spec, shared).scene.mesh;
+        const Mesh mesh = load_scene_arg(spec, shared).scene.mesh;
+        accel.build(mesh, build_opts);
+        primitives = mesh.triangles.size();
         options.skip_shared_vertex = !keep_adjacent;
         what = "triangle boxes";
     }
-    std::unique_ptr<Backend> backend = make_backend(device);
-    const std::string hardware = backend->device_name();
-    backend->set_mesh(mesh);
+    const std::string hardware = device_description(accel.device());
     std::printf("bvhforge %s (%s), %s, device %s: %s\n", BVHF_VERSION, BVHF_GIT_COMMIT, today().c_str(),
-                backend->kind().c_str(), hardware.c_str());
-    std::printf("%s: %zu %s, builder %s, margin %g%s\n", spec.c_str(), mesh.triangles.size(), what.c_str(),
+                device_kind(accel), hardware.c_str());
+    std::printf("%s: %llu %s, builder %s, margin %g%s\n", spec.c_str(), (unsigned long long)primitives, what.c_str(),
                 builder_name(build_opts.builder), options.margin,
                 options.skip_shared_vertex ? ", pairs sharing a vertex dropped" : "");
 
@@ -481,8 +506,9 @@ int run_overlaps(Args& args) {
     std::vector<std::string> phase_order;
     OverlapResult result;
     for (uint32_t k = 0; k < repeats + (repeats > 1 ? 1 : 0); ++k) {
-        const std::vector<Phase> bp = backend->build(build_opts);
-        result = backend->self_overlaps(options);
+        accel.rebuild(build_opts);
+        const std::vector<Phase> bp = accel.last_phases();
+        result = accel.self_overlaps(options);
         if (repeats > 1 && k == 0) continue;
         double b = 0, q = 0;
         for (const Phase& p : bp) b += p.ms;
@@ -502,14 +528,14 @@ int run_overlaps(Args& args) {
         std::printf("%s%s %.3f", k ? ", " : "", phase_order[k].c_str(), median(phase_ms[phase_order[k]]));
     }
     std::printf("), total %.3f ms, %.1f M pairs/s, %.1f M boxes/s  (median of %u)\n", total,
-                result.total / total / 1e3, mesh.triangles.size() / total / 1e3, repeats);
+                result.total / total / 1e3, primitives / total / 1e3, repeats);
 
     if (!json_path.empty()) {
         JsonWriter json;
         json.begin_object();
         json.value("tool", "bvhforge overlaps").value("version", BVHF_VERSION).value("commit", BVHF_GIT_COMMIT);
-        json.value("date", today()).value("device", backend->kind()).value("hardware", hardware);
-        json.value("scene", spec).value("primitives", uint64_t(mesh.triangles.size()));
+        json.value("date", today()).value("device", device_kind(accel)).value("hardware", hardware);
+        json.value("scene", spec).value("primitives", primitives);
         json.value("builder", builder_name(build_opts.builder)).value("margin", double(options.margin));
         json.value("skip_shared_vertex", options.skip_shared_vertex).value("repeats", uint64_t(repeats));
         json.value("pairs", result.total).value("complete", result.complete);

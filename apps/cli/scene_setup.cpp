@@ -5,6 +5,8 @@
 #include <filesystem>
 
 #include "bvhforge/error.h"
+#include "bvhforge/tools/camera_io.h"
+#include "bvhforge/tools/mesh_io.h"
 #include "cli/progress.h"
 #include "util/timer.h"
 

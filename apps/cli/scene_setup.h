@@ -4,7 +4,7 @@
 #include <string>
 
 #include "bvhforge/camera.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 #include "cli/args.h"
 
 namespace bvhforge::cli {

@@ -1,4 +1,4 @@
-// bvhforge: pinhole cameras in the course's convention (MeshLab ViewState files).
+// bvhforge: pinhole cameras in the course's convention (files: bvhforge/tools/camera_io.h).
 #pragma once
 
 #include <cstdint>
@@ -8,7 +8,7 @@
 
 namespace bvhforge {
 
-/// A pinhole camera exactly as ../docs/course-task.md defines it: intrinsics in pixels and the
+/// A pinhole camera exactly as docs/conventions.md defines it: intrinsics in pixels and the
 /// world-to-camera rotation Rot (row-major, rot[3*r + c] = Rot[r][c]); the camera looks along -Z
 /// of its own frame, with +Y up in the image.
 struct Camera {
@@ -25,10 +25,6 @@ struct LookAt {
     float vfov_deg = 45.0f;
 };
 
-/// Reads a MeshLab camera (<VCGCamera .../> with FocalMm, PixelSizeMm, CenterPx, ViewportPx,
-/// TranslationVector, RotationMatrix). Throws Error naming the file and attribute on bad input.
-Camera load_meshlab_camera(const std::string& path);
-
 /// Builds a camera of width x height pixels from a look-at description. Throws Error when the
 /// view direction is zero or parallel to up.
 Camera camera_from_look_at(const LookAt& look, uint32_t width, uint32_t height);
@@ -37,8 +33,5 @@ Camera camera_from_look_at(const LookAt& look, uint32_t width, uint32_t height);
 /// need not be normalised), far enough that the bounding sphere fits the smaller field of view.
 Camera camera_framing(const Aabb& bounds, uint32_t width, uint32_t height, Vec3 up = {0, 1, 0},
                       Vec3 from = {0.55f, 0.45f, 1.0f}, float vfov_deg = 45.0f);
-
-/// Writes a camera back as a MeshLab ViewState file (round-trips through load_meshlab_camera).
-void save_meshlab_camera(const Camera& camera, const std::string& path);
 
 }  // namespace bvhforge

@@ -14,6 +14,13 @@ public:
     explicit Error(const std::string& message) : std::runtime_error(message) {}
 };
 
+/// Thrown when host or device memory runs out (the message says how much was asked for and, on a
+/// GPU, how much was free). The object that threw stays usable.
+class OutOfMemory : public Error {
+public:
+    explicit OutOfMemory(const std::string& message) : Error(message) {}
+};
+
 /// Builds "file:line: message" (line omitted when 0) for input errors.
 std::string located(const std::string& file, uint64_t line, const std::string& message);
 

@@ -1,4 +1,5 @@
-// bvhforge: triangle meshes as owned arrays, and the checks every builder relies on.
+// bvhforge: triangle meshes as owned arrays, and the checks every builder relies on. (Loading
+// them from files is in bvhforge/tools/mesh_io.h.)
 #pragma once
 
 #include <cstdint>
@@ -23,21 +24,5 @@ inline constexpr uint64_t kMaxTriangles = (1ull << 30) - 1;
 /// Throws Error unless the mesh is usable by every builder: at least one triangle, at most
 /// kMaxTriangles, every index in range, every vertex finite. Degenerate triangles are allowed.
 void validate_mesh(const Mesh& mesh);
-
-/// Counts and bounds for `bvhforge info`.
-struct MeshStats {
-    uint64_t vertices = 0;
-    uint64_t triangles = 0;
-    uint64_t degenerate = 0;  ///< triangles of exactly zero area (repeated or collinear vertices)
-    Aabb bounds{};
-    Aabb centroid_bounds{};
-};
-
-/// Computes MeshStats (assumes validate_mesh passed).
-MeshStats mesh_stats(const Mesh& mesh);
-
-/// Loads an OBJ or PLY file, optionally gzip-compressed (detected from the content, not the name).
-/// Throws Error naming the file and line or element on any malformed input.
-Mesh load_mesh(const std::string& path);
 
 }  // namespace bvhforge

@@ -3,7 +3,7 @@
 // GPU), never truncated silently, and sorted.
 //
 // Any tree works: one built over a triangle mesh (primitive boxes are the triangles' boxes) or
-// over arbitrary boxes through box_mesh(), which turns box i into the degenerate triangle
+// over arbitrary boxes (Accel::build_boxes, box_mesh()), which turns box i into the degenerate triangle
 // (lo, hi, centre) whose bounds are the box bit for bit and whose centroid is its centre, so every
 // builder (LBVH, H-PLOC, SAH) on either device takes boxes with no second code path.
 #pragma once
@@ -50,26 +50,11 @@ struct OverlapResult {
 /// naming the first box that is empty (lo > hi on an axis), NaN or infinite, and for no boxes.
 Mesh box_mesh(const std::vector<Aabb>& boxes);
 
-/// Self overlaps of the tree's primitives: every pair i < j whose boxes overlap, once. Each
-/// primitive walks up from its leaf and, at every ancestor where it lies on the left, searches
-/// only the right sibling's subtree, so every pair is found exactly once, at the two leaves'
-/// lowest common ancestor, with no duplicates to remove.
-OverlapResult self_overlaps_cpu(const Bvh& bvh, const OverlapOptions& options = {});
-
-/// For each query box, the primitives it overlaps: pairs (query index, primitive id).
-OverlapResult query_overlaps_cpu(const Bvh& bvh, const std::vector<Aabb>& queries, const OverlapOptions& options = {});
-
 /// Where each query's pairs start in a query result: offsets[q] .. offsets[q + 1] (queries + 1 entries).
 std::vector<uint64_t> query_offsets(const OverlapResult& result, size_t queries);
 
-/// Writes the pairs as a NumPy .npy array of uint32, shape (pairs, 2).
-void write_pairs_npy(const OverlapResult& result, const std::string& path);
-
 /// Throws Error naming the first box (as "<what>: box i ...") that is NaN, infinite or empty.
 void check_boxes(const std::vector<Aabb>& boxes, const std::string& what);
-
-/// Throws Error when a tree of this depth bound is deeper than the overlap traversal's stack.
-void check_overlap_depth(uint32_t depth_bound);
 
 /// Throws Error unless the margin is finite and >= 0.
 void check_overlap_options(const OverlapOptions& options);

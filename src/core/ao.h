@@ -6,7 +6,7 @@
 
 #include <cstdint>
 
-#include "bvhforge/bvh.h"
+#include "core/layout.h"
 #include "core/math/vec.h"
 
 namespace bvhforge::core {

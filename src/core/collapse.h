@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <string>
 
-#include "bvhforge/bvh.h"
+#include "core/layout.h"
 #include "bvhforge/error.h"
 #include "core/fit.h"
 #include "core/math/vec.h"

@@ -10,7 +10,7 @@
 
 #include <cstdint>
 
-#include "bvhforge/bvh.h"
+#include "core/layout.h"
 #include "core/fit.h"
 #include "core/math/vec.h"
 #include "core/traverse.h"

@@ -2,7 +2,7 @@
 // variant: closest() and occluded() per ray. The CPU loops and the CUDA kernels both use these.
 #pragma once
 
-#include "bvhforge/bvh.h"
+#include "core/layout.h"
 #include "core/traverse.h"
 
 namespace bvhforge::core {

@@ -8,7 +8,7 @@
 
 #include <cstdint>
 
-#include "bvhforge/bvh.h"
+#include "core/layout.h"
 #include "core/intersect/moller_trumbore.h"
 #include "core/intersect/watertight.h"
 #include "core/ray.h"

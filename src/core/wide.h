@@ -4,8 +4,7 @@
 
 #include <cstdint>
 
-#include "bvhforge/bvh.h"
-#include "bvhforge/wide.h"
+#include "core/layout.h"
 #include "core/math/vec.h"
 
 namespace bvhforge::core {

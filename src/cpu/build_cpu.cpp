@@ -7,11 +7,13 @@
 
 namespace bvhforge {
 
-double Bvh::build_ms() const {
+double total_ms(const std::vector<Phase>& phases) {
     double total = 0;
     for (const Phase& p : phases) total += p.ms;
     return total;
 }
+
+double Bvh::build_ms() const { return total_ms(phases); }
 
 namespace cpu {
 
@@ -34,6 +36,10 @@ void build_trace_layout(Bvh& bvh) {
 
 Bvh build_bvh_cpu(const Mesh& mesh, const BuildOptions& options) {
     validate_mesh(mesh);
+    return cpu::build_tree(mesh, options);
+}
+
+Bvh cpu::build_tree(const Mesh& mesh, const BuildOptions& options) {
     Bvh bvh;
     bvh.options = options;
     switch (options.builder) {
@@ -59,6 +65,23 @@ Builder parse_builder(const std::string& name) {
     if (name == "sah") return Builder::sah;
     if (name == "hploc") return Builder::hploc;
     throw Error("unknown builder '" + name + "' (expected lbvh, hploc or sah)");
+}
+
+const char* hploc_kernel_name(HplocKernel kernel) {
+    switch (kernel) {
+        case HplocKernel::standard: return "standard";
+        case HplocKernel::shared_counter: return "shared-counter";
+        case HplocKernel::key64: return "key64";
+        case HplocKernel::block256: return "block256";
+    }
+    return "?";
+}
+
+HplocKernel parse_hploc_kernel(const std::string& name) {
+    for (HplocKernel k : {HplocKernel::standard, HplocKernel::shared_counter, HplocKernel::key64, HplocKernel::block256}) {
+        if (name == hploc_kernel_name(k)) return k;
+    }
+    throw Error("unknown H-PLOC kernel '" + name + "' (expected standard, shared-counter, key64 or block256)");
 }
 
 }  // namespace bvhforge

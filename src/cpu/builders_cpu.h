@@ -5,9 +5,21 @@
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/mesh.h"
+#include "core/tree.h"
 #include "util/timer.h"
 
+namespace bvhforge {
+
+/// Builds a BVH on the CPU (OpenMP threads) with the chosen builder. Throws Error for an invalid
+/// mesh (validate_mesh).
+Bvh build_bvh_cpu(const Mesh& mesh, const BuildOptions& options = {});
+
+}  // namespace bvhforge
+
 namespace bvhforge::cpu {
+
+/// build_bvh_cpu over a mesh already known to be valid (the Accel checked it on the way in).
+Bvh build_tree(const Mesh& mesh, const BuildOptions& options);
 
 /// Karras 2012 LBVH: bounds, Morton codes, sort, hierarchy, leaves, bottom-up fit.
 void build_lbvh(const Mesh& mesh, const BuildOptions& options, Bvh& out);

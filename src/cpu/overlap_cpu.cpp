@@ -8,8 +8,9 @@
 #include <vector>
 
 #include "bvhforge/error.h"
-#include "bvhforge/overlap.h"
+#include "core/ingest.h"
 #include "core/overlap.h"
+#include "cpu/overlap_cpu.h"
 #include "core/query.h"
 #include "cpu/parallel.h"
 #include "util/timer.h"
@@ -39,17 +40,9 @@ Mesh box_mesh(const std::vector<Aabb>& boxes) {
     mesh.name = "boxes";
     mesh.vertices.resize(3 * boxes.size());
     mesh.triangles.resize(boxes.size());
-    for (size_t i = 0; i < boxes.size(); ++i) {
-        const Aabb& b = boxes[i];
-        // The centre as lo/2 + hi/2 cannot overflow; clamped so that halving subnormals cannot
-        // move it outside the box, which keeps the triangle's bounds equal to the box.
-        auto mid = [](float lo, float hi) { return std::fmin(std::fmax(0.5f * lo + 0.5f * hi, lo), hi); };
-        const uint32_t v = static_cast<uint32_t>(3 * i);
-        mesh.vertices[v] = b.lo;
-        mesh.vertices[v + 1] = b.hi;
-        mesh.vertices[v + 2] = Vec3{mid(b.lo.x, b.hi.x), mid(b.lo.y, b.hi.y), mid(b.lo.z, b.hi.z)};
-        mesh.triangles[i] = TriangleIndices{v, v + 1, v + 2};
-    }
+    // Aabb is six floats: lo.x, lo.y, lo.z, hi.x, hi.y, hi.z, the row layout core::ingest_box reads.
+    const core::Strided rows{reinterpret_cast<const char*>(boxes.data()), sizeof(Aabb), sizeof(float), ScalarType::float32};
+    for (size_t i = 0; i < boxes.size(); ++i) core::ingest_box(rows, i, mesh.vertices.data(), mesh.triangles.data());
     return mesh;
 }
 

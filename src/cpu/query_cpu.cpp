@@ -1,93 +1,117 @@
-// CPU ray queries: one OpenMP loop over rays around the shared traversal core.
+// CPU ray queries: one OpenMP loop over the batch around the shared per-ray steps.
+#include "cpu/query_cpu.h"
+
 #include <atomic>
 #include <string>
 
+#include "accel/backend.h"
 #include "bvhforge/error.h"
-#include "bvhforge/query.h"
-#include "core/traverse.h"
-#include "cpu/query_dispatch.h"
+#include "core/dispatch.h"
+#include "core/ray_batch.h"
+#include "cpu/parallel.h"
+#include "cpu/id_order.h"
 
 namespace bvhforge {
 namespace {
 
-void check_sizes(size_t rays, size_t out, const char* what) {
-    if (rays != out) {
-        throw Error(std::string(what) + ": " + std::to_string(rays) + " rays but room for " +
-                    std::to_string(out) + " results");
-    }
+/// Runs ray(query, i, status) for every ray of the batch on all threads; a traversal stack
+/// overflow (never on a tree within its depth bound) becomes an Error naming the call.
+template <class Query, class PerRay>
+void for_each_ray(const char* what, const Query& query, uint64_t count, PerRay&& ray) {
+    std::atomic<bool> overflow{false};
+    cpu::parallel_for_dynamic(static_cast<int64_t>(count), 256, [&](int64_t i) {
+        core::TraversalStatus status;
+        ray(query, static_cast<uint64_t>(i), status);
+        if (status.stack_overflow) overflow = true;
+    });
+    if (overflow) throw Error(std::string(what) + ": traversal stack overflow (tree deeper than its bound)");
 }
 
 }  // namespace
 
-const char* triangle_test_name(TriangleTest test) {
-    return test == TriangleTest::watertight ? "watertight" : "moller-trumbore";
+void closest_hit_cpu(const Bvh& bvh, const RayBatch& rays, const HitOutputs& out, TriangleTest test) {
+    const core::RaySource src = detail::ray_source(rays);
+    const core::HitSink sink = detail::hit_sink(out);
+    core::with_bvh_query(bvh.trace.data(), bvh.triangles.data(), bvh.depth_bound, test, [&](auto query) {
+        for_each_ray("closest_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
+            core::closest_hit_of_ray(q, src, sink, i, st);
+        });
+    });
 }
 
-TriangleTest parse_triangle_test(const std::string& name) {
-    if (name == "watertight") return TriangleTest::watertight;
-    if (name == "moller-trumbore" || name == "mt") return TriangleTest::moller_trumbore;
-    throw Error("unknown triangle test '" + name + "' (expected watertight or moller-trumbore)");
+void any_hit_cpu(const Bvh& bvh, const RayBatch& rays, const MutableArrayView& occluded, TriangleTest test,
+                 const std::optional<ArrayView>& ignore) {
+    const core::RaySource src = detail::ray_source(rays);
+    const core::StridedOut occ = detail::strided(occluded);
+    const core::Strided skip = detail::strided(ignore);
+    core::with_bvh_query(bvh.trace.data(), bvh.triangles.data(), bvh.depth_bound, test, [&](auto query) {
+        for_each_ray("any_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
+            core::any_hit_of_ray(q, src, occ, skip, i, st);
+        });
+    });
 }
+
+void closest_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const RayBatch& rays, const HitOutputs& out,
+                                 TriangleTest test) {
+    const core::RaySource src = detail::ray_source(rays);
+    const core::HitSink sink = detail::hit_sink(out);
+    core::with_brute_force_query(id_order.data(), static_cast<uint32_t>(id_order.size()), test, [&](auto query) {
+        for_each_ray("closest_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
+            core::closest_hit_of_ray(q, src, sink, i, st);
+        });
+    });
+}
+
+void any_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const RayBatch& rays,
+                             const MutableArrayView& occluded, TriangleTest test, const std::optional<ArrayView>& ignore) {
+    const core::RaySource src = detail::ray_source(rays);
+    const core::StridedOut occ = detail::strided(occluded);
+    const core::Strided skip = detail::strided(ignore);
+    core::with_brute_force_query(id_order.data(), static_cast<uint32_t>(id_order.size()), test, [&](auto query) {
+        for_each_ray("any_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
+            core::any_hit_of_ray(q, src, occ, skip, i, st);
+        });
+    });
+}
+
+namespace {
+
+void check_sizes(size_t rays, size_t out, const char* what) {
+    if (rays != out) {
+        throw Error(std::string(what) + ": " + std::to_string(rays) + " rays but room for " + std::to_string(out) + " results");
+    }
+}
+
+std::optional<ArrayView> ignore_view(std::span<const uint32_t> ignore) {
+    if (ignore.empty()) return std::nullopt;
+    return host_view(ignore.data(), ignore.size());
+}
+
+}  // namespace
 
 void closest_hit_cpu(const Bvh& bvh, std::span<const Ray> rays, std::span<Hit> hits, TriangleTest test) {
     check_sizes(rays.size(), hits.size(), "closest_hit_cpu");
-    std::atomic<bool> overflow{false};
-    cpu::with_bvh_query(bvh, test, [&](auto query) {
-        const int64_t n = static_cast<int64_t>(rays.size());
-#pragma omp parallel for schedule(dynamic, 256)
-        for (int64_t i = 0; i < n; ++i) {
-            core::TraversalStatus status;
-            hits[i] = query.closest(core::make_ray_data(rays[i]), status).hit;
-            if (status.stack_overflow) overflow = true;
-        }
-    });
-    if (overflow) throw Error("closest_hit_cpu: traversal stack overflow (tree deeper than its bound)");
+    closest_hit_cpu(bvh, ray_batch(rays), hit_outputs(hits), test);
 }
 
 void any_hit_cpu(const Bvh& bvh, std::span<const Ray> rays, std::span<uint8_t> occluded, TriangleTest test,
                  std::span<const uint32_t> ignore) {
     check_sizes(rays.size(), occluded.size(), "any_hit_cpu");
     if (!ignore.empty()) check_sizes(rays.size(), ignore.size(), "any_hit_cpu ignore list");
-    std::atomic<bool> overflow{false};
-    cpu::with_bvh_query(bvh, test, [&](auto query) {
-        const int64_t n = static_cast<int64_t>(rays.size());
-#pragma omp parallel for schedule(dynamic, 256)
-        for (int64_t i = 0; i < n; ++i) {
-            core::TraversalStatus status;
-            occluded[i] = query.occluded(core::make_ray_data(rays[i]), ignore.empty() ? kNoHit : ignore[i], status);
-            if (status.stack_overflow) overflow = true;
-        }
-    });
-    if (overflow) throw Error("any_hit_cpu: traversal stack overflow (tree deeper than its bound)");
+    any_hit_cpu(bvh, ray_batch(rays), host_view(occluded.data(), occluded.size()), test, ignore_view(ignore));
 }
 
-void closest_hit_brute_force_cpu(const Mesh& mesh, std::span<const Ray> rays, std::span<Hit> hits,
-                                 TriangleTest test) {
+void closest_hit_brute_force_cpu(const Mesh& mesh, std::span<const Ray> rays, std::span<Hit> hits, TriangleTest test) {
     check_sizes(rays.size(), hits.size(), "closest_hit_brute_force_cpu");
-    const std::vector<PackedTriangle> tris = cpu::pack_in_id_order(mesh);
-    cpu::with_brute_force_query(tris, test, [&](auto query) {
-        const int64_t n = static_cast<int64_t>(rays.size());
-#pragma omp parallel for schedule(dynamic, 64)
-        for (int64_t i = 0; i < n; ++i) {
-            core::TraversalStatus status;
-            hits[i] = query.closest(core::make_ray_data(rays[i]), status).hit;
-        }
-    });
+    closest_hit_brute_force_cpu(cpu::pack_in_id_order(mesh), ray_batch(rays), hit_outputs(hits), test);
 }
 
-void any_hit_brute_force_cpu(const Mesh& mesh, std::span<const Ray> rays, std::span<uint8_t> occluded,
-                             TriangleTest test, std::span<const uint32_t> ignore) {
+void any_hit_brute_force_cpu(const Mesh& mesh, std::span<const Ray> rays, std::span<uint8_t> occluded, TriangleTest test,
+                             std::span<const uint32_t> ignore) {
     check_sizes(rays.size(), occluded.size(), "any_hit_brute_force_cpu");
     if (!ignore.empty()) check_sizes(rays.size(), ignore.size(), "any_hit_brute_force_cpu ignore list");
-    const std::vector<PackedTriangle> tris = cpu::pack_in_id_order(mesh);
-    cpu::with_brute_force_query(tris, test, [&](auto query) {
-        const int64_t n = static_cast<int64_t>(rays.size());
-#pragma omp parallel for schedule(dynamic, 64)
-        for (int64_t i = 0; i < n; ++i) {
-            core::TraversalStatus status;
-            occluded[i] = query.occluded(core::make_ray_data(rays[i]), ignore.empty() ? kNoHit : ignore[i], status);
-        }
-    });
+    any_hit_brute_force_cpu(cpu::pack_in_id_order(mesh), ray_batch(rays), host_view(occluded.data(), occluded.size()), test,
+                            ignore_view(ignore));
 }
 
 }  // namespace bvhforge

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "bvhforge/error.h"
-#include "bvhforge/wide.h"
+#include "cpu/wide_cpu.h"
 #include "core/collapse.h"
 #include "core/math/vec.h"
 #include "core/wide.h"

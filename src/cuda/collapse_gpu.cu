@@ -14,7 +14,7 @@
 #include "core/collapse.h"
 #include "core/trace_layout.h"
 #include "core/wide.h"
-#include "cuda/device_scene_impl.h"
+#include "cuda/cuda_backend.h"
 #include "cuda/launch.h"
 
 namespace bvhforge::cuda {
@@ -96,14 +96,15 @@ __global__ void collapse_trace_kernel(const BvhNode* nodes, uint32_t count, cons
 
 }  // namespace
 
-std::vector<Phase> DeviceScene::collapse_leaves(uint32_t max_leaf_size) {
+std::vector<Phase> CudaBackend::collapse_leaves(uint32_t max_leaf_size) {
+    DeviceGuard guard(device_id);
     core::check_collapse_leaf_size(max_leaf_size);
-    Impl& s = *impl_;
+    CudaBackend& s = *this;
     s.require_tree();
-    const cudaStream_t st = s.stream;
+    const cudaStream_t st = s.stream_;
     const uint32_t count = static_cast<uint32_t>(s.node_count);
-    const uint32_t slots = s.num_triangles;
-    Impl::CollapseWork& w = s.collapse;
+    const uint32_t slots = s.num_triangles_;
+    CudaBackend::CollapseWork& w = s.collapse;
     w.parents.ensure(count);
     w.visits.ensure(count);
     w.tri_count.ensure(count);
@@ -121,7 +122,7 @@ std::vector<Phase> DeviceScene::collapse_leaves(uint32_t max_leaf_size) {
     w.prim_ids.ensure(slots);
     w.trace.ensure(count);
 
-    s.events.start(st);
+    s.start_events();
     BVHF_CUDA_CHECK(cudaMemsetAsync(w.visits.get(), 0, count * sizeof(uint32_t), st));
     const uint32_t grid = blocks_for(count, kBlock);
     launch("collapse_parents", grid, kBlock, st, collapse_parents_kernel, static_cast<const BvhNode*>(s.nodes.get()),
@@ -156,7 +157,8 @@ std::vector<Phase> DeviceScene::collapse_leaves(uint32_t max_leaf_size) {
     s.trace.swap(w.trace);
     s.node_count = kept;
     s.trace_count = kept;
-    s.wide_count = 0;
+    s.tree_changed();
+    s.host_phases = phases;  // read already: later calls of phases() return them
     return phases;
 }
 

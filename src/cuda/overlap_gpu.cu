@@ -13,7 +13,8 @@
 #include "bvhforge/error.h"
 #include "core/overlap.h"
 #include "core/query.h"
-#include "cuda/device_scene_impl.h"
+#include "cpu/overlap_cpu.h"
+#include "cuda/cuda_backend.h"
 #include "cuda/launch.h"
 
 namespace bvhforge::cuda {
@@ -102,9 +103,9 @@ __global__ void __launch_bounds__(kOverlapBlock) query_overlap_kernel(const Trac
 /// Runs launch_pass(sink) (which must count every pair), growing the buffer and running it again
 /// when it was too small, then sorts and downloads the keys, unless they exceed max_pairs.
 template <class LaunchPass>
-OverlapResult collect_pairs(DeviceScene::Impl& s, const OverlapOptions& options, uint64_t initial_capacity,
+OverlapResult collect_pairs(CudaBackend& s, const OverlapOptions& options, uint64_t initial_capacity,
                             LaunchPass&& launch_pass) {
-    const cudaStream_t st = s.stream;
+    const cudaStream_t st = s.stream_;
     s.pair_counter.ensure(1);
     auto run = [&](uint64_t capacity, const char* phase) {
         s.pair_keys[0].ensure(std::max<uint64_t>(capacity, 1));
@@ -153,9 +154,9 @@ OverlapResult collect_pairs(DeviceScene::Impl& s, const OverlapOptions& options,
     return result;
 }
 
-void require_overlap_tree(const DeviceScene::Impl& s) {
+void require_overlap_tree(CudaBackend& s) {
     s.require_tree();
-    check_overlap_depth(s.depth_bound);
+    check_overlap_depth(s.traversal_depth_bound(true));
 }
 
 /// Calls f(std::integral_constant<int, stack>) with the smaller stack where the depth allows.
@@ -167,15 +168,16 @@ void with_stack(uint32_t depth_bound, F&& f) {
 
 }  // namespace
 
-OverlapResult DeviceScene::self_overlaps(const OverlapOptions& options) {
+OverlapResult CudaBackend::self_overlaps(const OverlapOptions& options) {
+    DeviceGuard guard(device_id);
     check_overlap_options(options);
-    Impl& s = *impl_;
+    CudaBackend& s = *this;
     require_overlap_tree(s);
-    const uint32_t n = s.num_triangles;
-    const cudaStream_t st = s.stream;
+    const uint32_t n = s.num_triangles_;
+    const cudaStream_t st = s.stream_;
     s.overlap_parent.ensure(s.node_count);
     s.slot_leaf.ensure(n);
-    s.events.start(st);
+    s.start_events();
     launch("overlap_topology", blocks_for(s.node_count, 256), 256, st, topology_kernel,
            static_cast<const BvhNode*>(s.nodes.get()), static_cast<uint32_t>(s.node_count), s.overlap_parent.get(),
            s.slot_leaf.get());
@@ -189,19 +191,20 @@ OverlapResult DeviceScene::self_overlaps(const OverlapOptions& options) {
     });
 }
 
-OverlapResult DeviceScene::query_overlaps(const std::vector<Aabb>& queries, const OverlapOptions& options) {
+OverlapResult CudaBackend::query_overlaps(const std::vector<Aabb>& queries, const OverlapOptions& options) {
+    DeviceGuard guard(device_id);
     check_overlap_options(options);
     check_boxes(queries, "query_overlaps");
     if (queries.size() > 0xFFFFFFFFull) throw Error("query_overlaps: more than 2^32 - 1 queries");
-    Impl& s = *impl_;
+    CudaBackend& s = *this;
     require_overlap_tree(s);
-    const cudaStream_t st = s.stream;
+    const cudaStream_t st = s.stream_;
     const uint32_t count = static_cast<uint32_t>(queries.size());
     s.query_boxes.ensure(std::max<uint32_t>(count, 1));
     if (count) {
         BVHF_CUDA_CHECK(cudaMemcpyAsync(s.query_boxes.get(), queries.data(), count * sizeof(Aabb), cudaMemcpyHostToDevice, st));
     }
-    s.events.start(st);
+    s.start_events();
     return collect_pairs(s, options, 8 * uint64_t(count), [&](const PairSink& sink) {
         with_stack(s.depth_bound, [&](auto stack) {
             launch("query_overlaps", blocks_for(count, kOverlapBlock), kOverlapBlock, st,

@@ -1,12 +1,11 @@
-// GPU queries: the frame kernel (primary closest hit + AO per pixel, core::render_pixel) and
-// batch ray queries, each instantiated for the tree's stack size and the triangle test.
-#include <cstdio>
-#include <cstdlib>
-
-#include "core/pack.h"
-#include "core/query.h"
+// GPU queries: the frame kernel (primary closest hit + AO per pixel, core::render_pixel) and the
+// ray-batch kernels (core::closest_hit_of_ray, core::any_hit_of_ray over the caller's views), each
+// instantiated for the tree's stack size and the triangle test (core::with_bvh_query). Nothing here
+// synchronises unless a result must go to host memory.
+#include "core/dispatch.h"
+#include "core/ray_batch.h"
 #include "core/render_pixel.h"
-#include "cuda/device_scene_impl.h"
+#include "cuda/cuda_backend.h"
 #include "cuda/launch.h"
 
 namespace bvhforge::cuda {
@@ -14,26 +13,9 @@ namespace {
 
 constexpr uint32_t kRayBlock = 128;
 
-/// Pixels per block of the frame kernel, 16 x 8 unless BVHF_FRAME_TILE=WxH (a tuning knob for
-/// benchmarks; W*H at most 1024).
-dim3 frame_tile() {
-    static const dim3 tile = [] {
-        unsigned w = 16, h = 8;
-        if (const char* env = std::getenv("BVHF_FRAME_TILE")) {
-            unsigned a = 0, b = 0;
-            if (std::sscanf(env, "%ux%u", &a, &b) == 2 && a > 0 && b > 0 && a * b <= 1024) {
-                w = a;
-                h = b;
-            }
-        }
-        return dim3(w, h);
-    }();
-    return tile;
-}
-
 template <class Query>
-__global__ void frame_kernel(Query query, const PackedTriangle* tris, Camera camera, uint32_t samples,
-                             int32_t* face_ids, float* depth, float* ao, uint32_t* flags) {
+__global__ void frame_kernel(Query query, const PackedTriangle* tris, Camera camera, uint32_t samples, int32_t* face_ids,
+                             float* depth, float* ao, uint32_t* flags) {
     const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
     const uint32_t j = blockIdx.y * blockDim.y + threadIdx.y;
     if (i >= camera.width || j >= camera.height) return;
@@ -44,129 +26,129 @@ __global__ void frame_kernel(Query query, const PackedTriangle* tris, Camera cam
     core::render_pixel(
         camera, i, j, samples, tris, [&](const core::RayData& r) { return query.closest(r, status); },
         [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); }, face, t, occlusion);
-    face_ids[p] = face;
-    depth[p] = t;
-    ao[p] = occlusion;
+    if (face_ids) face_ids[p] = face;
+    if (depth) depth[p] = t;
+    if (ao) ao[p] = occlusion;
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
 
 template <class Query>
-__global__ void closest_kernel(Query query, const Ray* rays, size_t count, Hit* hits, uint32_t* flags) {
-    const size_t k = size_t(blockIdx.x) * kRayBlock + threadIdx.x;
+__global__ void __launch_bounds__(kRayBlock) closest_kernel(Query query, core::RaySource rays, uint64_t count,
+                                                            core::HitSink out, uint32_t* flags) {
+    const uint64_t k = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x;
     if (k >= count) return;
     core::TraversalStatus status;
-    hits[k] = query.closest(core::make_ray_data(rays[k]), status).hit;
+    core::closest_hit_of_ray(query, rays, out, k, status);
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
 
 template <class Query>
-__global__ void any_kernel(Query query, const Ray* rays, size_t count, const uint32_t* ignore, uint8_t* occluded,
-                           uint32_t* flags) {
-    const size_t k = size_t(blockIdx.x) * kRayBlock + threadIdx.x;
+__global__ void __launch_bounds__(kRayBlock) any_kernel(Query query, core::RaySource rays, uint64_t count,
+                                                        core::StridedOut occluded, core::Strided ignore, uint32_t* flags) {
+    const uint64_t k = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x;
     if (k >= count) return;
     core::TraversalStatus status;
-    occluded[k] = query.occluded(core::make_ray_data(rays[k]), ignore ? ignore[k] : kNoHit, status) ? 1 : 0;
+    core::any_hit_of_ray(query, rays, occluded, ignore, k, status);
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
 
-__global__ void pack_id_order_kernel(const Vec3* vertices, const TriangleIndices* tris, uint32_t n, PackedTriangle* out) {
-    const uint32_t k = blockIdx.x * kRayBlock + threadIdx.x;
-    if (k < n) out[k] = core::pack_triangle(vertices, tris, k);
-}
-
-/// Calls fn(query) with the query type for this tree and test (host-side dispatch).
+/// Calls fn(query) with the query for this tree (or brute force) and test.
 template <class Fn>
-void with_query(const DeviceScene::Impl& s, TriangleTest test, bool brute_force, Fn&& fn) {
-    using core::TestKind;
+void with_query(CudaBackend& s, TriangleTest test, bool brute_force, Fn&& fn) {
     if (brute_force) {
-        const PackedTriangle* tris = s.id_order.get();
-        if (test == TriangleTest::watertight) fn(core::BruteForceQuery<TestKind::watertight>{tris, s.num_triangles});
-        else fn(core::BruteForceQuery<TestKind::moller_trumbore>{tris, s.num_triangles});
+        s.ensure_id_order();
+        core::with_brute_force_query(s.id_order.get(), s.num_triangles(), test, fn);
         return;
     }
-    const TraceNode* nodes = s.trace.get();
-    const PackedTriangle* tris = s.triangles.get();
-    const bool shallow = core::stack_size_for(s.depth_bound) == 64;
-    if (test == TriangleTest::watertight) {
-        if (shallow) fn(core::BvhQuery<64, TestKind::watertight>{nodes, tris});
-        else fn(core::BvhQuery<128, TestKind::watertight>{nodes, tris});
-    } else {
-        if (shallow) fn(core::BvhQuery<64, TestKind::moller_trumbore>{nodes, tris});
-        else fn(core::BvhQuery<128, TestKind::moller_trumbore>{nodes, tris});
-    }
+    s.require_tree();
+    core::with_bvh_query(s.trace.get(), s.triangles.get(), s.traversal_depth_bound(false), test, fn);
+}
+
+/// The batch's views on the device (host arrays staged into the backend's buffers).
+RayBatch device_rays(CudaBackend& s, const RayBatch& rays) {
+    RayBatch d = rays;
+    d.origins = s.device_input(rays.origins, s.ray_staging[0]);
+    d.directions = s.device_input(rays.directions, s.ray_staging[1]);
+    if (rays.tmin) d.tmin = s.device_input(*rays.tmin, s.ray_staging[2]);
+    if (rays.tmax) d.tmax = s.device_input(*rays.tmax, s.ray_staging[3]);
+    return d;
 }
 
 }  // namespace
 
-void DeviceScene::Impl::ensure_id_order() {
-    if (id_order_valid) return;
-    id_order.ensure(num_triangles);
-    id_order_valid = true;
-    launch("pack_id_order", blocks_for(num_triangles, kRayBlock), kRayBlock, stream, pack_id_order_kernel, vertices.get(),
-           indices.get(), num_triangles, id_order.get());
+void CudaBackend::closest_hit(const RayBatch& rays, const HitOutputs& out, const QueryOptions& options) {
+    DeviceGuard guard(device_id);
+    const RayBatch d = device_rays(*this, rays);
+    HitOutputs dout;
+    std::optional<MutableArrayView> HitOutputs::*fields[4] = {&HitOutputs::t, &HitOutputs::prim, &HitOutputs::u, &HitOutputs::v};
+    for (int f = 0; f < 4; ++f) {
+        if (out.*fields[f]) dout.*fields[f] = device_output(*(out.*fields[f]), result_staging[f]);
+    }
+    const uint64_t count = rays.origins.rows;
+    const core::RaySource src = detail::ray_source(d);
+    const core::HitSink sink = detail::hit_sink(dout);
+    with_query(*this, options.test, options.brute_force, [&](auto query) {
+        launch("closest_hit", blocks_for(count, kRayBlock), kRayBlock, stream_, closest_kernel<decltype(query)>, query, src,
+               count, sink, flags.get());
+    });
+    for (int f = 0; f < 4; ++f) {
+        if (out.*fields[f]) finish_output(*(out.*fields[f]), *(dout.*fields[f]));
+    }
 }
 
-void DeviceScene::Impl::launch_frame(const Camera& camera, const RenderOptions& options, bool brute_force) {
-    if (camera.width == 0 || camera.height == 0) throw Error("camera has an empty viewport");
-    if (!brute_force) require_tree();
-    if (brute_force) ensure_id_order();
-    const size_t pixels = size_t(camera.width) * camera.height;
-    face_ids.ensure(pixels);
-    depth.ensure(pixels);
-    ao.ensure(pixels);
-    const dim3 block = frame_tile();
+void CudaBackend::any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options,
+                          const std::optional<ArrayView>& ignore) {
+    DeviceGuard guard(device_id);
+    const RayBatch d = device_rays(*this, rays);
+    const std::optional<ArrayView> dignore =
+        ignore ? std::optional<ArrayView>(device_input(*ignore, ray_staging[4])) : std::nullopt;
+    const MutableArrayView docc = device_output(occluded, result_staging[0]);
+    const uint64_t count = rays.origins.rows;
+    const core::RaySource src = detail::ray_source(d);
+    const core::StridedOut occ = detail::strided(docc);
+    const core::Strided skip = detail::strided(dignore);
+    with_query(*this, options.test, options.brute_force, [&](auto query) {
+        launch("any_hit", blocks_for(count, kRayBlock), kRayBlock, stream_, any_kernel<decltype(query)>, query, src, count, occ,
+               skip, flags.get());
+    });
+    finish_output(occluded, docc);
+}
+
+void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& options, int32_t* d_face_ids, float* d_t,
+                               float* d_ao) {
+    const dim3 block(options.tile_width, options.tile_height);
     const dim3 grid(blocks_for(camera.width, block.x), blocks_for(camera.height, block.y));
-    // A PackedTriangle pointer that the frame reads hit triangles from, by slot.
-    const PackedTriangle* tris = brute_force ? id_order.get() : triangles.get();
-    with_query(*this, options.test, brute_force, [&](auto query) {
-        launch("frame", grid, block, stream, frame_kernel<decltype(query)>, query, tris, camera, options.ao_samples,
-               face_ids.get(), depth.get(), ao.get(), flags.get());
+    with_query(*this, options.test, options.brute_force, [&](auto query) {
+        // Hit triangles are read by slot: the tree's packed triangles, or id order for brute force.
+        const PackedTriangle* tris = options.brute_force ? id_order.get() : triangles.get();
+        launch("frame", grid, block, stream_, frame_kernel<decltype(query)>, query, tris, camera, options.ao_samples, d_face_ids,
+               d_t, d_ao, flags.get());
     });
 }
 
-void DeviceScene::Impl::check_flags(const char* what) {
-    uint32_t host_flags = 0;
-    BVHF_CUDA_CHECK(cudaMemcpyAsync(&host_flags, flags.get(), sizeof host_flags, cudaMemcpyDeviceToHost, stream));
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream));
-    if (host_flags & 1u) throw Error(std::string(what) + ": traversal stack overflow (tree deeper than its bound)");
-}
-
-void DeviceScene::closest_hit_device(const Ray* d_rays, size_t count, Hit* d_hits, TriangleTest test) {
-    Impl& s = *impl_;
-    s.require_tree();
-    BVHF_CUDA_CHECK(cudaMemsetAsync(s.flags.get(), 0, sizeof(uint32_t), s.stream));
-    with_query(s, test, false, [&](auto query) {
-        launch("closest_hit", blocks_for(count, kRayBlock), kRayBlock, s.stream, closest_kernel<decltype(query)>, query,
-               d_rays, count, d_hits, s.flags.get());
-    });
-    s.check_flags("closest_hit");
-}
-
-void DeviceScene::any_hit_device(const Ray* d_rays, size_t count, uint8_t* d_occluded, TriangleTest test,
-                                 const uint32_t* d_ignore) {
-    Impl& s = *impl_;
-    s.require_tree();
-    BVHF_CUDA_CHECK(cudaMemsetAsync(s.flags.get(), 0, sizeof(uint32_t), s.stream));
-    with_query(s, test, false, [&](auto query) {
-        launch("any_hit", blocks_for(count, kRayBlock), kRayBlock, s.stream, any_kernel<decltype(query)>, query, d_rays,
-               count, d_ignore, d_occluded, s.flags.get());
-    });
-    s.check_flags("any_hit");
-}
-
-void DeviceScene::closest_hit_brute_force(const Ray* rays, size_t count, Hit* hits, TriangleTest test) {
-    Impl& s = *impl_;
-    s.ensure_id_order();
-    Ray* d_rays = s.rays.ensure(count);
-    Hit* d_hits = s.hits.ensure(count);
-    BVHF_CUDA_CHECK(cudaMemcpyAsync(d_rays, rays, count * sizeof(Ray), cudaMemcpyHostToDevice, s.stream));
-    BVHF_CUDA_CHECK(cudaMemsetAsync(s.flags.get(), 0, sizeof(uint32_t), s.stream));
-    with_query(s, test, true, [&](auto query) {
-        launch("closest_hit_brute_force", blocks_for(count, kRayBlock), kRayBlock, s.stream,
-               closest_kernel<decltype(query)>, query, static_cast<const Ray*>(d_rays), count, d_hits, s.flags.get());
-    });
-    BVHF_CUDA_CHECK(cudaMemcpyAsync(hits, d_hits, count * sizeof(Hit), cudaMemcpyDeviceToHost, s.stream));
-    s.check_flags("closest_hit_brute_force");
+void CudaBackend::render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) {
+    DeviceGuard guard(device_id);
+    const size_t pixels = size_t(camera.width) * camera.height;
+    // Outputs in device memory are written in place; host outputs go through the framebuffers.
+    const auto target = [&](const std::optional<MutableArrayView>& v, auto& buffer) -> decltype(buffer.get()) {
+        if (!v) return nullptr;
+        if (v->memory == MemoryKind::cuda) return static_cast<decltype(buffer.get())>(v->data);
+        return buffer.ensure(pixels);
+    };
+    int32_t* d_face = target(out.face_ids, face_ids);
+    float* d_t = target(out.t, depth);
+    float* d_ao = target(out.ao, ao);
+    launch_frame(camera, options, d_face, d_t, d_ao);
+    bool copied = false;
+    const auto back = [&](const std::optional<MutableArrayView>& v, const void* d, size_t bytes) {
+        if (!v || v->memory == MemoryKind::cuda) return;
+        BVHF_CUDA_CHECK(cudaMemcpyAsync(v->data, d, bytes, cudaMemcpyDeviceToHost, stream_));
+        copied = true;
+    };
+    back(out.face_ids, d_face, pixels * sizeof(int32_t));
+    back(out.t, d_t, pixels * sizeof(float));
+    back(out.ao, d_ao, pixels * sizeof(float));
+    if (copied) check_flags("render");  // synchronises: the host arrays are complete on return
 }
 
 }  // namespace bvhforge::cuda

@@ -13,7 +13,8 @@
 
 #include "bvhforge/error.h"
 #include "core/wide.h"
-#include "cuda/device_scene_impl.h"
+#include "cpu/wide_cpu.h"
+#include "cuda/cuda_backend.h"
 #include "cuda/launch.h"
 
 namespace bvhforge::cuda {
@@ -73,18 +74,18 @@ __global__ void wide_kernel(const BvhNode* nodes, uint32_t width, uint32_t capac
 
 }  // namespace
 
-std::vector<Phase> DeviceScene::convert_to_wide(uint32_t width) {
-    if (width != 4 && width != 8) throw Error("convert_to_wide: width must be 4 or 8, got " + std::to_string(width));
-    Impl& s = *impl_;
+WideReport CudaBackend::convert_to_wide(uint32_t width) {
+    DeviceGuard guard(device_id);
+    CudaBackend& s = *this;
     s.require_tree();
-    const cudaStream_t st = s.stream;
+    const cudaStream_t st = s.stream_;
     // At most one wide node per BVH2 inner node (one for a one-leaf tree).
-    const uint32_t capacity = s.num_triangles > 1 ? s.num_triangles - 1 : 1;
+    const uint32_t capacity = s.num_triangles_ > 1 ? s.num_triangles_ - 1 : 1;
     s.wide_nodes.ensure(capacity);
     s.wide_tasks.ensure(capacity);
     s.wide_counters.ensure(kCounterWords);
     BVHF_CUDA_CHECK(cudaMemsetAsync(s.wide_tasks.get(), 0xFF, capacity * sizeof(uint32_t), st));
-    s.events.start(st);
+    s.start_events();
     launch("init_wide", 1, 1, st, init_wide_kernel, s.wide_tasks.get(), s.wide_counters.get());
     int sms = 0, device = 0;
     BVHF_CUDA_CHECK(cudaGetDevice(&device));
@@ -100,25 +101,36 @@ std::vector<Phase> DeviceScene::convert_to_wide(uint32_t width) {
     BVHF_CUDA_CHECK(cudaStreamSynchronize(st));
     s.wide_count = allocated;
     s.wide_width = width;
-    return phases;
+    const WideStats stats = wide_stats(download_wide());
+    WideReport r;
+    r.width = width;
+    r.sah_cost = stats.sah_cost;
+    r.nodes = stats.nodes;
+    r.leaves = stats.leaves;
+    r.mean_children = stats.mean_children;
+    r.max_depth = stats.max_depth;
+    r.bytes = stats.bytes;
+    r.phases = phases;
+    return r;
 }
 
-WideBvh DeviceScene::download_wide() const {
-    const Impl& s = *impl_;
+WideBvh CudaBackend::download_wide() {
+    DeviceGuard guard(device_id);
+    CudaBackend& s = *this;
     if (s.wide_count == 0) throw Error("download_wide: no wide BVH has been converted on the GPU yet (call convert_to_wide)");
     WideBvh out;
     out.width = s.wide_width;
     out.nodes.resize(s.wide_count);
     BVHF_CUDA_CHECK(cudaMemcpyAsync(out.nodes.data(), s.wide_nodes.get(), s.wide_count * sizeof(WideNode),
-                                    cudaMemcpyDeviceToHost, s.stream));
+                                    cudaMemcpyDeviceToHost, s.stream_));
     // The slots the wide leaves refer to (the BVH2's own nodes are not needed).
-    const uint32_t n = s.num_triangles;
+    const uint32_t n = s.num_triangles_;
     out.prim_ids.resize(n);
     out.triangles.resize(n);
-    BVHF_CUDA_CHECK(cudaMemcpyAsync(out.prim_ids.data(), s.prim_ids.get(), n * sizeof(uint32_t), cudaMemcpyDeviceToHost, s.stream));
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(out.prim_ids.data(), s.prim_ids.get(), n * sizeof(uint32_t), cudaMemcpyDeviceToHost, s.stream_));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(out.triangles.data(), s.triangles.get(), n * sizeof(PackedTriangle),
-                                    cudaMemcpyDeviceToHost, s.stream));
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(s.stream));
+                                    cudaMemcpyDeviceToHost, s.stream_));
+    BVHF_CUDA_CHECK(cudaStreamSynchronize(s.stream_));
     return out;
 }
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <string_view>
 
-#include "bvhforge/mesh.h"
+#include "bvhforge/tools/mesh_io.h"
 
 namespace bvhforge::io {
 

@@ -6,7 +6,7 @@
 #include <string_view>
 
 #include "bvhforge/error.h"
-#include "bvhforge/mesh.h"
+#include "bvhforge/tools/mesh_io.h"
 #include "io/mesh_formats.h"
 
 namespace bvhforge {

@@ -7,8 +7,7 @@
 #include <vector>
 
 #include "bvhforge/error.h"
-#include "bvhforge/overlap.h"
-#include "bvhforge/render.h"
+#include "bvhforge/tools/image.h"
 
 namespace bvhforge {
 namespace {

@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "bvhforge/error.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 #include "scene/procedural_parts.h"
 
 namespace bvhforge {

@@ -6,7 +6,7 @@
 #include <memory>
 #include <vector>
 
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 #include "scene/procedural_geom.h"
 
 namespace bvhforge::procedural {

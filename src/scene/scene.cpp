@@ -5,7 +5,7 @@
 #include <string>
 
 #include "bvhforge/error.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 
 namespace bvhforge {
 namespace {

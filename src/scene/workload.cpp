@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "bvhforge/error.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 #include "core/math/vec.h"
 
 namespace bvhforge {

@@ -8,8 +8,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "bvhforge/cuda.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/device.h"
+#include "bvhforge/tools/scene.h"
 #include "support/test_support.h"
 
 namespace {
@@ -139,7 +139,7 @@ TEST(Cli, UsageErrorsExitWithTwo) {
 
 TEST(Cli, CudaWithoutAGpuSaysSo) {
     std::string why;
-    if (bvhforge::cuda::available(&why)) GTEST_SKIP() << "a GPU is present";
+    if (bvhforge::cuda_available(&why)) GTEST_SKIP() << "a GPU is present";
     const Result r = run("render procedural:triangles=2000 --device cuda");
     EXPECT_EQ(r.code, 1) << r.out;
     EXPECT_NE(r.out.find("--device cuda"), std::string::npos) << r.out;

@@ -14,6 +14,7 @@
 #include "core/morton.h"
 #include "support/synthetic.h"
 #include "support/tree_compare.h"
+#include "support/test_support.h"
 
 using namespace bvhforge;
 

@@ -14,7 +14,7 @@
 #include "bvhforge/error.h"
 #include "bvhforge/mesh.h"
 #include "bvhforge/overlap.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 #include "support/overlap_corpus.h"
 #include "support/synthetic.h"
 #include "support/test_support.h"

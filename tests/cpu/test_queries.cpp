@@ -7,10 +7,11 @@
 #include <vector>
 
 #include "bvhforge/error.h"
-#include "bvhforge/query.h"
+#include "cpu/query_cpu.h"
 #include "bvhforge/render.h"
 #include "core/math/vec.h"
 #include "support/synthetic.h"
+#include "support/test_support.h"
 
 using namespace bvhforge;
 

@@ -6,12 +6,13 @@
 #include <random>
 
 #include "bvhforge/error.h"
-#include "bvhforge/query.h"
+#include "cpu/query_cpu.h"
 #include "bvhforge/render.h"
-#include "bvhforge/wide.h"
+#include "cpu/wide_cpu.h"
 #include "core/collapse.h"
 #include "core/math/vec.h"
 #include "support/synthetic.h"
+#include "support/test_support.h"
 
 using namespace bvhforge;
 

@@ -5,11 +5,11 @@
 #include <cstring>
 #include <random>
 
-#include "bvhforge/cuda.h"
+#include "support/gpu_scene.h"
 #include "bvhforge/error.h"
-#include "bvhforge/query.h"
+#include "cpu/query_cpu.h"
 #include "bvhforge/render.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 #include "core/math/vec.h"
 #include "support/synthetic.h"
 #include "support/tree_compare.h"
@@ -44,7 +44,7 @@ void expect_same_tree(const Bvh& gpu, const Bvh& cpu, const std::string& what) {
 TEST(Cuda, TreesEqualTheCpuTreesOnTheAdversarialCorpus) {
     BVHF_REQUIRE_GPU();
     for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
-        cuda::DeviceScene scene(m.mesh);
+        bvhf_test::GpuScene scene(m.mesh);
         for (const BuildOptions& o : gpu_builders()) {
             scene.build(o);
             const std::string what = m.name + " / morton " + std::to_string(int(o.morton));
@@ -59,7 +59,7 @@ TEST(Cuda, TreesEqualTheCpuTreesOnRealMeshes) {
         const WorkloadScene* ws = find_workload_scene(name);
         BVHF_SHARED_OR_SKIP(path, ws->mesh);
         const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
-        cuda::DeviceScene scene(s.mesh);
+        bvhf_test::GpuScene scene(s.mesh);
         for (const BuildOptions& o : gpu_builders()) {
             scene.build(o);
             const Bvh gpu = scene.download_bvh();
@@ -73,7 +73,7 @@ TEST(Cuda, TreesEqualTheCpuTreesOnRealMeshes) {
 TEST(Cuda, RebuildsReuseBuffersAndGiveTheSameTree) {
     BVHF_REQUIRE_GPU();
     const Mesh mesh = bvhf_test::clustered_soup(50000, 3);
-    cuda::DeviceScene scene(mesh);
+    bvhf_test::GpuScene scene(mesh);
     scene.build();
     const Bvh first = scene.download_bvh();
     const size_t bytes = scene.device_bytes();
@@ -90,7 +90,7 @@ TEST(Cuda, FramesEqualTheCpuFramesOnTheStandardScenes) {
         BVHF_SHARED_OR_SKIP(camera_path, ws->camera);
         const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
         const Camera camera = load_meshlab_camera(camera_path);
-        cuda::DeviceScene scene(s.mesh);
+        bvhf_test::GpuScene scene(s.mesh);
         scene.build();
         const Bvh cpu_bvh = build_bvh_cpu(s.mesh);
         for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
@@ -117,7 +117,7 @@ TEST(Cuda, CpuBuiltSahTreesTraceTheSameOnTheGpu) {
     BuildOptions sah;
     sah.builder = Builder::sah;
     const Bvh bvh = build_bvh_cpu(s.mesh, sah);
-    cuda::DeviceScene scene(s.mesh);
+    bvhf_test::GpuScene scene(s.mesh);
     scene.upload_bvh(bvh);
     EXPECT_EQ(bvhf_test::count_frame_differences(scene.render(camera), render_cpu(bvh, camera), true), 0u);
 }
@@ -128,7 +128,7 @@ TEST(Cuda, GpuBruteForceEqualsGpuBvhAndCpuBruteForce) {
     BVHF_SHARED_OR_SKIP(camera_path, "data/course/gnome/camera.txt");
     const Mesh mesh = load_mesh(path);
     const Camera camera = load_meshlab_camera(camera_path);
-    cuda::DeviceScene scene(mesh);
+    bvhf_test::GpuScene scene(mesh);
     scene.build();
     for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
         RenderOptions ro;
@@ -151,21 +151,21 @@ TEST(Cuda, BatchQueriesEqualTheCpu) {
         const Vec3 o{u(rng), u(rng), u(rng)};
         rays.push_back(Ray{o, 0.0f, core::normalize(Vec3{in(rng), in(rng), in(rng)} - o), k % 3 ? 1e30f : 0.5f});
     }
-    cuda::DeviceScene scene(mesh);
+    bvhf_test::GpuScene scene(mesh);
     for (const BuildOptions& o : gpu_builders()) {
         scene.build(o);
         const Bvh cpu_bvh = build_bvh_cpu(mesh, o);
         for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
             std::vector<Hit> gpu(rays.size()), cpu(rays.size()), brute(rays.size());
-            scene.closest_hit(rays.data(), rays.size(), gpu.data(), test);
+            scene.closest_hit(rays, gpu, test);
             closest_hit_cpu(cpu_bvh, rays, cpu, test);
-            scene.closest_hit_brute_force(rays.data(), rays.size(), brute.data(), test);
+            scene.closest_hit(rays, brute, test, true);
             ASSERT_EQ(0, std::memcmp(gpu.data(), cpu.data(), gpu.size() * sizeof(Hit))) << triangle_test_name(test);
             ASSERT_EQ(0, std::memcmp(gpu.data(), brute.data(), gpu.size() * sizeof(Hit))) << triangle_test_name(test);
             std::vector<uint32_t> ignore(rays.size());
             for (size_t k = 0; k < rays.size(); ++k) ignore[k] = cpu[k].prim;
             std::vector<uint8_t> gpu_any(rays.size()), cpu_any(rays.size());
-            scene.any_hit(rays.data(), rays.size(), gpu_any.data(), test, ignore.data());
+            scene.any_hit(rays, gpu_any, test, ignore);
             any_hit_cpu(cpu_bvh, rays, cpu_any, test, ignore);
             ASSERT_EQ(gpu_any, cpu_any) << triangle_test_name(test);
         }
@@ -175,7 +175,7 @@ TEST(Cuda, BatchQueriesEqualTheCpu) {
 TEST(Cuda, MisuseIsReportedClearly) {
     BVHF_REQUIRE_GPU();
     const Mesh mesh = bvhf_test::random_soup(100, 1);
-    cuda::DeviceScene scene(mesh);
+    bvhf_test::GpuScene scene(mesh);
     LookAt look;
     look.eye = {0.5f, 0.5f, 3.0f};
     look.target = {0.5f, 0.5f, 0.5f};
@@ -184,7 +184,7 @@ TEST(Cuda, MisuseIsReportedClearly) {
     BuildOptions sah;
     sah.builder = Builder::sah;
     EXPECT_THROW(scene.build(sah), Error);
-    EXPECT_THROW(cuda::DeviceScene(Mesh{}), Error);
+    EXPECT_THROW(Accel(Device::cuda()).build(Mesh{}), Error);
     scene.build();
     EXPECT_NO_THROW(scene.render(camera));
 }
@@ -232,7 +232,7 @@ TEST(Cuda, HplocTreesEqualTheCpuTwinNodeForNode) {
         meshes.push_back({name, load_workload_scene(*ws, bvhf_test::shared_dir()).mesh});
     }
     for (const bvhf_test::NamedMesh& m : meshes) {
-        cuda::DeviceScene scene(m.mesh);
+        bvhf_test::GpuScene scene(m.mesh);
         for (MortonBits bits : {MortonBits::bits30, MortonBits::bits63}) {
             scene.build(hploc_options(bits));
             expect_same_tree_node_for_node(scene.download_bvh(), build_bvh_cpu(m.mesh, hploc_options(bits)), m.mesh,
@@ -249,7 +249,7 @@ TEST(Cuda, HplocFramesEqualTheCpuAndBruteForce) {
         BVHF_SHARED_OR_SKIP(camera_path, ws->camera);
         const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
         const Camera camera = load_meshlab_camera(camera_path);
-        cuda::DeviceScene scene(s.mesh);
+        bvhf_test::GpuScene scene(s.mesh);
         scene.build(hploc_options(MortonBits::bits30));
         const Frame gpu = scene.render(camera);
         EXPECT_EQ(bvhf_test::count_frame_differences(gpu, render_cpu(build_bvh_cpu(s.mesh, hploc_options(MortonBits::bits30)), camera), true), 0u) << name;

@@ -6,11 +6,11 @@
 #include <cstring>
 #include <string>
 
-#include "bvhforge/cuda.h"
+#include "support/gpu_scene.h"
 #include "bvhforge/error.h"
 #include "bvhforge/render.h"
-#include "bvhforge/scene.h"
-#include "bvhforge/wide.h"
+#include "bvhforge/tools/scene.h"
+#include "cpu/wide_cpu.h"
 #include "support/synthetic.h"
 #include "support/test_support.h"
 
@@ -25,7 +25,7 @@ void expect_same_bytes(const std::vector<T>& a, const std::vector<T>& b, const s
 }
 
 /// Collapses the resident tree on the GPU and compares it with the CPU's collapse of the same tree.
-void check_collapse(cuda::DeviceScene& scene, const Mesh& mesh, uint32_t max_leaf, const std::string& what) {
+void check_collapse(bvhf_test::GpuScene& scene, const Mesh& mesh, uint32_t max_leaf, const std::string& what) {
     const Bvh source = scene.download_bvh();
     const std::vector<Phase> phases = scene.collapse_leaves(max_leaf);
     ASSERT_EQ(phases.size(), 1u) << what;
@@ -45,7 +45,7 @@ void check_collapse(cuda::DeviceScene& scene, const Mesh& mesh, uint32_t max_lea
 TEST(CudaCollapse, EqualsTheCpuOnTheAdversarialCorpus) {
     BVHF_REQUIRE_GPU();
     for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
-        cuda::DeviceScene scene(m.mesh);
+        bvhf_test::GpuScene scene(m.mesh);
         for (Builder b : {Builder::lbvh, Builder::hploc}) {
             for (uint32_t max_leaf : {1u, 4u, 8u, 64u}) {
                 BuildOptions o;
@@ -64,7 +64,7 @@ TEST(CudaCollapse, EqualsTheCpuOnRealMeshesAndUploadedSahTreesAndFramesStayExact
         BVHF_SHARED_OR_SKIP(path, ws->mesh);
         const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
         const Camera camera = camera_framing(mesh_stats(s.mesh).bounds, 320, 180);
-        cuda::DeviceScene scene(s.mesh);
+        bvhf_test::GpuScene scene(s.mesh);
         BuildOptions o;
         o.builder = Builder::hploc;
         scene.build(o);
@@ -85,7 +85,7 @@ TEST(CudaCollapse, EqualsTheCpuOnRealMeshesAndUploadedSahTreesAndFramesStayExact
 TEST(CudaCollapse, RefusesBadLeafSizesAndAMissingTree) {
     BVHF_REQUIRE_GPU();
     const Mesh mesh = bvhf_test::random_soup(100, 3);
-    cuda::DeviceScene scene(mesh);
+    bvhf_test::GpuScene scene(mesh);
     EXPECT_THROW(scene.collapse_leaves(8), Error);  // nothing built yet
     scene.build();
     EXPECT_THROW(scene.collapse_leaves(0), Error);

@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "bvhforge/bvh.h"
-#include "bvhforge/cuda.h"
+#include "support/gpu_scene.h"
 #include "bvhforge/error.h"
 #include "bvhforge/overlap.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 #include "support/overlap_corpus.h"
 #include "support/synthetic.h"
 #include "support/test_support.h"
@@ -37,7 +37,7 @@ OverlapOptions with_margin(float margin) {
 }
 
 /// The GPU result on the resident tree equals the CPU's on the same tree (downloaded) and `want`.
-void expect_gpu_self(cuda::DeviceScene& scene, const Bvh& tree, const OverlapOptions& options,
+void expect_gpu_self(bvhf_test::GpuScene& scene, const Bvh& tree, const OverlapOptions& options,
                      const std::vector<IdPair>& want, const std::string& what) {
     const OverlapResult gpu = scene.self_overlaps(options);
     EXPECT_TRUE(matches(gpu, want)) << what << ": GPU vs oracle";
@@ -51,7 +51,7 @@ TEST(CudaOverlaps, SelfOverlapsEqualTheCpuAndBruteForceOnTheCorpus) {
     for (const bvhf_test::NamedBoxes& c : bvhf_test::box_corpus()) {
         const std::vector<IdPair> want0 = bvhf_test::brute_self_overlaps(c.boxes, 0.0f);
         const std::vector<IdPair> want1 = bvhf_test::brute_self_overlaps(c.boxes, 0.01f);
-        cuda::DeviceScene scene(box_mesh(c.boxes));
+        bvhf_test::GpuScene scene(box_mesh(c.boxes));
         for (const BuildOptions& o : gpu_builders()) {
             scene.build(o);
             const Bvh tree = scene.download_bvh();
@@ -72,7 +72,7 @@ TEST(CudaOverlaps, UploadedSahTreesGiveTheSamePairs) {
         const std::vector<Aabb> queries = bvhf_test::random_queries(c.boxes, 200, 21);
         const std::vector<IdPair> want_q = bvhf_test::brute_query_overlaps(c.boxes, queries, 0.0f);
         const Mesh mesh = box_mesh(c.boxes);
-        cuda::DeviceScene scene(mesh);
+        bvhf_test::GpuScene scene(mesh);
         for (const BuildOptions& o : {sah8, sah1}) {
             const Bvh tree = build_bvh_cpu(mesh, o);
             scene.upload_bvh(tree);
@@ -90,7 +90,7 @@ TEST(CudaOverlaps, QueryOverlapsEqualTheCpuAndBruteForce) {
         const float margins[2] = {0.0f, 0.01f};
         const std::vector<IdPair> want[2] = {bvhf_test::brute_query_overlaps(c.boxes, queries, margins[0]),
                                              bvhf_test::brute_query_overlaps(c.boxes, queries, margins[1])};
-        cuda::DeviceScene scene(box_mesh(c.boxes));
+        bvhf_test::GpuScene scene(box_mesh(c.boxes));
         for (const BuildOptions& o : gpu_builders()) {
             scene.build(o);
             const Bvh tree = scene.download_bvh();
@@ -112,7 +112,7 @@ TEST(CudaOverlaps, TriangleMeshesWithSharedVertexSkipEqualBruteForce) {
                                       bvhf_test::height_field(30, 3, false)};
     for (const Mesh& mesh : meshes) {
         const std::vector<Aabb> boxes = bvhf_test::triangle_boxes(mesh);
-        cuda::DeviceScene scene(mesh);
+        bvhf_test::GpuScene scene(mesh);
         for (bool skip : {false, true}) {
             const std::vector<IdPair> want = bvhf_test::brute_self_overlaps(boxes, 0.0f, bvhf_test::shared_vertex_filter(mesh, skip));
             OverlapOptions oo;
@@ -133,7 +133,7 @@ TEST(CudaOverlaps, ManyBoxesEqualTheCpu) {
     const std::vector<IdPair> want = bvhf_test::sweep_self_overlaps(boxes, 0.0f);
     ASSERT_GT(want.size(), 500000u);
     const std::vector<Aabb> queries = bvhf_test::uniform_boxes(100000, 12);
-    cuda::DeviceScene scene(box_mesh(boxes));
+    bvhf_test::GpuScene scene(box_mesh(boxes));
     for (const BuildOptions& o : gpu_builders()) {
         if (o.builder == Builder::hploc && o.morton == MortonBits::bits63) continue;  // three trees suffice here
         scene.build(o);
@@ -154,7 +154,7 @@ TEST(CudaOverlaps, OverflowReportsTheTrueTotal) {
     const std::vector<Aabb> queries = bvhf_test::random_queries(boxes, 200, 5);
     const std::vector<IdPair> want = bvhf_test::brute_self_overlaps(boxes, 0.0f);
     const std::vector<IdPair> want_q = bvhf_test::brute_query_overlaps(boxes, queries, 0.0f);
-    cuda::DeviceScene scene(box_mesh(boxes));
+    bvhf_test::GpuScene scene(box_mesh(boxes));
     for (const BuildOptions& o : gpu_builders()) {
         scene.build(o);
         const std::string what = bvhf_test::builder_label(o);
@@ -191,7 +191,7 @@ TEST(CudaOverlaps, RepeatedCallsAndGrowingResultsStayExact) {
     const std::vector<IdPair> small = bvhf_test::sweep_self_overlaps(boxes, 0.0f);
     const std::vector<IdPair> large = bvhf_test::sweep_self_overlaps(boxes, 0.03f);
     ASSERT_GT(large.size(), 4 * small.size());
-    cuda::DeviceScene scene(box_mesh(boxes));
+    bvhf_test::GpuScene scene(box_mesh(boxes));
     scene.build();
     const OverlapResult first = scene.self_overlaps();
     EXPECT_TRUE(matches(first, small)) << "first call";
@@ -213,7 +213,7 @@ TEST(CudaOverlaps, RepeatedCallsAndGrowingResultsStayExact) {
 
     // More boxes, a larger result than any before, in a fresh scene.
     const std::vector<Aabb> more = bvhf_test::uniform_boxes(60000, 16, 12.0f);
-    cuda::DeviceScene bigger(box_mesh(more));
+    bvhf_test::GpuScene bigger(box_mesh(more));
     bigger.build(hploc);
     EXPECT_TRUE(matches(bigger.self_overlaps(), bvhf_test::sweep_self_overlaps(more, 0.0f))) << "more boxes";
     EXPECT_TRUE(matches(scene.self_overlaps(with_margin(0.03f)), large)) << "first scene after the second";
@@ -227,7 +227,7 @@ TEST(CudaOverlaps, SponzaWithSharedVertexSkipEqualsTheCpu) {
     BVHF_SHARED_OR_SKIP(path, ws->mesh);
     const Mesh mesh = load_workload_scene(*ws, bvhf_test::shared_dir()).mesh;
     const std::vector<Aabb> boxes = bvhf_test::triangle_boxes(mesh);
-    cuda::DeviceScene scene(mesh);
+    bvhf_test::GpuScene scene(mesh);
     for (bool skip : {true, false}) {
         const std::vector<IdPair> want = bvhf_test::sweep_self_overlaps(boxes, 0.0f, bvhf_test::shared_vertex_filter(mesh, skip));
         ASSERT_FALSE(want.empty());
@@ -243,7 +243,7 @@ TEST(CudaOverlaps, SponzaWithSharedVertexSkipEqualsTheCpu) {
 TEST(CudaOverlaps, MisuseIsReportedClearly) {
     BVHF_REQUIRE_GPU();
     const std::vector<Aabb> boxes = bvhf_test::uniform_boxes(100, 17);
-    cuda::DeviceScene scene(box_mesh(boxes));
+    bvhf_test::GpuScene scene(box_mesh(boxes));
     EXPECT_THROW(scene.self_overlaps(), Error) << "self overlaps before build";
     EXPECT_THROW(scene.query_overlaps(boxes), Error) << "query overlaps before build";
     scene.build();

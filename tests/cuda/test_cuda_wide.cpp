@@ -7,10 +7,10 @@
 #include <cstring>
 #include <string>
 
-#include "bvhforge/cuda.h"
+#include "support/gpu_scene.h"
 #include "bvhforge/error.h"
-#include "bvhforge/scene.h"
-#include "bvhforge/wide.h"
+#include "bvhforge/tools/scene.h"
+#include "cpu/wide_cpu.h"
 #include "support/synthetic.h"
 #include "support/test_support.h"
 
@@ -45,7 +45,7 @@ void expect_same_wide_tree(const WideBvh& gpu, const WideBvh& cpu, const std::st
     EXPECT_EQ(visited, cpu.nodes.size()) << what;
 }
 
-void check_scene(cuda::DeviceScene& scene, const Mesh& mesh, const std::string& what) {
+void check_scene(bvhf_test::GpuScene& scene, const Mesh& mesh, const std::string& what) {
     const Bvh bvh2 = scene.download_bvh();
     for (uint32_t width : {4u, 8u}) {
         const std::vector<Phase> phases = scene.convert_to_wide(width);
@@ -64,7 +64,7 @@ void check_scene(cuda::DeviceScene& scene, const Mesh& mesh, const std::string& 
 TEST(CudaWide, ConversionEqualsTheCpuOnTheAdversarialCorpus) {
     BVHF_REQUIRE_GPU();
     for (const bvhf_test::NamedMesh& m : bvhf_test::adversarial_corpus()) {
-        cuda::DeviceScene scene(m.mesh);
+        bvhf_test::GpuScene scene(m.mesh);
         for (Builder b : {Builder::lbvh, Builder::hploc}) {
             BuildOptions o;
             o.builder = b;
@@ -80,7 +80,7 @@ TEST(CudaWide, ConversionEqualsTheCpuOnRealMeshesAndUploadedSahTrees) {
         const WorkloadScene* ws = find_workload_scene(name);
         BVHF_SHARED_OR_SKIP(path, ws->mesh);
         const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
-        cuda::DeviceScene scene(s.mesh);
+        bvhf_test::GpuScene scene(s.mesh);
         BuildOptions o;
         o.builder = Builder::hploc;
         scene.build(o);
@@ -95,7 +95,7 @@ TEST(CudaWide, ConversionEqualsTheCpuOnRealMeshesAndUploadedSahTrees) {
 TEST(CudaWide, DownloadBeforeConversionOrAfterARebuildIsRefused) {
     BVHF_REQUIRE_GPU();
     const Mesh mesh = bvhf_test::random_soup(1000, 3);
-    cuda::DeviceScene scene(mesh);
+    bvhf_test::GpuScene scene(mesh);
     scene.build();
     EXPECT_THROW(scene.download_wide(), Error);
     EXPECT_THROW(scene.convert_to_wide(3), Error);

@@ -5,7 +5,7 @@
 // layout, H-PLOC's default, must keep its gain over the course layout on San Francisco.
 #include <gtest/gtest.h>
 
-#include "bvhforge/wide.h"
+#include "cpu/wide_cpu.h"
 #include "support/test_support.h"
 
 using namespace bvhforge;

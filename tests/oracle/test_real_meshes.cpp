@@ -7,9 +7,9 @@
 #include <cstring>
 #include <map>
 
-#include "bvhforge/query.h"
+#include "cpu/query_cpu.h"
 #include "bvhforge/render.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 #include "support/synthetic.h"
 #include "support/test_support.h"
 #include "util/timer.h"

@@ -10,7 +10,7 @@
 #include "bvhforge/camera.h"
 #include "bvhforge/error.h"
 #include "bvhforge/mesh.h"
-#include "bvhforge/scene.h"
+#include "bvhforge/tools/scene.h"
 #include "scene/procedural_parts.h"
 
 namespace {

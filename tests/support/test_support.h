@@ -5,8 +5,22 @@
 
 #include <string>
 
-#include "bvhforge/cuda.h"
+// The suite tests the library from the inside too: the public API, the tools, and the internal
+// layers (core, the CPU backend's algorithms, the backends behind Accel).
+#include "accel/backend.h"
+#include "bvhforge/accel.h"
 #include "bvhforge/render.h"
+#include "bvhforge/tools/camera_io.h"
+#include "bvhforge/tools/image.h"
+#include "bvhforge/tools/mesh_io.h"
+#include "bvhforge/tools/scene.h"
+#include "core/tree.h"
+#include "cpu/builders_cpu.h"
+#include "cpu/overlap_cpu.h"
+#include "cpu/query_cpu.h"
+#include "cpu/render_cpu.h"
+#include "cpu/tree_report.h"
+#include "cpu/wide_cpu.h"
 
 namespace bvhf_test {
 
@@ -43,5 +57,5 @@ size_t count_frame_differences(const bvhforge::Frame& a, const bvhforge::Frame& 
 #define BVHF_REQUIRE_GPU()                                                 \
     do {                                                                   \
         std::string why;                                                   \
-        if (!::bvhforge::cuda::available(&why)) GTEST_SKIP() << "no GPU: " << why; \
+        if (!::bvhforge::cuda_available(&why)) GTEST_SKIP() << "no GPU: " << why; \
     } while (0)

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "bvhforge/bvh.h"
+#include "core/tree.h"
 
 namespace bvhf_test {
 

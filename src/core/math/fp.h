@@ -104,6 +104,18 @@ BVHF_HD float bits_float(unsigned u) {
 #endif
 }
 
+/// Neither NaN nor infinite (from the bits, so fast-math flags cannot fold it away).
+BVHF_HD bool is_finite(float f) { return (float_bits(f) & 0x7f800000u) != 0x7f800000u; }
+BVHF_HD bool is_finite(double d) {
+#if BVHF_DEVICE_PASS
+    return (static_cast<unsigned long long>(__double_as_longlong(d)) & 0x7ff0000000000000ull) != 0x7ff0000000000000ull;
+#else
+    unsigned long long u;
+    __builtin_memcpy(&u, &d, sizeof u);
+    return (u & 0x7ff0000000000000ull) != 0x7ff0000000000000ull;
+#endif
+}
+
 BVHF_HD int clz32(unsigned x) {
 #if BVHF_DEVICE_PASS
     return __clz(x);

@@ -1,4 +1,5 @@
-// bvhforge: scenes by name: mesh files or the embedded procedural scene.
+// bvhforge tools: scenes by name: mesh files, the embedded procedural scene, random boxes and the
+// standard benchmark workload.
 #pragma once
 
 #include <cstdint>
@@ -8,6 +9,7 @@
 
 #include "bvhforge/camera.h"
 #include "bvhforge/mesh.h"
+#include "bvhforge/tools/mesh_io.h"
 
 namespace bvhforge {
 

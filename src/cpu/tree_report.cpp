@@ -1,9 +1,10 @@
 // Quality figures, the structural validator and the course-layout export of a BVH2.
+#include "cpu/tree_report.h"
+
 #include <cstring>
 #include <string>
 #include <vector>
 
-#include "bvhforge/bvh.h"
 #include "bvhforge/error.h"
 #include "core/math/vec.h"
 #include "core/trace_layout.h"
@@ -16,12 +17,16 @@ std::string node_text(uint32_t node) { return "node " + std::to_string(node); }
 }  // namespace
 
 BvhStats bvh_stats(const Bvh& bvh) {
+    BvhStats s = bvh_stats(static_cast<const BvhTree&>(bvh));
+    s.bytes += bvh.trace.size() * sizeof(TraceNode) + bvh.triangles.size() * sizeof(PackedTriangle);
+    return s;
+}
+
+BvhStats bvh_stats(const BvhTree& bvh) {
     BvhStats s;
     if (bvh.nodes.empty()) return s;
     s.nodes = bvh.nodes.size();
-    s.bytes = bvh.nodes.size() * sizeof(BvhNode) + bvh.trace.size() * sizeof(TraceNode) +
-              bvh.triangles.size() * sizeof(PackedTriangle) +
-              bvh.prim_ids.size() * sizeof(uint32_t);
+    s.bytes = bvh.nodes.size() * sizeof(BvhNode) + bvh.prim_ids.size() * sizeof(uint32_t);
     double inner_area = 0, leaf_area = 0, depth_sum = 0;
     struct Item {
         uint32_t node, depth;
@@ -130,8 +135,8 @@ void validate_bvh(const Bvh& bvh, const Mesh& mesh) {
     }
 }
 
-CourseBvh export_course_layout(const Bvh& bvh) {
-    const uint32_t n = bvh.num_prims();
+CourseBvh export_course_layout(const BvhTree& bvh) {
+    const uint32_t n = static_cast<uint32_t>(bvh.prim_ids.size());
     if (n == 0) throw Error("export_course_layout: empty BVH");
     if (bvh.nodes.size() != 2 * static_cast<size_t>(n) - 1) {
         throw Error("export_course_layout: needs one triangle per leaf (" + std::to_string(bvh.nodes.size()) +

@@ -1,4 +1,4 @@
-#include "report/hardware.h"
+#include "cpu/cpu_info.h"
 
 #include <omp.h>
 

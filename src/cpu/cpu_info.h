@@ -1,4 +1,4 @@
-// Names of the hardware a measurement ran on, for benchmark records.
+// The CPU a measurement ran on, for reports (Accel::device_description).
 #pragma once
 
 #include <string>

@@ -1,4 +1,4 @@
-// bvhforge: wide BVHs (4 or 8 children per node) converted from a BVH2, and SAH-driven leaf
+// The CPU backend's wide BVHs (4 or 8 children per node) converted from a BVH2, and SAH-driven leaf
 // collapsing. Traversal of wide layouts is a later step; here they are built, validated and
 // measured (H-PLOC paper, section on conversion; Ylitie, Karras, Laine 2017 for the wide layout).
 #pragma once
@@ -8,28 +8,9 @@
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/mesh.h"
+#include "core/tree.h"
 
 namespace bvhforge {
-
-/// One node of a wide BVH: up to kMaxWidth children, each an inner wide node (count 0, child =
-/// its index) or a leaf (count >= 1, child = kLeafFlag | first slot). Unused slots have count 0 and
-/// child kInvalidChild.
-struct WideNode {
-    static constexpr uint32_t kMaxWidth = 8;
-    static constexpr uint32_t kInvalidChild = 0xFFFFFFFFu;
-    Aabb bounds[kMaxWidth];
-    uint32_t child[kMaxWidth];
-    uint32_t count[kMaxWidth];
-};
-
-/// A wide BVH over the same packed triangles as the BVH2 it came from. nodes[0] is the root.
-struct WideBvh {
-    uint32_t width = 0;
-    std::vector<WideNode> nodes;
-    std::vector<uint32_t> prim_ids;
-    std::vector<PackedTriangle> triangles;
-    std::vector<Phase> phases;
-};
 
 /// Greedy conversion (H-PLOC paper, "BVH conversion"): each wide node starts from a BVH2 node's two
 /// children and repeatedly opens the inner child of largest surface area until it has `width`

@@ -1,0 +1,413 @@
+// bvhforge::Accel: every argument checked here, once for both devices (shape, element type,
+// alignment, memory), then handed to the device's backend.
+#include "bvhforge/accel.h"
+
+#include <cmath>
+#include <string>
+
+#include "accel/backend.h"
+#include "bvhforge/error.h"
+#include "core/collapse.h"
+#include "core/render_pixel.h"
+#include "core/sah.h"
+#include "cpu/tree_report.h"
+
+namespace bvhforge {
+namespace {
+
+std::string memory_name(MemoryKind memory, int device_id) {
+    return memory == MemoryKind::host ? std::string("host memory") : "CUDA memory of device " + std::to_string(device_id);
+}
+
+std::string shape_text(uint64_t rows, uint32_t cols) {
+    return cols == 1 ? "(" + std::to_string(rows) + ")" : "(" + std::to_string(rows) + ", " + std::to_string(cols) + ")";
+}
+
+/// What an argument must be.
+struct ArraySpec {
+    const char* name;
+    std::initializer_list<ScalarType> types;
+    uint32_t cols;
+};
+
+std::string allowed_types(const ArraySpec& spec) {
+    std::string out;
+    for (ScalarType t : spec.types) out += (out.empty() ? "" : " or ") + std::string(scalar_name(t));
+    return out;
+}
+
+/// Shape, type, alignment and memory; `rows` is the count the argument must have (or any when ~0).
+template <class View>
+void check_array(const View& v, const ArraySpec& spec, uint64_t rows, const Device& device) {
+    const std::string name = spec.name;
+    bool type_ok = false;
+    for (ScalarType t : spec.types) type_ok = type_ok || t == v.type;
+    if (!type_ok) {
+        throw Error(name + ": elements of " + scalar_name(v.type) + ", expected " + allowed_types(spec));
+    }
+    if (v.cols != spec.cols) {
+        throw Error(name + ": shape " + shape_text(v.rows, v.cols) + ", expected " +
+                    (spec.cols == 1 ? std::string("(N)") : "(N, " + std::to_string(spec.cols) + ")"));
+    }
+    if (rows != ~0ull && v.rows != rows) {
+        throw Error(name + ": " + std::to_string(v.rows) + " rows, expected " + std::to_string(rows));
+    }
+    if (v.rows > 0 && v.data == nullptr) throw Error(name + ": null data pointer for " + std::to_string(v.rows) + " rows");
+    const uint64_t size = scalar_size(v.type);
+    const auto misaligned = [&](int64_t x) { return static_cast<uint64_t>(x < 0 ? -x : x) % size != 0; };
+    if (reinterpret_cast<uintptr_t>(v.data) % size != 0 || misaligned(v.row_stride) || misaligned(v.col_stride)) {
+        throw Error(name + ": data or strides not aligned to its " + std::to_string(size) + "-byte elements");
+    }
+    if (v.memory == MemoryKind::cuda) {
+        if (device.is_cpu()) {
+            throw Error(name + ": in " + memory_name(v.memory, v.device_id) +
+                        ", but the Accel is on the CPU (build it on that device, or copy the array to the host)");
+        }
+        if (v.device_id != device.id) {
+            throw Error(name + ": in " + memory_name(v.memory, v.device_id) + ", but the Accel is on " + to_string(device));
+        }
+    }
+}
+
+template <class View>
+void check_optional(const std::optional<View>& v, const ArraySpec& spec, uint64_t rows, const Device& device) {
+    if (v) check_array(*v, spec, rows, device);
+}
+
+constexpr std::initializer_list<ScalarType> kReal = {ScalarType::float32, ScalarType::float64};
+constexpr std::initializer_list<ScalarType> kIndex = {ScalarType::int32, ScalarType::int64, ScalarType::uint32};
+
+void check_rays(const RayBatch& rays, const Device& device) {
+    const uint64_t n = rays.origins.rows;
+    check_array(rays.origins, {"origins", kReal, 3}, ~0ull, device);
+    check_array(rays.directions, {"directions", kReal, 3}, n, device);
+    check_optional(rays.tmin, {"tmin", kReal, 1}, n, device);
+    check_optional(rays.tmax, {"tmax", kReal, 1}, n, device);
+    if (!rays.tmin && std::isnan(rays.tmin_value)) throw Error("tmin: NaN");
+    if (!rays.tmax && std::isnan(rays.tmax_value)) throw Error("tmax: NaN");
+}
+
+void check_build_options(const BuildOptions& o, const Device& device) {
+    if (o.sah_bins < 2 || o.sah_bins > 64) throw Error("sah_bins must be 2..64, got " + std::to_string(o.sah_bins));
+    if (o.max_leaf_size < 1 || o.max_leaf_size > 64) {
+        throw Error("max_leaf_size must be 1..64, got " + std::to_string(o.max_leaf_size));
+    }
+    if (o.hploc_kernel != HplocKernel::standard && (o.builder != Builder::hploc || device.is_cpu())) {
+        throw Error(std::string("hploc_kernel ") + hploc_kernel_name(o.hploc_kernel) +
+                    " is a GPU H-PLOC kernel variant (builder hploc on a CUDA device)");
+    }
+}
+
+}  // namespace
+
+Accel::Accel(const Device& device) : device_(device) {
+    backend_ = device.is_cpu() ? detail::make_cpu_backend() : detail::make_cuda_backend(device);
+    if (device.is_cuda()) backend_->set_stream(device.stream);
+}
+
+Accel::~Accel() = default;
+Accel::Accel(Accel&&) noexcept = default;
+Accel& Accel::operator=(Accel&&) noexcept = default;
+
+const Device& Accel::device() const { return device_; }
+
+void Accel::set_stream(void* cuda_stream) {
+    device_.stream = cuda_stream;
+    backend_->set_stream(cuda_stream);
+}
+
+void* Accel::stream() const { return backend_->stream(); }
+
+GeometryView geometry_view(const Mesh& mesh) {
+    GeometryView g;
+    g.vertices = field_view(&mesh.vertices.data()->x, mesh.vertices.size(), 3, sizeof(Vec3));
+    g.indices = field_view(&mesh.triangles.data()->v0, mesh.triangles.size(), 3, sizeof(TriangleIndices));
+    return g;
+}
+
+RayBatch ray_batch(std::span<const Ray> rays, MemoryKind memory, int device_id) {
+    RayBatch b;
+    const Ray* r = rays.data();
+    b.origins = field_view(&r->origin.x, rays.size(), 3, sizeof(Ray), memory, device_id);
+    b.directions = field_view(&r->dir.x, rays.size(), 3, sizeof(Ray), memory, device_id);
+    b.tmin = field_view(&r->tmin, rays.size(), 1, sizeof(Ray), memory, device_id);
+    b.tmax = field_view(&r->tmax, rays.size(), 1, sizeof(Ray), memory, device_id);
+    return b;
+}
+
+HitOutputs hit_outputs(std::span<Hit> hits, MemoryKind memory, int device_id) {
+    HitOutputs o;
+    Hit* h = hits.data();
+    o.t = field_view(&h->t, hits.size(), 1, sizeof(Hit), memory, device_id);
+    o.u = field_view(&h->u, hits.size(), 1, sizeof(Hit), memory, device_id);
+    o.v = field_view(&h->v, hits.size(), 1, sizeof(Hit), memory, device_id);
+    o.prim = field_view(&h->prim, hits.size(), 1, sizeof(Hit), memory, device_id);
+    return o;
+}
+
+void Accel::build(const GeometryView& geometry, const BuildOptions& options) {
+    check_build_options(options, device_);
+    const uint64_t v = geometry.vertices.rows;
+    check_array(geometry.vertices, {"vertices", kReal, 3}, ~0ull, device_);
+    if (v > 0xFFFFFFFFull) throw Error("vertices: " + std::to_string(v) + " rows exceed 2^32 - 1");
+    uint64_t triangles = 0;
+    if (geometry.indices) {
+        check_array(*geometry.indices, {"indices", kIndex, 3}, ~0ull, device_);
+        triangles = geometry.indices->rows;
+    } else {
+        if (v % 3 != 0) throw Error("vertices: a triangle soup (no indices) needs 3 rows per triangle, got " + std::to_string(v));
+        triangles = v / 3;
+    }
+    if (triangles == 0) throw Error(std::string(geometry.indices ? "indices" : "vertices") + ": no triangles");
+    if (triangles > kMaxTriangles) {
+        throw Error(std::to_string(triangles) + " triangles exceed the limit of " + std::to_string(kMaxTriangles));
+    }
+    backend_->set_geometry(geometry);
+    backend_->build(options);
+}
+
+void Accel::build(const Mesh& mesh, const BuildOptions& options) {
+    if (mesh.triangles.empty()) throw Error((mesh.name.empty() ? std::string("mesh") : mesh.name) + ": the mesh has no triangles");
+    try {
+        build(geometry_view(mesh), options);
+    } catch (const OutOfMemory&) {
+        throw;
+    } catch (const Error& e) {
+        if (mesh.name.empty()) throw;
+        throw Error(mesh.name + ": " + e.what());
+    }
+}
+
+void Accel::build_boxes(const ArrayView& boxes, const BuildOptions& options) {
+    check_build_options(options, device_);
+    check_array(boxes, {"boxes", kReal, 6}, ~0ull, device_);
+    if (boxes.rows == 0) throw Error("boxes: no boxes");
+    if (boxes.rows > kMaxTriangles) {
+        throw Error("boxes: " + std::to_string(boxes.rows) + " boxes exceed the limit of " + std::to_string(kMaxTriangles));
+    }
+    backend_->set_boxes(boxes);
+    backend_->build(options);
+}
+
+void Accel::rebuild(const BuildOptions& options) {
+    check_build_options(options, device_);
+    if (backend_->num_triangles() == 0) throw Error("rebuild: no geometry (call build first)");
+    backend_->build(options);
+}
+
+void Accel::rebuild() { rebuild(backend_->options()); }
+
+void Accel::rebuild(const ArrayView& vertices) {
+    if (backend_->num_triangles() == 0) throw Error("rebuild: no geometry (call build first)");
+    check_array(vertices, {"vertices", kReal, 3}, backend_->num_vertices(), device_);
+    backend_->set_vertices(vertices);
+    backend_->build(backend_->options());
+}
+
+RefitReport Accel::refit(const ArrayView& vertices, const RefitOptions& options) {
+    if (!backend_->built()) throw Error("refit: no tree (call build first)");
+    check_array(vertices, {"vertices", kReal, 3}, backend_->num_vertices(), device_);
+    RefitReport report;
+    backend_->set_vertices(vertices);
+    backend_->refit();
+    if (options.report_sah) {
+        report.sah_cost = backend_->sah_cost();
+        report.sah_cost_at_build = backend_->sah_cost_at_build();
+    }
+    return report;
+}
+
+void Accel::use_tree_of(const Accel& other) {
+    if (!other.built()) throw Error("use_tree_of: the other Accel holds no tree");
+    if (other.num_triangles() != num_triangles() || other.num_vertices() != num_vertices()) {
+        throw Error("use_tree_of: the other Accel's geometry has " + std::to_string(other.num_triangles()) +
+                    " triangles, this one's " + std::to_string(num_triangles()));
+    }
+    backend_->upload(other.backend_->download());
+}
+
+Accel Accel::to(const Device& device) const {
+    Accel out(device);
+    if (backend_->num_triangles() == 0) return out;
+    out.backend_->set_mesh(backend_->download_geometry());
+    if (backend_->built()) out.backend_->upload(backend_->download());
+    return out;
+}
+
+bool Accel::built() const { return backend_->built(); }
+uint32_t Accel::num_triangles() const { return backend_->num_triangles(); }
+uint32_t Accel::num_vertices() const { return backend_->num_vertices(); }
+const BuildOptions& Accel::build_options() const { return backend_->options(); }
+std::vector<Phase> Accel::last_phases() { return backend_->phases(); }
+
+namespace {
+void require_built(const Accel::Backend& b, const char* what) {
+    if (!b.built()) throw Error(std::string(what) + ": no tree (call build first)");
+}
+}  // namespace
+
+void Accel::closest_hit(const RayBatch& rays, const HitOutputs& out, const QueryOptions& options) {
+    if (!options.brute_force) require_built(*backend_, "closest_hit");
+    else if (backend_->num_triangles() == 0) throw Error("closest_hit: no geometry (call build first)");
+    check_rays(rays, device_);
+    const uint64_t n = rays.origins.rows;
+    check_optional(out.t, {"t", kReal, 1}, n, device_);
+    check_optional(out.u, {"u", kReal, 1}, n, device_);
+    check_optional(out.v, {"v", kReal, 1}, n, device_);
+    check_optional(out.prim, {"prim", kIndex, 1}, n, device_);
+    if (n == 0) return;
+    backend_->closest_hit(rays, out, options);
+}
+
+std::vector<Hit> Accel::closest_hit(std::span<const Ray> rays, const QueryOptions& options) {
+    std::vector<Hit> hits(rays.size());
+    closest_hit(ray_batch(rays), hit_outputs(hits), options);
+    return hits;
+}
+
+void Accel::any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options,
+                    const std::optional<ArrayView>& ignore) {
+    if (!options.brute_force) require_built(*backend_, "any_hit");
+    else if (backend_->num_triangles() == 0) throw Error("any_hit: no geometry (call build first)");
+    check_rays(rays, device_);
+    const uint64_t n = rays.origins.rows;
+    check_array(occluded, {"occluded", {ScalarType::uint8}, 1}, n, device_);
+    check_optional(ignore, {"ignore", kIndex, 1}, n, device_);
+    if (n == 0) return;
+    backend_->any_hit(rays, occluded, options, ignore);
+}
+
+std::vector<uint8_t> Accel::any_hit(std::span<const Ray> rays, const QueryOptions& options) {
+    std::vector<uint8_t> occluded(rays.size());
+    any_hit(ray_batch(rays), host_view(occluded.data(), occluded.size()), options);
+    return occluded;
+}
+
+void Accel::render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) {
+    if (!options.brute_force) require_built(*backend_, "render");
+    else if (backend_->num_triangles() == 0) throw Error("render: no geometry (call build first)");
+    check_camera(camera);
+    if (options.ao_samples > 1024) throw Error("render: ao_samples must be at most 1024, got " + std::to_string(options.ao_samples));
+    if (options.tile_width == 0 || options.tile_height == 0 || options.tile_width * options.tile_height > 1024) {
+        throw Error("render: the tile must have 1..1024 pixels");
+    }
+    const uint64_t pixels = uint64_t(camera.width) * camera.height;
+    const auto check_frame = [&](const std::optional<MutableArrayView>& v, const char* name, ScalarType type) {
+        if (!v) return;
+        if (v->type != type) throw Error(std::string(name) + ": elements of " + scalar_name(v->type) + ", expected " + scalar_name(type));
+        if (v->rows * v->cols != pixels || !v->dense()) {
+            throw Error(std::string(name) + ": needs a dense array of " + std::to_string(camera.height) + " x " +
+                        std::to_string(camera.width) + " pixels");
+        }
+        MutableArrayView flat = *v;
+        flat.rows = pixels;
+        flat.cols = 1;
+        flat.row_stride = int64_t(scalar_size(type));
+        check_array(flat, {name, {type}, 1}, pixels, device_);
+    };
+    check_frame(out.face_ids, "face_ids", ScalarType::int32);
+    check_frame(out.t, "t", ScalarType::float32);
+    check_frame(out.ao, "ao", ScalarType::float32);
+    backend_->render(camera, options, out);
+}
+
+Frame Accel::render(const Camera& camera, const RenderOptions& options) {
+    check_camera(camera);
+    Frame f;
+    f.width = camera.width;
+    f.height = camera.height;
+    const size_t pixels = size_t(camera.width) * camera.height;
+    f.face_ids.resize(pixels);
+    f.t.resize(pixels);
+    FrameOutputs out;
+    out.face_ids = host_view(f.face_ids.data(), pixels);
+    out.t = host_view(f.t.data(), pixels);
+    if (options.ao_samples > 0) {
+        f.ao.resize(pixels);
+        out.ao = host_view(f.ao.data(), pixels);
+    }
+    render(camera, options, out);
+    return f;
+}
+
+OverlapResult Accel::self_overlaps(const OverlapOptions& options) {
+    require_built(*backend_, "self_overlaps");
+    check_overlap_options(options);
+    return backend_->self_overlaps(options);
+}
+
+OverlapResult Accel::query_overlaps(const ArrayView& boxes, const OverlapOptions& options) {
+    require_built(*backend_, "query_overlaps");
+    check_overlap_options(options);
+    check_array(boxes, {"boxes", kReal, 6}, ~0ull, device_);
+    if (boxes.rows > 0xFFFFFFFFull) throw Error("query_overlaps: more than 2^32 - 1 queries");
+    // The boxes are read through the host (the result comes back to it anyway).
+    ArrayView host = boxes;
+    std::vector<unsigned char> bytes;
+    if (boxes.memory == MemoryKind::cuda) {
+        bytes = backend_->copy_to_host(boxes);
+        const int64_t e = int64_t(scalar_size(boxes.type));
+        host = ArrayView(bytes.data(), boxes.type, boxes.rows, 6, 6 * e, e);
+    }
+    const core::Strided s = detail::strided(host);
+    std::vector<Aabb> queries(boxes.rows);
+    for (uint64_t i = 0; i < boxes.rows; ++i) {
+        queries[i] = Aabb{{core::load_real(s, i, 0), core::load_real(s, i, 1), core::load_real(s, i, 2)},
+                          {core::load_real(s, i, 3), core::load_real(s, i, 4), core::load_real(s, i, 5)}};
+    }
+    check_boxes(queries, "query_overlaps");
+    return backend_->query_overlaps(queries, options);
+}
+
+double Accel::sah_cost() {
+    require_built(*backend_, "sah_cost");
+    return backend_->sah_cost();
+}
+
+BvhStats Accel::stats() {
+    require_built(*backend_, "stats");
+    return bvh_stats(backend_->download());
+}
+
+void Accel::validate() {
+    require_built(*backend_, "validate");
+    validate_bvh(backend_->download(), backend_->download_geometry());
+}
+
+BvhTree Accel::download_tree() {
+    require_built(*backend_, "download_tree");
+    return static_cast<BvhTree>(backend_->download());
+}
+
+CourseBvh Accel::course_layout() {
+    require_built(*backend_, "course_layout");
+    return export_course_layout(backend_->download());
+}
+
+std::vector<Phase> Accel::collapse_leaves(uint32_t max_leaf_size) {
+    require_built(*backend_, "collapse_leaves");
+    core::check_collapse_leaf_size(max_leaf_size);
+    return backend_->collapse_leaves(max_leaf_size);
+}
+
+WideReport Accel::convert_to_wide(uint32_t width) {
+    require_built(*backend_, "convert_to_wide");
+    if (width != 4 && width != 8) throw Error("convert_to_wide: width must be 4 or 8, got " + std::to_string(width));
+    return backend_->convert_to_wide(width);
+}
+
+void Accel::synchronize() { backend_->synchronize(); }
+double Accel::time_ms(const std::function<void()>& work) { return backend_->time_ms(work); }
+size_t Accel::memory_bytes() const { return backend_->memory_bytes(); }
+
+const char* triangle_test_name(TriangleTest test) {
+    return test == TriangleTest::watertight ? "watertight" : "moller-trumbore";
+}
+
+TriangleTest parse_triangle_test(const std::string& name) {
+    if (name == "watertight") return TriangleTest::watertight;
+    if (name == "moller-trumbore" || name == "mt") return TriangleTest::moller_trumbore;
+    throw Error("unknown triangle test '" + name + "' (expected watertight or moller-trumbore)");
+}
+
+}  // namespace bvhforge

@@ -1,0 +1,113 @@
+// Views as the per-element code reads them, and the messages for bad geometry.
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "accel/backend.h"
+#include "bvhforge/error.h"
+#include "bvhforge/view.h"
+#include "core/ingest.h"
+
+namespace bvhforge {
+
+size_t scalar_size(ScalarType type) {
+    switch (type) {
+        case ScalarType::float32: return 4;
+        case ScalarType::float64: return 8;
+        case ScalarType::int32: return 4;
+        case ScalarType::int64: return 8;
+        case ScalarType::uint32: return 4;
+        case ScalarType::uint8: return 1;
+    }
+    return 1;
+}
+
+const char* scalar_name(ScalarType type) {
+    switch (type) {
+        case ScalarType::float32: return "float32";
+        case ScalarType::float64: return "float64";
+        case ScalarType::int32: return "int32";
+        case ScalarType::int64: return "int64";
+        case ScalarType::uint32: return "uint32";
+        case ScalarType::uint8: return "uint8";
+    }
+    return "?";
+}
+
+namespace detail {
+
+core::Strided strided(const ArrayView& v) {
+    return core::Strided{static_cast<const char*>(v.data), v.row_stride, v.col_stride, v.type};
+}
+core::Strided strided(const std::optional<ArrayView>& v) { return v ? strided(*v) : core::Strided{}; }
+core::StridedOut strided(const MutableArrayView& v) {
+    return core::StridedOut{static_cast<char*>(v.data), v.row_stride, v.col_stride, v.type};
+}
+core::StridedOut strided(const std::optional<MutableArrayView>& v) { return v ? strided(*v) : core::StridedOut{}; }
+
+core::RaySource ray_source(const RayBatch& rays) {
+    return core::RaySource{strided(rays.origins), strided(rays.directions), strided(rays.tmin), strided(rays.tmax),
+                           rays.tmin_value, rays.tmax_value};
+}
+
+core::HitSink hit_sink(const HitOutputs& out) {
+    return core::HitSink{strided(out.t), strided(out.prim), strided(out.u), strided(out.v)};
+}
+
+std::vector<double> row_as_doubles(const ArrayView& view, uint64_t r) {
+    std::vector<double> row(view.cols);
+    const core::Strided s = strided(view);
+    const bool real = view.type == ScalarType::float32 || view.type == ScalarType::float64;
+    for (uint32_t c = 0; c < view.cols; ++c) {
+        row[c] = real ? core::load_real64(s, r, c) : static_cast<double>(core::load_integer(s, r, c));
+    }
+    return row;
+}
+
+namespace {
+
+std::string numbers_text(const std::vector<double>& row) {
+    std::string out = "(";
+    for (size_t k = 0; k < row.size(); ++k) {
+        char buf[40];
+        std::snprintf(buf, sizeof buf, "%s%.9g", k ? ", " : "", row[k]);
+        out += buf;
+    }
+    return out + ")";
+}
+
+}  // namespace
+
+void throw_geometry_fault(uint64_t key, const GeometryView& geometry, uint64_t vertex_count,
+                          const std::function<std::vector<double>(const ArrayView&, uint64_t)>& read_row) {
+    const uint64_t e = core::fault_element(key);
+    switch (core::fault_kind(key)) {
+        case core::GeometryFault::vertex_not_finite: {
+            const std::vector<double> row = read_row(geometry.vertices, e);
+            const bool finite = std::isfinite(row[0]) && std::isfinite(row[1]) && std::isfinite(row[2]);
+            throw Error("vertices: row " + std::to_string(e) + " " + numbers_text(row) +
+                        (finite ? " is beyond float32's range" : " has a non-finite coordinate"));
+        }
+        case core::GeometryFault::index_out_of_range: {
+            const std::vector<double> row = read_row(*geometry.indices, e);
+            throw Error("indices: triangle " + std::to_string(e) + " " + numbers_text(row) +
+                        " refers to a vertex outside 0.." + std::to_string(vertex_count - 1) + " (" +
+                        std::to_string(vertex_count) + " vertices)");
+        }
+        default: break;
+    }
+    throw Error("geometry: fault " + std::to_string(key));
+}
+
+void throw_box_fault(uint64_t key, const ArrayView& boxes,
+                     const std::function<std::vector<double>(const ArrayView&, uint64_t)>& read_row) {
+    const uint64_t e = core::fault_element(key);
+    const std::vector<double> row = read_row(boxes, e);
+    if (core::fault_kind(key) == core::GeometryFault::box_empty) {
+        throw Error("boxes: box " + std::to_string(e) + " " + numbers_text(row) + " is empty (lo > hi on an axis)");
+    }
+    throw Error("boxes: box " + std::to_string(e) + " " + numbers_text(row) + " has a non-finite coordinate");
+}
+
+}  // namespace detail
+}  // namespace bvhforge

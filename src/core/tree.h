@@ -1,0 +1,34 @@
+// The host-side tree both backends exchange (a GPU downloads into it and uploads from it): the
+// public topology (BvhTree) plus the layouts queries read, and the wide trees converted from it.
+// Private to the library.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "bvhforge/bvh.h"
+#include "core/layout.h"
+
+namespace bvhforge {
+
+/// A built tree. nodes[0] is the root; leaf slot s holds triangles[s] (original id prim_ids[s]);
+/// trace[k] is the traversal node of inner node k.
+struct Bvh : BvhTree {
+    std::vector<PackedTriangle> triangles;
+    std::vector<TraceNode> trace;  ///< the layout queries traverse, derived from nodes
+    std::vector<Phase> phases;     ///< per-phase times of the build that made it
+
+    uint32_t num_prims() const { return static_cast<uint32_t>(prim_ids.size()); }
+    double build_ms() const;  ///< sum of the phases
+};
+
+/// A wide BVH over the same packed triangles as the BVH2 it came from. nodes[0] is the root.
+struct WideBvh {
+    uint32_t width = 0;
+    std::vector<WideNode> nodes;
+    std::vector<uint32_t> prim_ids;
+    std::vector<PackedTriangle> triangles;
+    std::vector<Phase> phases;
+};
+
+}  // namespace bvhforge

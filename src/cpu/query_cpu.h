@@ -1,0 +1,38 @@
+// The CPU backend's ray queries: one OpenMP loop over a batch around the shared per-ray steps
+// (core/ray_batch.h), through a tree or by brute force (the oracle).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "bvhforge/accel.h"
+#include "core/tree.h"
+
+namespace bvhforge {
+
+/// Closest hit per ray with t in [tmin, tmax]; equal t resolves to the lowest triangle id, so the
+/// result is independent of the tree. `tris` non-null: brute force over triangles in id order.
+void closest_hit_cpu(const Bvh& bvh, const RayBatch& rays, const HitOutputs& out, TriangleTest test);
+/// Whether each ray hits anything in [tmin, tmax] (skipping triangle ignore[i] if given).
+void any_hit_cpu(const Bvh& bvh, const RayBatch& rays, const MutableArrayView& occluded, TriangleTest test,
+                 const std::optional<ArrayView>& ignore);
+
+/// The oracle over the mesh's triangles packed in id order (pack_in_id_order).
+void closest_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const RayBatch& rays, const HitOutputs& out,
+                                 TriangleTest test);
+void any_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const RayBatch& rays,
+                             const MutableArrayView& occluded, TriangleTest test, const std::optional<ArrayView>& ignore);
+
+/// Host arrays of Ray and Hit (tests and tools of the CPU layer).
+void closest_hit_cpu(const Bvh& bvh, std::span<const Ray> rays, std::span<Hit> hits,
+                     TriangleTest test = TriangleTest::watertight);
+void any_hit_cpu(const Bvh& bvh, std::span<const Ray> rays, std::span<uint8_t> occluded,
+                 TriangleTest test = TriangleTest::watertight, std::span<const uint32_t> ignore = {});
+void closest_hit_brute_force_cpu(const Mesh& mesh, std::span<const Ray> rays, std::span<Hit> hits,
+                                 TriangleTest test = TriangleTest::watertight);
+void any_hit_brute_force_cpu(const Mesh& mesh, std::span<const Ray> rays, std::span<uint8_t> occluded,
+                             TriangleTest test = TriangleTest::watertight, std::span<const uint32_t> ignore = {});
+
+}  // namespace bvhforge
