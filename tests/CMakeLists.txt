@@ -28,7 +28,7 @@ target_compile_definitions(bvhf_test_support PUBLIC
   BVHF_CLI_PATH="$<TARGET_FILE:bvhforge_cli>")
 target_compile_options(bvhf_test_support PUBLIC ${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS})
 
-foreach(layer core cpu io scene render oracle cli cuda)
+foreach(layer core cpu accel io scene render oracle cli cuda)
   file(GLOB layer_sources CONFIGURE_DEPENDS ${layer}/*.cpp)
   if(layer_sources)
     add_executable(test_${layer} ${layer_sources})
@@ -38,4 +38,18 @@ foreach(layer core cpu io scene render oracle cli cuda)
 endforeach()
 if(TARGET test_cli)
   add_dependencies(test_cli bvhforge_cli)
+endif()
+
+# The Python package's tests (pytest), one ctest test per file, against the package assembled in
+# the build tree; GPU tests skip, saying so, where there is no GPU.
+if(BVHF_HAVE_PYTHON)
+  file(GLOB BVHF_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  foreach(test_file ${BVHF_PY_TESTS})
+    get_filename_component(test_name ${test_file} NAME_WE)
+    add_test(NAME python.${test_name}
+             COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider -rs ${test_file}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python.${test_name} PROPERTIES LABELS python
+      ENVIRONMENT "PYTHONPATH=${BVHF_PYTHON_DIR};BVHF_CLI=$<TARGET_FILE:bvhforge_cli>;PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
 endif()

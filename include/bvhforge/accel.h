@@ -143,6 +143,7 @@ public:
     void rebuild();  ///< with the options of the last build
     /// New vertex positions (same count, same triangles), then a full rebuild in place.
     void rebuild(const ArrayView& vertices);
+    void rebuild(const ArrayView& vertices, const BuildOptions& options);
 
     /// New vertex positions (V, 3), same triangles: the boxes are refitted bottom-up and the
     /// topology kept (any builder's tree, collapsed or not). Much cheaper than a build; the tree's

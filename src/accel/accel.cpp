@@ -197,11 +197,14 @@ void Accel::rebuild(const BuildOptions& options) {
 
 void Accel::rebuild() { rebuild(backend_->options()); }
 
-void Accel::rebuild(const ArrayView& vertices) {
+void Accel::rebuild(const ArrayView& vertices) { rebuild(vertices, backend_->options()); }
+
+void Accel::rebuild(const ArrayView& vertices, const BuildOptions& options) {
+    check_build_options(options, device_);
     if (backend_->num_triangles() == 0) throw Error("rebuild: no geometry (call build first)");
     check_array(vertices, {"vertices", kReal, 3}, backend_->num_vertices(), device_);
     backend_->set_vertices(vertices);
-    backend_->build(backend_->options());
+    backend_->build(options);
 }
 
 RefitReport Accel::refit(const ArrayView& vertices, const RefitOptions& options) {

@@ -1,0 +1,430 @@
+"""bvhforge: real-time BVHs over triangle meshes on NVIDIA GPUs and multi-core CPUs.
+
+Build an acceleration structure over your own arrays (NumPy, PyTorch, CuPy, JAX; float32 or
+float64 vertices, int32 / int64 / uint32 faces, any strides) and cast rays against it::
+
+    import torch, bvhforge
+    accel = bvhforge.Accel(vertices, faces)               # on the device the arrays live on
+    hits = accel.closest_hit(origins, directions)        # torch CUDA in, torch CUDA out
+    hits.t, hits.prim, hits.u, hits.v                    # prim == -1 where nothing was hit
+    accel.refit(moved_vertices)                          # same triangles, new positions
+
+Arrays already on the device the Accel uses are used in place (no copy); results come back in the
+framework and on the device of the inputs. GPU work is enqueued on the caller's current stream
+(PyTorch's or CuPy's, or ``stream=``) and the call returns without waiting for it, except where a
+method says it waits. Bad input raises :class:`bvhforge.Error` (a ``ValueError``) naming the
+argument and element; the Accel stays usable.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import _arrays
+from ._core import Camera, Error, OutOfMemoryError
+from . import _core
+
+__all__ = [
+    "Accel", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError",
+    "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_camera", "save_camera",
+    "look_at", "primary_rays", "procedural_scene", "load_workload_scene", "write_face_id_png", "write_ao_png",
+]
+__version__ = "0.2.0"
+
+_INF = math.inf
+
+
+class Hits(NamedTuple):
+    """Closest hits, one element per ray: distance ``t`` (float32, ``inf`` for a miss), triangle id
+    ``prim`` (int32, -1 for a miss) and the barycentric weights ``u``, ``v`` of the triangle's second
+    and third vertex (0 for a miss)."""
+
+    t: Any
+    prim: Any
+    u: Any
+    v: Any
+
+    @property
+    def hit(self) -> Any:
+        """A boolean array: where something was hit."""
+        return self.prim >= 0
+
+
+class RefitReport(NamedTuple):
+    """The SAH cost (C_i = 1.2, C_t = 1, normalised by the root's area) after a refit and when the
+    tree was built; traversal time grows with it, so a rising ``degradation`` says a rebuild would
+    pay off."""
+
+    sah_cost: float
+    sah_cost_at_build: float
+
+    @property
+    def degradation(self) -> float:
+        return self.sah_cost / self.sah_cost_at_build
+
+
+class Overlaps(NamedTuple):
+    """Overlapping pairs, ``pairs`` (P, 2) uint32 sorted by row; ``complete`` is False (and ``pairs``
+    empty) when ``total`` exceeded ``max_pairs``."""
+
+    pairs: np.ndarray
+    total: int
+    complete: bool
+    phases: Dict[str, float]
+
+
+class Frame(NamedTuple):
+    """The course's frame: ``face_ids`` (H, W) int32 (-1 for background), ``t`` (H, W) float32 (the
+    primary hit's distance, inf for background) and ``ao`` (H, W) float32 (1 for background)."""
+
+    face_ids: Any
+    t: Any
+    ao: Any
+
+
+_BUILD_DEFAULTS = dict(builder="hploc", morton_bits=30, morton_layout="auto", sah_bins=32, max_leaf_size=8,
+                       hploc_kernel="standard")
+
+
+class Accel:
+    """A BVH over triangles, on the CPU or one CUDA GPU.
+
+    Parameters
+    ----------
+    vertices:
+        (V, 3) array of float32 or float64. With ``faces=None`` a triangle soup: (3T, 3), triangle i
+        being rows 3i, 3i + 1, 3i + 2.
+    faces:
+        (T, 3) array of int32, int64 or uint32 vertex indices, or None.
+    device:
+        "cpu", "cuda", "cuda:N", or None for the device the vertices live on ("cpu" for NumPy).
+    builder:
+        "hploc" (the default: H-PLOC, Benthin et al. 2024), "lbvh" (Karras 2012; the course's
+        tree) or "sah" (binned SAH, built on the CPU: the quality reference).
+    stream:
+        CUDA stream to enqueue the build on (an int, or a torch / CuPy stream); default: the
+        current stream of the vertices' framework.
+    morton_bits, morton_layout, sah_bins, max_leaf_size, hploc_kernel:
+        builder settings (see the C++ bvhforge::BuildOptions).
+
+    The build waits for its input check (so bad input raises here), not for the build itself.
+    """
+
+    def __init__(self, vertices: Any = None, faces: Any = None, *, device: Optional[str] = None,
+                 builder: str = "hploc", stream: Any = None, **options: Any) -> None:
+        if vertices is None:
+            self._core = _core.Accel(device or "cpu")
+            return
+        self._core = _core.Accel(device or _arrays.device_of(vertices))
+        self.build(vertices, faces, builder=builder, stream=stream, **options)
+
+    @classmethod
+    def from_boxes(cls, boxes: Any, *, device: Optional[str] = None, builder: str = "hploc", stream: Any = None,
+                   **options: Any) -> "Accel":
+        """An Accel over axis-aligned boxes, (N, 6) as lo.x, lo.y, lo.z, hi.x, hi.y, hi.z or (N, 2, 3),
+        e.g. for the broad phase of collision detection (self_overlaps, query_overlaps)."""
+        self = cls(device=device or _arrays.device_of(boxes))
+        boxes = _as_rows6(boxes)
+        opts = _build_options(builder, options)
+        self._core.build_boxes(self._desc(boxes, "boxes"), **opts, stream=self._stream(boxes, stream))
+        return self
+
+    @classmethod
+    def _wrap(cls, core: Any) -> "Accel":
+        self = cls.__new__(cls)
+        self._core = core
+        return self
+
+    # ---- building -------------------------------------------------------------------------
+
+    def build(self, vertices: Any, faces: Any = None, *, builder: str = "hploc", stream: Any = None,
+              **options: Any) -> None:
+        """Builds over new geometry, reusing this Accel's memory where it suffices."""
+        opts = _build_options(builder, options)
+        self._core.build(self._desc(vertices, "vertices"), None if faces is None else self._desc(faces, "faces"),
+                         **opts, stream=self._stream(vertices, stream))
+
+    def rebuild(self, vertices: Any = None, *, builder: Optional[str] = None, stream: Any = None) -> None:
+        """A full rebuild in place: over new vertex positions (same count, same triangles) if given,
+        else over the current ones (those of the last refit)."""
+        self._core.rebuild(None if vertices is None else self._desc(vertices, "vertices"), builder,
+                           self._stream(vertices, stream))
+
+    def refit(self, vertices: Any, *, report_sah: bool = True, stream: Any = None) -> Optional[RefitReport]:
+        """New vertex positions (V, 3), same triangles: the boxes are refitted bottom-up, the topology
+        kept; much cheaper than a build. With ``report_sah`` (default) the SAH costs are computed and
+        returned (on a GPU the call then waits for the refit); without, it returns None at once."""
+        sah, at_build = self._core.refit(self._desc(vertices, "vertices"), report_sah, self._stream(vertices, stream))
+        return RefitReport(sah, at_build) if report_sah else None
+
+    # ---- queries ----------------------------------------------------------------------------
+
+    def closest_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *,
+                    test: str = "watertight", brute_force: bool = False, stream: Any = None) -> Hits:
+        """The closest hit of each ray origin + t * direction, t in [tmin, tmax].
+
+        origins, directions: (N, 3) float32 or float64 (directions need not be unit length);
+        tmin, tmax: numbers or (N) arrays. Rays with a NaN, an infinite origin, a zero direction or
+        tmin > tmax hit nothing. Equal t resolves to the lower triangle id, so results do not depend
+        on the tree or the device. ``brute_force`` tests every triangle (the oracle; slow).
+        Results are in the framework and on the device of ``origins``.
+        """
+        n = _rows(origins)
+        alloc = _arrays.Allocator(origins, self.device)
+        if alloc.kind == "jax":
+            t, u, v = (alloc.empty((n,), _arrays.FLOAT32) for _ in range(3))
+            prim = alloc.empty((n,), _arrays.INT32)
+        else:
+            buf = alloc.empty((4, n), _arrays.FLOAT32)
+            t, u, v, prim = buf[0], buf[1], buf[2], _view_int32(buf[3])
+        dev = self._device_id()
+        self._core.closest_hit(self._desc(origins, "origins"), self._desc(directions, "directions"),
+                               _arrays.optional_float_array(tmin, "tmin", dev), _arrays.optional_float_array(tmax, "tmax", dev),
+                               self._desc(t, "t"), self._desc(prim, "prim"), self._desc(u, "u"), self._desc(v, "v"),
+                               test, brute_force, self._stream(origins, stream))
+        if alloc.kind == "jax":
+            self._core.synchronize()
+        return Hits(alloc.finish(t), alloc.finish(prim), alloc.finish(u), alloc.finish(v))
+
+    def any_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *, ignore: Any = None,
+                test: str = "watertight", brute_force: bool = False, stream: Any = None) -> Any:
+        """Whether each ray hits anything in [tmin, tmax] (a boolean array, like ``origins``).
+        ``ignore`` (N) int32 / int64, if given, names a triangle per ray that does not count (-1:
+        none), e.g. the surface a shadow ray leaves."""
+        n = _rows(origins)
+        alloc = _arrays.Allocator(origins, self.device)
+        occluded = alloc.empty((n,), _arrays.UINT8)
+        self._core.any_hit(self._desc(origins, "origins"), self._desc(directions, "directions"),
+                           _arrays.optional_float_array(tmin, "tmin", self._device_id()),
+                           _arrays.optional_float_array(tmax, "tmax", self._device_id()),
+                           self._desc(occluded, "occluded"), None if ignore is None else self._desc(ignore, "ignore"),
+                           test, brute_force, self._stream(origins, stream))
+        if alloc.kind == "jax":
+            self._core.synchronize()
+        return alloc.finish(occluded)
+
+    def render(self, camera: Camera, *, ao_samples: int = 8, test: str = "watertight", brute_force: bool = False,
+               like: Any = None, stream: Any = None) -> Frame:
+        """The course's frame for a camera (bvhforge.load_camera, bvhforge.look_at): a primary ray
+        per pixel centre, then ``ao_samples`` ambient-occlusion rays per hit pixel. The arrays are
+        NumPy's, or of the framework and device of ``like``."""
+        alloc = _arrays.Allocator(like if like is not None else np.empty(0), self.device)
+        shape = (camera.height, camera.width)
+        face_ids = alloc.empty(shape, _arrays.INT32)
+        t = alloc.empty(shape, _arrays.FLOAT32)
+        ao = alloc.empty(shape, _arrays.FLOAT32)
+        stream_ = _arrays.as_stream(stream) if stream is not None else (
+            _arrays.current_stream(like) if like is not None else 0)
+        self._core.render(camera, ao_samples, test, brute_force, self._desc(face_ids, "face_ids"),
+                          self._desc(t, "t"), self._desc(ao, "ao"), stream_)
+        if alloc.kind == "jax":
+            self._core.synchronize()
+        return Frame(alloc.finish(face_ids), alloc.finish(t), alloc.finish(ao))
+
+    def self_overlaps(self, *, margin: float = 0.0, max_pairs: Optional[int] = None,
+                      skip_shared_vertex: bool = False) -> Overlaps:
+        """Every pair i < j of primitives whose boxes overlap (gap at most ``margin`` on every axis);
+        waits for the result."""
+        return Overlaps(*self._core.self_overlaps(margin, max_pairs, skip_shared_vertex))
+
+    def query_overlaps(self, boxes: Any, *, margin: float = 0.0, max_pairs: Optional[int] = None) -> Overlaps:
+        """For each query box ((N, 6) or (N, 2, 3)), the primitives it overlaps: pairs (query, primitive)."""
+        return Overlaps(*self._core.query_overlaps(self._desc(_as_rows6(boxes), "boxes"), margin, max_pairs))
+
+    # ---- the tree ---------------------------------------------------------------------------
+
+    def sah_cost(self) -> float:
+        """SAH cost of the tree as it is now (waits)."""
+        return self._core.sah_cost()
+
+    def stats(self) -> Dict[str, Any]:
+        """SAH cost, node and leaf counts, depth, bytes (waits)."""
+        return self._core.stats()
+
+    def validate(self) -> None:
+        """Raises bvhforge.Error at the first structural violation of the tree (waits)."""
+        self._core.validate()
+
+    def download_tree(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """The BVH2 on the host: boxes (nodes, 6) float32, links (nodes, 2) uint32 (inner: left and
+        right child; leaf: first slot and 0x80000000 | count), prim_ids (slot -> triangle id), and
+        the depth bound."""
+        return self._core.download_tree()
+
+    def last_phases(self) -> Dict[str, float]:
+        """Milliseconds per phase of the last build, refit or collapse (waits for it)."""
+        return self._core.last_phases()
+
+    def collapse_leaves(self, max_leaf_size: int = 8) -> Dict[str, float]:
+        """SAH-driven leaf collapsing in place (leaves of up to max_leaf_size triangles)."""
+        return self._core.collapse_leaves(max_leaf_size)
+
+    def convert_to_wide(self, width: int = 8) -> Dict[str, Any]:
+        """Figures of the BVH4 or BVH8 this tree converts to (the BVH2 stays the one traced)."""
+        return self._core.convert_to_wide(width)
+
+    def to(self, device: str) -> "Accel":
+        """A copy on another device ("cpu", "cuda:N")."""
+        return Accel._wrap(self._core.to(device))
+
+    def synchronize(self) -> None:
+        """Waits for the work this Accel enqueued."""
+        self._core.synchronize()
+
+    @property
+    def device(self) -> str:
+        return self._core.device
+
+    @property
+    def num_triangles(self) -> int:
+        return self._core.num_triangles
+
+    @property
+    def num_vertices(self) -> int:
+        return self._core.num_vertices
+
+    @property
+    def memory_bytes(self) -> int:
+        return self._core.memory_bytes
+
+    @property
+    def built(self) -> bool:
+        return self._core.built
+
+    def __repr__(self) -> str:
+        return f"bvhforge.Accel({self.num_triangles} triangles on {self.device}, builder {self._core.builder})"
+
+    # ---- internals ----------------------------------------------------------------------------
+
+    def _device_id(self) -> int:
+        d = self.device
+        return int(d.split(":")[1]) if d.startswith("cuda:") else 0
+
+    def _desc(self, x: Any, name: str) -> Any:
+        if x is None:
+            return None
+        return _arrays.descriptor(x, name, self._device_id())
+
+    def _stream(self, x: Any, stream: Any) -> int:
+        if stream is not None:
+            return _arrays.as_stream(stream)
+        return _arrays.current_stream(x) if x is not None else 0
+
+
+def _build_options(builder: str, options: Dict[str, Any]) -> Dict[str, Any]:
+    unknown = set(options) - set(_BUILD_DEFAULTS)
+    if unknown:
+        raise TypeError(f"unknown build options: {', '.join(sorted(unknown))}")
+    opts = dict(_BUILD_DEFAULTS, **options)
+    opts["builder"] = builder
+    return opts
+
+
+def _rows(x: Any) -> int:
+    shape = getattr(x, "shape", None)
+    if shape is None:
+        raise TypeError(f"expected an array, got {type(x).__name__}")
+    if len(shape) != 2:
+        raise ValueError(f"expected an (N, 3) array, got shape {tuple(shape)}")
+    return int(shape[0])
+
+
+def _view_int32(x: Any) -> Any:
+    kind = _arrays.framework_of(x)
+    if kind == "torch":
+        return x.view(_arrays._torch().int32)
+    return x.view(np.int32)
+
+
+def _as_rows6(boxes: Any) -> Any:
+    """(N, 2, 3) boxes as an (N, 6) view (a reshape, no copy, for the usual layouts)."""
+    shape = getattr(boxes, "shape", None)
+    if shape is not None and len(shape) == 3 and tuple(shape[1:]) == (2, 3):
+        return boxes.reshape(shape[0], 6)
+    return boxes
+
+
+# ---- devices -----------------------------------------------------------------------------------
+
+def cuda_available() -> bool:
+    """True when this build has the CUDA backend and a usable GPU is present."""
+    return _core.cuda_available()[0]
+
+
+def cuda_device_count() -> int:
+    return _core.cuda_device_count()
+
+
+def device_description(device: str = "cpu") -> str:
+    """The hardware behind a device name, for reports."""
+    return _core.device_description(device)
+
+
+# ---- files, cameras, scenes, images (bvhforge's tools) ------------------------------------------
+
+def load_mesh(path: str) -> Tuple[np.ndarray, np.ndarray]:
+    """An OBJ or PLY file (ascii or binary, optionally gzip-compressed): (vertices (V, 3) float32,
+    faces (T, 3) uint32). Raises bvhforge.Error naming the file and line on malformed input."""
+    return _core.load_mesh(path)
+
+
+def load_camera(path: str) -> Camera:
+    """A MeshLab camera file (the course's ViewState XML)."""
+    return _core.load_camera(path)
+
+
+def save_camera(camera: Camera, path: str) -> None:
+    _core.save_camera(camera, path)
+
+
+def look_at(eye: Sequence[float], target: Sequence[float], up: Sequence[float] = (0.0, 1.0, 0.0), *,
+            fov: float = 45.0, width: int = 1920, height: int = 1080) -> Camera:
+    """A pinhole camera at ``eye`` looking at ``target`` (vertical field of view ``fov`` degrees)."""
+    return _core.camera_look_at(tuple(eye), tuple(target), tuple(up), fov, width, height)
+
+
+def primary_rays(camera: Camera) -> Tuple[np.ndarray, np.ndarray]:
+    """The camera's rays through each pixel centre (pixel (i, j) at row j * W + i): origins and
+    directions (W * H, 3) float32, exactly the rays the frame traces."""
+    return _core.primary_rays(camera)
+
+
+def procedural_scene(triangles: int = 300_000, seed: int = 1) -> Tuple[np.ndarray, np.ndarray, Optional[Camera]]:
+    """The embedded procedural scene (an interior hall with detailed objects): vertices, faces and
+    the camera it is meant to be seen from (1920 x 1080)."""
+    v, f, view = _core.procedural_scene(triangles, seed)
+    camera = None
+    if view is not None:
+        eye, target, up, fov = view
+        camera = look_at(eye, target, up, fov=fov)
+    return v, f, camera
+
+
+def load_workload_scene(name: str, shared_dir: str) -> Tuple[np.ndarray, np.ndarray, Optional[Camera]]:
+    """A scene of the standard benchmark workload (sponza, bunny, dragon9, ...) from the shared data
+    folder, with its camera."""
+    v, f, camera_path = _core.load_workload_scene(name, shared_dir)
+    return v, f, (load_camera(camera_path) if camera_path else None)
+
+
+def write_face_id_png(face_ids: Any, path: str) -> None:
+    """face_ids (H, W) int32 as a PNG, a random colour per id."""
+    _core.write_face_id_png(np.ascontiguousarray(_host(face_ids), dtype=np.int32), path)
+
+
+def write_ao_png(ao: Any, path: str) -> None:
+    """ao (H, W) float32 as a greyscale PNG."""
+    _core.write_ao_png(np.ascontiguousarray(_host(ao), dtype=np.float32), path)
+
+
+def _host(x: Any) -> np.ndarray:
+    kind = _arrays.framework_of(x)
+    if kind == "torch":
+        return x.detach().cpu().numpy()
+    if kind == "cupy":
+        return x.get()
+    return np.asarray(x)

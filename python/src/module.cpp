@@ -1,0 +1,574 @@
+// bvhforge._core: the nanobind module under the Python package (python/bvhforge/). It binds
+// bvhforge::Accel and the tools one to one; the package's Python layer picks the framework of the
+// caller's arrays, allocates outputs in it and passes everything here as array arguments.
+//
+// An array argument is either a descriptor tuple (pointer, element type, rows, cols, row stride and
+// column stride in bytes, memory kind, device id) that the Python layer builds from a PyTorch or
+// CuPy array or a __cuda_array_interface__ without crossing DLPack, or any object nanobind imports
+// as an ndarray (DLPack, the buffer protocol). Every call converts its arguments with the GIL held,
+// then releases it while the library works.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/pair.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bvhforge/accel.h"
+#include "bvhforge/error.h"
+#include "bvhforge/tools/camera_io.h"
+#include "bvhforge/tools/image.h"
+#include "bvhforge/tools/mesh_io.h"
+#include "bvhforge/tools/scene.h"
+#include "device_memory.h"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using namespace bvhforge;
+
+namespace {
+
+using Descriptor = std::tuple<uintptr_t, int, uint64_t, uint32_t, int64_t, int64_t, int, int>;
+
+/// Keeps the ndarrays a call imported alive until it returns.
+using Keep = std::vector<nb::ndarray<nb::ro>>;
+
+ScalarType scalar_type_of(const nb::dlpack::dtype& t, const char* name) {
+    using nb::dlpack::dtype_code;
+    const auto code = static_cast<dtype_code>(t.code);
+    if (t.lanes == 1) {
+        if (code == dtype_code::Float && t.bits == 32) return ScalarType::float32;
+        if (code == dtype_code::Float && t.bits == 64) return ScalarType::float64;
+        if (code == dtype_code::Int && t.bits == 32) return ScalarType::int32;
+        if (code == dtype_code::Int && t.bits == 64) return ScalarType::int64;
+        if (code == dtype_code::UInt && t.bits == 32) return ScalarType::uint32;
+        if ((code == dtype_code::UInt || code == dtype_code::Bool) && t.bits == 8) return ScalarType::uint8;
+    }
+    throw nb::type_error((std::string(name) + ": unsupported element type (code " + std::to_string(t.code) + ", " +
+                          std::to_string(t.bits) + " bits); use float32, float64, int32, int64, uint32 or uint8")
+                             .c_str());
+}
+
+/// The view of an array argument (see the file comment).
+MutableArrayView view_of(nb::handle obj, const char* name, Keep& keep) {
+    if (nb::isinstance<nb::tuple>(obj)) {
+        const auto [ptr, type, rows, cols, row_stride, col_stride, memory, device] = nb::cast<Descriptor>(obj);
+        if (type < 0 || type > int(ScalarType::uint8)) throw nb::type_error((std::string(name) + ": bad element type code").c_str());
+        return MutableArrayView(reinterpret_cast<void*>(ptr), ScalarType(type), rows, cols, row_stride, col_stride,
+                                memory ? MemoryKind::cuda : MemoryKind::host, device);
+    }
+    nb::ndarray<nb::ro> a;
+    if (!nb::try_cast(obj, a)) {
+        throw nb::type_error((std::string(name) + ": expected an array (NumPy, PyTorch, CuPy, JAX, or any object with "
+                                                  "__dlpack__ or __cuda_array_interface__), got " +
+                              nb::cast<std::string>(nb::str(obj.type())))
+                                 .c_str());
+    }
+    if (a.ndim() < 1 || a.ndim() > 2) {
+        throw nb::value_error((std::string(name) + ": expected a 1- or 2-dimensional array, got " + std::to_string(a.ndim()) +
+                               " dimensions")
+                                  .c_str());
+    }
+    const ScalarType type = scalar_type_of(a.dtype(), name);
+    const int64_t item = int64_t(a.itemsize());
+    MemoryKind memory = MemoryKind::host;
+    if (a.device_type() == nb::device::cuda::value || a.device_type() == nb::device::cuda_managed::value) {
+        memory = MemoryKind::cuda;
+    } else if (a.device_type() != nb::device::cpu::value && a.device_type() != nb::device::cuda_host::value) {
+        throw nb::value_error((std::string(name) + ": arrays on this kind of device are not supported (DLPack device type " +
+                               std::to_string(a.device_type()) + ")")
+                                  .c_str());
+    }
+    const uint64_t rows = a.shape(0);
+    const uint32_t cols = a.ndim() == 2 ? static_cast<uint32_t>(a.shape(1)) : 1u;
+    const int64_t row_stride = a.stride(0) * item, col_stride = a.ndim() == 2 ? a.stride(1) * item : item;
+    keep.push_back(a);
+    return MutableArrayView(const_cast<void*>(static_cast<const void*>(a.data())), type, rows, cols, row_stride, col_stride,
+                            memory, a.device_id());
+}
+
+std::optional<MutableArrayView> optional_view(nb::handle obj, const char* name, Keep& keep) {
+    if (obj.is_none()) return std::nullopt;
+    return view_of(obj, name, keep);
+}
+
+/// tmin / tmax: an array, or a number for every ray.
+void interval_end(nb::handle obj, const char* name, Keep& keep, std::optional<ArrayView>& array, float& value) {
+    if (nb::isinstance<nb::float_>(obj) || nb::isinstance<nb::int_>(obj)) {
+        value = static_cast<float>(nb::cast<double>(obj));
+        array.reset();
+    } else {
+        array = view_of(obj, name, keep);
+    }
+}
+
+BuildOptions build_options(const std::string& builder, int morton_bits, const std::string& layout, uint32_t sah_bins,
+                           uint32_t max_leaf_size, const std::string& hploc_kernel) {
+    BuildOptions o;
+    o.builder = parse_builder(builder);
+    if (morton_bits == 30) o.morton = MortonBits::bits30;
+    else if (morton_bits == 63) o.morton = MortonBits::bits63;
+    else throw Error("morton_bits must be 30 or 63, got " + std::to_string(morton_bits));
+    if (layout == "auto") o.morton_layout = MortonLayout::automatic;
+    else if (layout == "course") o.morton_layout = MortonLayout::course;
+    else if (layout == "cubic") o.morton_layout = MortonLayout::cubic;
+    else throw Error("morton_layout must be auto, course or cubic, got '" + layout + "'");
+    o.sah_bins = sah_bins;
+    o.max_leaf_size = max_leaf_size;
+    o.hploc_kernel = parse_hploc_kernel(hploc_kernel);
+    return o;
+}
+
+/// A host array handed to Python as a NumPy array that owns its memory.
+template <class T>
+nb::ndarray<nb::numpy, T> numpy_array(std::vector<T>&& values, std::initializer_list<size_t> shape) {
+    auto* owned = new std::vector<T>(std::move(values));
+    nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<T>*>(p); });
+    return nb::ndarray<nb::numpy, T>(owned->data(), shape, owner);
+}
+
+nb::dict phases_dict(const std::vector<Phase>& phases) {
+    nb::dict d;
+    for (const Phase& p : phases) d[p.name.c_str()] = p.ms;
+    return d;
+}
+
+/// The Python object behind bvhforge.Accel.
+struct PyAccel {
+    Accel accel;
+
+    explicit PyAccel(const std::string& device) : accel(parse_device(device)) {}
+    explicit PyAccel(Accel&& a) : accel(std::move(a)) {}
+
+    void use_stream(uintptr_t stream) {
+        if (accel.device().is_cuda()) accel.set_stream(reinterpret_cast<void*>(stream));
+    }
+};
+
+nb::tuple overlap_tuple(OverlapResult&& r) {
+    std::vector<uint32_t> flat(2 * r.pairs.size());
+    for (size_t k = 0; k < r.pairs.size(); ++k) {
+        flat[2 * k] = r.pairs[k].a;
+        flat[2 * k + 1] = r.pairs[k].b;
+    }
+    const size_t n = r.pairs.size();
+    return nb::make_tuple(numpy_array(std::move(flat), {n, 2}), r.total, r.complete, phases_dict(r.phases));
+}
+
+OverlapOptions overlap_options(float margin, std::optional<uint64_t> max_pairs, bool skip_shared_vertex) {
+    OverlapOptions o;
+    o.margin = margin;
+    if (max_pairs) o.max_pairs = *max_pairs;
+    o.skip_shared_vertex = skip_shared_vertex;
+    return o;
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+    m.doc() = "bvhforge's compiled core (use the bvhforge package, not this module)";
+
+    // Errors: bvhforge::Error is bvhforge.Error (a ValueError), OutOfMemory also a MemoryError.
+    static PyObject* error_type = PyErr_NewExceptionWithDoc(
+        "bvhforge.Error", "Bad input or a failure the caller can act on; the message names the argument and element.",
+        PyExc_ValueError, nullptr);
+    static PyObject* oom_type = PyErr_NewExceptionWithDoc(
+        "bvhforge.OutOfMemoryError", "Host or GPU memory ran out; the object that raised it stays usable.",
+        nb::make_tuple(nb::handle(error_type), nb::handle(PyExc_MemoryError)).ptr(), nullptr);
+    m.attr("Error") = nb::handle(error_type);
+    m.attr("OutOfMemoryError") = nb::handle(oom_type);
+    nb::register_exception_translator([](const std::exception_ptr& p, void*) {
+        try {
+            std::rethrow_exception(p);
+        } catch (const OutOfMemory& e) {
+            PyErr_SetString(oom_type, e.what());
+        } catch (const Error& e) {
+            PyErr_SetString(error_type, e.what());
+        }
+    });
+
+    m.def("cuda_available", [] {
+        std::string why;
+        const bool ok = cuda_available(&why);
+        return std::make_pair(ok, why);
+    });
+    m.def("cuda_device_count", &cuda_device_count);
+    m.def("device_description", [](const std::string& device) { return device_description(parse_device(device)); });
+    m.def("has_cuda_backend", [] {
+#if defined(BVHF_HAVE_CUDA)
+        return true;
+#else
+        return false;
+#endif
+    });
+
+    nb::class_<PyAccel>(m, "Accel")
+        .def(nb::init<const std::string&>(), "device"_a)
+        .def_prop_ro("device", [](const PyAccel& a) { return to_string(a.accel.device()); })
+        .def_prop_ro("built", [](const PyAccel& a) { return a.accel.built(); })
+        .def_prop_ro("num_triangles", [](const PyAccel& a) { return a.accel.num_triangles(); })
+        .def_prop_ro("num_vertices", [](const PyAccel& a) { return a.accel.num_vertices(); })
+        .def_prop_ro("memory_bytes", [](const PyAccel& a) { return a.accel.memory_bytes(); })
+        .def_prop_ro("builder", [](const PyAccel& a) { return std::string(builder_name(a.accel.build_options().builder)); })
+        .def(
+            "build",
+            [](PyAccel& self, nb::handle vertices, nb::handle indices, const std::string& builder, int morton_bits,
+               const std::string& layout, uint32_t sah_bins, uint32_t max_leaf_size, const std::string& hploc_kernel,
+               uintptr_t stream) {
+                Keep keep;
+                GeometryView g;
+                g.vertices = view_of(vertices, "vertices", keep);
+                if (!indices.is_none()) g.indices = ArrayView(view_of(indices, "indices", keep));
+                const BuildOptions o = build_options(builder, morton_bits, layout, sah_bins, max_leaf_size, hploc_kernel);
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.accel.build(g, o);
+            },
+            "vertices"_a, "indices"_a.none(), "builder"_a, "morton_bits"_a, "morton_layout"_a, "sah_bins"_a,
+            "max_leaf_size"_a, "hploc_kernel"_a, "stream"_a)
+        .def(
+            "build_boxes",
+            [](PyAccel& self, nb::handle boxes, const std::string& builder, int morton_bits, const std::string& layout,
+               uint32_t sah_bins, uint32_t max_leaf_size, const std::string& hploc_kernel, uintptr_t stream) {
+                Keep keep;
+                const ArrayView b = view_of(boxes, "boxes", keep);
+                const BuildOptions o = build_options(builder, morton_bits, layout, sah_bins, max_leaf_size, hploc_kernel);
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.accel.build_boxes(b, o);
+            },
+            "boxes"_a, "builder"_a, "morton_bits"_a, "morton_layout"_a, "sah_bins"_a, "max_leaf_size"_a, "hploc_kernel"_a,
+            "stream"_a)
+        .def(
+            "rebuild",
+            [](PyAccel& self, nb::handle vertices, std::optional<std::string> builder, uintptr_t stream) {
+                Keep keep;
+                std::optional<ArrayView> v;
+                if (!vertices.is_none()) v = ArrayView(view_of(vertices, "vertices", keep));
+                BuildOptions o = self.accel.build_options();
+                if (builder) o.builder = parse_builder(*builder);
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                if (v) self.accel.rebuild(*v, o);
+                else self.accel.rebuild(o);
+            },
+            "vertices"_a.none(), "builder"_a.none(), "stream"_a)
+        .def(
+            "refit",
+            [](PyAccel& self, nb::handle vertices, bool report_sah, uintptr_t stream) {
+                Keep keep;
+                const ArrayView v = view_of(vertices, "vertices", keep);
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                const RefitReport r = self.accel.refit(v, RefitOptions{report_sah});
+                return std::make_pair(r.sah_cost, r.sah_cost_at_build);
+            },
+            "vertices"_a, "report_sah"_a, "stream"_a)
+        .def(
+            "closest_hit",
+            [](PyAccel& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, nb::handle t,
+               nb::handle prim, nb::handle u, nb::handle v, const std::string& test, bool brute_force, uintptr_t stream) {
+                Keep keep;
+                RayBatch rays;
+                rays.origins = view_of(origins, "origins", keep);
+                rays.directions = view_of(directions, "directions", keep);
+                interval_end(tmin, "tmin", keep, rays.tmin, rays.tmin_value);
+                interval_end(tmax, "tmax", keep, rays.tmax, rays.tmax_value);
+                HitOutputs out;
+                out.t = optional_view(t, "t", keep);
+                out.prim = optional_view(prim, "prim", keep);
+                out.u = optional_view(u, "u", keep);
+                out.v = optional_view(v, "v", keep);
+                const QueryOptions o{parse_triangle_test(test), brute_force};
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.accel.closest_hit(rays, out, o);
+            },
+            "origins"_a, "directions"_a, "tmin"_a, "tmax"_a, "t"_a.none(), "prim"_a.none(), "u"_a.none(), "v"_a.none(),
+            "test"_a, "brute_force"_a, "stream"_a)
+        .def(
+            "any_hit",
+            [](PyAccel& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, nb::handle occluded,
+               nb::handle ignore, const std::string& test, bool brute_force, uintptr_t stream) {
+                Keep keep;
+                RayBatch rays;
+                rays.origins = view_of(origins, "origins", keep);
+                rays.directions = view_of(directions, "directions", keep);
+                interval_end(tmin, "tmin", keep, rays.tmin, rays.tmin_value);
+                interval_end(tmax, "tmax", keep, rays.tmax, rays.tmax_value);
+                const MutableArrayView occ = view_of(occluded, "occluded", keep);
+                std::optional<ArrayView> skip;
+                if (!ignore.is_none()) skip = ArrayView(view_of(ignore, "ignore", keep));
+                const QueryOptions o{parse_triangle_test(test), brute_force};
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.accel.any_hit(rays, occ, o, skip);
+            },
+            "origins"_a, "directions"_a, "tmin"_a, "tmax"_a, "occluded"_a, "ignore"_a.none(), "test"_a, "brute_force"_a,
+            "stream"_a)
+        .def(
+            "render",
+            [](PyAccel& self, const Camera& camera, uint32_t ao_samples, const std::string& test, bool brute_force,
+               nb::handle face_ids, nb::handle t, nb::handle ao, uintptr_t stream) {
+                Keep keep;
+                FrameOutputs out;
+                out.face_ids = optional_view(face_ids, "face_ids", keep);
+                out.t = optional_view(t, "t", keep);
+                out.ao = optional_view(ao, "ao", keep);
+                RenderOptions o;
+                o.test = parse_triangle_test(test);
+                o.ao_samples = ao_samples;
+                o.brute_force = brute_force;
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.accel.render(camera, o, out);
+            },
+            "camera"_a, "ao_samples"_a, "test"_a, "brute_force"_a, "face_ids"_a.none(), "t"_a.none(), "ao"_a.none(),
+            "stream"_a)
+        .def(
+            "self_overlaps",
+            [](PyAccel& self, float margin, std::optional<uint64_t> max_pairs, bool skip_shared_vertex) {
+                OverlapResult r;
+                {
+                    nb::gil_scoped_release release;
+                    r = self.accel.self_overlaps(overlap_options(margin, max_pairs, skip_shared_vertex));
+                }
+                return overlap_tuple(std::move(r));
+            },
+            "margin"_a, "max_pairs"_a.none(), "skip_shared_vertex"_a)
+        .def(
+            "query_overlaps",
+            [](PyAccel& self, nb::handle boxes, float margin, std::optional<uint64_t> max_pairs) {
+                Keep keep;
+                const ArrayView b = view_of(boxes, "boxes", keep);
+                OverlapResult r;
+                {
+                    nb::gil_scoped_release release;
+                    r = self.accel.query_overlaps(b, overlap_options(margin, max_pairs, false));
+                }
+                return overlap_tuple(std::move(r));
+            },
+            "boxes"_a, "margin"_a, "max_pairs"_a.none())
+        .def("sah_cost", [](PyAccel& self) {
+            nb::gil_scoped_release release;
+            return self.accel.sah_cost();
+        })
+        .def("stats", [](PyAccel& self) {
+            BvhStats s;
+            {
+                nb::gil_scoped_release release;
+                s = self.accel.stats();
+            }
+            nb::dict d;
+            d["sah_cost"] = s.sah_cost;
+            d["nodes"] = s.nodes;
+            d["internal_nodes"] = s.internal_nodes;
+            d["leaves"] = s.leaves;
+            d["max_depth"] = s.max_depth;
+            d["mean_leaf_depth"] = s.mean_leaf_depth;
+            d["leaf_size_histogram"] = s.leaf_size_histogram;
+            d["bytes"] = s.bytes;
+            return d;
+        })
+        .def("validate", [](PyAccel& self) {
+            nb::gil_scoped_release release;
+            self.accel.validate();
+        })
+        .def("download_tree", [](PyAccel& self) {
+            BvhTree tree;
+            {
+                nb::gil_scoped_release release;
+                tree = self.accel.download_tree();
+            }
+            const size_t n = tree.nodes.size();
+            std::vector<float> bounds(6 * n);
+            std::vector<uint32_t> links(2 * n);
+            for (size_t k = 0; k < n; ++k) {
+                const Aabb& b = tree.nodes[k].bounds;
+                const float v[6] = {b.lo.x, b.lo.y, b.lo.z, b.hi.x, b.hi.y, b.hi.z};
+                std::memcpy(&bounds[6 * k], v, sizeof v);
+                links[2 * k] = tree.nodes[k].a;
+                links[2 * k + 1] = tree.nodes[k].b;
+            }
+            const size_t p = tree.prim_ids.size();
+            return nb::make_tuple(numpy_array(std::move(bounds), {n, 6}), numpy_array(std::move(links), {n, 2}),
+                                  numpy_array(std::move(tree.prim_ids), {p}), tree.depth_bound);
+        })
+        .def("last_phases", [](PyAccel& self) {
+            std::vector<Phase> p;
+            {
+                nb::gil_scoped_release release;
+                p = self.accel.last_phases();
+            }
+            return phases_dict(p);
+        })
+        .def(
+            "collapse_leaves",
+            [](PyAccel& self, uint32_t max_leaf_size) {
+                std::vector<Phase> p;
+                {
+                    nb::gil_scoped_release release;
+                    p = self.accel.collapse_leaves(max_leaf_size);
+                }
+                return phases_dict(p);
+            },
+            "max_leaf_size"_a)
+        .def(
+            "convert_to_wide",
+            [](PyAccel& self, uint32_t width) {
+                WideReport r;
+                {
+                    nb::gil_scoped_release release;
+                    r = self.accel.convert_to_wide(width);
+                }
+                nb::dict d;
+                d["width"] = r.width;
+                d["sah_cost"] = r.sah_cost;
+                d["nodes"] = r.nodes;
+                d["leaves"] = r.leaves;
+                d["mean_children"] = r.mean_children;
+                d["max_depth"] = r.max_depth;
+                d["bytes"] = r.bytes;
+                d["phases"] = phases_dict(r.phases);
+                return d;
+            },
+            "width"_a)
+        .def("synchronize", [](PyAccel& self) {
+            nb::gil_scoped_release release;
+            self.accel.synchronize();
+        })
+        .def("to", [](PyAccel& self, const std::string& device) {
+            const Device d = parse_device(device);
+            nb::gil_scoped_release release;
+            return new PyAccel(self.accel.to(d));
+        }, nb::rv_policy::take_ownership)
+        .def("use_tree_of", [](PyAccel& self, PyAccel& other) {
+            nb::gil_scoped_release release;
+            self.accel.use_tree_of(other.accel);
+        });
+
+    nb::class_<Camera>(m, "Camera")
+        .def(nb::init<>())
+        .def_rw("width", &Camera::width)
+        .def_rw("height", &Camera::height)
+        .def_rw("fx", &Camera::fx)
+        .def_rw("fy", &Camera::fy)
+        .def_rw("cx", &Camera::cx)
+        .def_rw("cy", &Camera::cy)
+        .def_prop_rw(
+            "centre", [](const Camera& c) { return std::make_tuple(c.centre.x, c.centre.y, c.centre.z); },
+            [](Camera& c, std::tuple<float, float, float> v) { c.centre = Vec3{std::get<0>(v), std::get<1>(v), std::get<2>(v)}; })
+        .def_prop_rw(
+            "rotation", [](const Camera& c) { return std::vector<float>(c.rot, c.rot + 9); },
+            [](Camera& c, const std::vector<float>& r) {
+                if (r.size() != 9) throw Error("rotation: 9 numbers (row by row)");
+                std::memcpy(c.rot, r.data(), sizeof c.rot);
+            });
+
+    m.def("load_camera", &load_meshlab_camera, "path"_a);
+    m.def("save_camera", &save_meshlab_camera, "camera"_a, "path"_a);
+    m.def(
+        "camera_look_at",
+        [](std::tuple<float, float, float> eye, std::tuple<float, float, float> target, std::tuple<float, float, float> up,
+           float fov, uint32_t width, uint32_t height) {
+            LookAt look;
+            look.eye = Vec3{std::get<0>(eye), std::get<1>(eye), std::get<2>(eye)};
+            look.target = Vec3{std::get<0>(target), std::get<1>(target), std::get<2>(target)};
+            look.up = Vec3{std::get<0>(up), std::get<1>(up), std::get<2>(up)};
+            look.vfov_deg = fov;
+            return camera_from_look_at(look, width, height);
+        },
+        "eye"_a, "target"_a, "up"_a, "fov"_a, "width"_a, "height"_a);
+    m.def("primary_rays", [](const Camera& camera) {
+        std::vector<Ray> rays = primary_rays(camera);
+        std::vector<float> o(3 * rays.size()), d(3 * rays.size());
+        for (size_t k = 0; k < rays.size(); ++k) {
+            o[3 * k] = rays[k].origin.x, o[3 * k + 1] = rays[k].origin.y, o[3 * k + 2] = rays[k].origin.z;
+            d[3 * k] = rays[k].dir.x, d[3 * k + 1] = rays[k].dir.y, d[3 * k + 2] = rays[k].dir.z;
+        }
+        const size_t n = rays.size();
+        return nb::make_tuple(numpy_array(std::move(o), {n, 3}), numpy_array(std::move(d), {n, 3}));
+    });
+
+    const auto mesh_arrays = [](Mesh&& mesh) {
+        std::vector<float> v(3 * mesh.vertices.size());
+        std::vector<uint32_t> f(3 * mesh.triangles.size());
+        std::memcpy(v.data(), mesh.vertices.data(), v.size() * sizeof(float));
+        std::memcpy(f.data(), mesh.triangles.data(), f.size() * sizeof(uint32_t));
+        const size_t nv = mesh.vertices.size(), nt = mesh.triangles.size();
+        return nb::make_tuple(numpy_array(std::move(v), {nv, 3}), numpy_array(std::move(f), {nt, 3}));
+    };
+    m.def(
+        "load_mesh",
+        [mesh_arrays](const std::string& path) {
+            Mesh mesh;
+            {
+                nb::gil_scoped_release release;
+                mesh = load_mesh(path);
+            }
+            return mesh_arrays(std::move(mesh));
+        },
+        "path"_a);
+    m.def(
+        "procedural_scene",
+        [mesh_arrays](uint64_t triangles, uint32_t seed) {
+            Scene s;
+            {
+                nb::gil_scoped_release release;
+                s = make_procedural_scene(ProceduralOptions{triangles, seed});
+            }
+            nb::object view = nb::none();
+            if (s.suggested_view) {
+                const LookAt& l = *s.suggested_view;
+                view = nb::make_tuple(nb::make_tuple(l.eye.x, l.eye.y, l.eye.z), nb::make_tuple(l.target.x, l.target.y, l.target.z),
+                                      nb::make_tuple(l.up.x, l.up.y, l.up.z), l.vfov_deg);
+            }
+            nb::tuple arrays = mesh_arrays(std::move(s.mesh));
+            return nb::make_tuple(arrays[0], arrays[1], view);
+        },
+        "triangles"_a, "seed"_a);
+    m.def(
+        "load_workload_scene",
+        [mesh_arrays](const std::string& name, const std::string& shared_dir) {
+            const WorkloadScene* ws = find_workload_scene(name);
+            if (!ws) throw Error("no standard workload scene named '" + name + "'");
+            Scene s;
+            {
+                nb::gil_scoped_release release;
+                s = load_workload_scene(*ws, shared_dir);
+            }
+            nb::tuple arrays = mesh_arrays(std::move(s.mesh));
+            return nb::make_tuple(arrays[0], arrays[1], ws->camera.empty() ? std::string() : shared_dir + "/" + ws->camera);
+        },
+        "name"_a, "shared_dir"_a);
+    m.def(
+        "write_face_id_png",
+        [](nb::ndarray<const int32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu> ids, const std::string& path) {
+            Frame f;
+            f.height = uint32_t(ids.shape(0));
+            f.width = uint32_t(ids.shape(1));
+            f.face_ids.assign(ids.data(), ids.data() + ids.size());
+            write_face_id_png(f, path);
+        },
+        "face_ids"_a, "path"_a);
+    m.def(
+        "write_ao_png",
+        [](nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu> ao, const std::string& path) {
+            Frame f;
+            f.height = uint32_t(ao.shape(0));
+            f.width = uint32_t(ao.shape(1));
+            f.ao.assign(ao.data(), ao.data() + ao.size());
+            write_ao_png(f, path);
+        },
+        "ao"_a, "path"_a);
+
+    bind_device_memory(m);
+}

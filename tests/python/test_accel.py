@@ -1,0 +1,212 @@
+"""bvhforge.Accel from Python with NumPy arrays, on every device present: results against brute
+force (bvhforge's oracle and an independent NumPy one), element types and strides, refit, boxes,
+and bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import bvhforge
+from conftest import devices, grid_mesh, numpy_closest_hit, random_rays
+
+
+@pytest.fixture(params=devices())
+def device(request):
+    return request.param
+
+
+def brute(vertices, faces, origins, directions, **kw):
+    oracle = bvhforge.Accel(vertices, faces, device="cpu")
+    return oracle.closest_hit(origins, directions, brute_force=True, **kw)
+
+
+def same_hits(a, b):
+    return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(a, b))
+
+
+def test_closest_hit_equals_brute_force_and_an_independent_oracle(device, grid):
+    v, f = grid
+    o, d = random_rays(3000, 1)
+    accel = bvhforge.Accel(v, f, device=device)
+    hits = accel.closest_hit(o, d)
+    assert isinstance(hits.t, np.ndarray) and hits.t.dtype == np.float32 and hits.prim.dtype == np.int32
+    assert same_hits(hits, brute(v, f, o, d))
+    t_ref, prim_ref = numpy_closest_hit(v, f, o, d)
+    agree = hits.prim == prim_ref
+    assert agree.mean() > 0.999, f"{(~agree).sum()} rays disagree with the NumPy oracle"
+    both = agree & (prim_ref >= 0)
+    assert both.sum() > 1000
+    np.testing.assert_allclose(hits.t[both], t_ref[both], rtol=1e-5)
+    miss = hits.prim < 0
+    assert np.all(np.isinf(hits.t[miss])) and np.all(hits.u[miss] == 0) and np.all(~hits.hit[miss])
+    # Barycentrics reproduce the hit point.
+    k = np.nonzero(both)[0][:200]
+    tri = v[f[hits.prim[k]]].astype(np.float64)
+    p_bary = (1 - hits.u[k] - hits.v[k])[:, None] * tri[:, 0] + hits.u[k][:, None] * tri[:, 1] + hits.v[k][:, None] * tri[:, 2]
+    p_ray = o[k] + hits.t[k][:, None] * d[k]
+    np.testing.assert_allclose(p_bary, p_ray, atol=1e-5)
+
+
+@pytest.mark.parametrize("builder", ["lbvh", "hploc", "sah"])
+def test_every_builder_answers_alike(device, grid, builder):
+    v, f = grid
+    o, d = random_rays(2000, 2)
+    assert same_hits(bvhforge.Accel(v, f, device=device, builder=builder).closest_hit(o, d), brute(v, f, o, d))
+
+
+def test_element_types_and_strides_give_the_same_tree_and_hits(device, grid):
+    v, f = grid
+    o, d = random_rays(1000, 3)
+    reference = bvhforge.Accel(v, f, device=device)
+    tree = reference.download_tree()
+    expected = reference.closest_hit(o, d)
+    variants = [
+        (v.astype(np.float64), f.astype(np.int64)),
+        (v, f.astype(np.uint32)),
+        (np.asfortranarray(v), np.asfortranarray(f)),          # column-major
+        (np.repeat(v, 2, axis=1)[:, ::2], f),                   # every other column
+        (np.ascontiguousarray(np.vstack([v, v])[: len(v)]), f[:, :]),
+    ]
+    for vv, ff in variants:
+        a = bvhforge.Accel(vv, ff, device=device)
+        got = a.download_tree()
+        assert all(np.array_equal(x, y) for x, y in zip(got[:3], tree[:3])), (vv.dtype, ff.dtype, vv.strides)
+    # Rays as float64, strided, with per-ray tmin / tmax arrays.
+    o64 = np.asfortranarray(o.astype(np.float64))
+    d_wide = np.concatenate([d, np.zeros_like(d)], axis=1)[:, :3]
+    hits = reference.closest_hit(o64, d_wide, np.zeros(len(o), np.float32), np.full(len(o), np.inf))
+    assert same_hits(hits, expected)
+    # A triangle soup: no faces, three vertex rows per triangle.
+    soup = bvhforge.Accel(v[f].reshape(-1, 3), device=device)
+    assert soup.num_triangles == len(f)
+    assert np.array_equal(soup.closest_hit(o, d).prim, expected.prim)
+
+
+def test_interval_limits_and_degenerate_rays(device, grid):
+    v, f = grid
+    o, d = random_rays(500, 4)
+    accel = bvhforge.Accel(v, f, device=device)
+    full = accel.closest_hit(o, d)
+    short = accel.closest_hit(o, d, tmax=0.2)
+    assert np.all(short.prim[full.t > 0.2 * 1.0001] == -1)
+    assert np.array_equal(short.prim[full.t < 0.2 * 0.9999], full.prim[full.t < 0.2 * 0.9999])
+    bad_o, bad_d = o.copy(), d.copy()
+    bad_d[0] = 0
+    bad_o[1, 0] = np.nan
+    bad_d[2, 2] = np.inf
+    tmin = np.zeros(len(o), np.float32)
+    tmin[3] = 5.0  # tmin > tmax
+    h = accel.closest_hit(bad_o, bad_d, tmin, 1.0)
+    assert np.all(h.prim[:4] == -1)
+    occ = accel.any_hit(bad_o, bad_d, tmin, 1.0)
+    assert not occ[:4].any()
+
+
+def test_any_hit_equals_brute_force_with_an_ignore_list(device, grid):
+    v, f = grid
+    o, d = random_rays(2000, 5)
+    accel = bvhforge.Accel(v, f, device=device)
+    closest = accel.closest_hit(o, d)
+    occ = accel.any_hit(o, d)
+    assert occ.dtype == np.bool_ and np.array_equal(occ, closest.hit)
+    skip_own = accel.any_hit(o, d, ignore=closest.prim)
+    oracle = bvhforge.Accel(v, f).any_hit(o, d, ignore=closest.prim, brute_force=True)
+    assert np.array_equal(skip_own, oracle)
+    assert skip_own.sum() < occ.sum()
+
+
+def test_refit_equals_a_fresh_build_and_reports_the_sah(device):
+    v0, f = grid_mesh(60, 40)
+    o, d = random_rays(2000, 6)
+    accel = bvhforge.Accel(v0, f, device=device, builder="lbvh")
+    tree0 = accel.download_tree()
+    built_sah = accel.sah_cost()
+    report = accel.refit(v0)
+    assert all(np.array_equal(a, b) for a, b in zip(accel.download_tree()[:3], tree0[:3]))
+    assert report.sah_cost == pytest.approx(built_sah, rel=1e-12) and report.degradation == pytest.approx(1.0)
+    for phase in (0.5, 1.5, 3.0):
+        v1, _ = grid_mesh(60, 40, phase)
+        report = accel.refit(v1)
+        accel.validate()
+        assert same_hits(accel.closest_hit(o, d), brute(v1, f, o, d))
+        assert report.sah_cost_at_build == pytest.approx(built_sah, rel=1e-12)
+        assert report.sah_cost == pytest.approx(accel.stats()["sah_cost"], rel=1e-9)
+    assert accel.refit(v0, report_sah=False) is None
+    accel.rebuild(v1)
+    fresh = bvhforge.Accel(v1, f, device=device, builder="lbvh")
+    assert all(np.array_equal(a, b) for a, b in zip(accel.download_tree()[:3], fresh.download_tree()[:3]))
+
+
+def test_boxes_and_overlaps_equal_brute_force(device):
+    rng = np.random.default_rng(7)
+    lo = rng.uniform(0, 1, (800, 3)).astype(np.float32)
+    boxes = np.stack([lo, lo + rng.uniform(0.01, 0.06, (800, 3)).astype(np.float32)], axis=1)  # (N, 2, 3)
+    accel = bvhforge.Accel.from_boxes(boxes, device=device)
+    got = accel.self_overlaps()
+    a, b = boxes[:, None], boxes[None, :]
+    overlap = np.all((a[..., 0, :] <= b[..., 1, :]) & (b[..., 0, :] <= a[..., 1, :]), axis=-1)
+    i, j = np.nonzero(np.triu(overlap, 1))
+    assert got.complete and np.array_equal(got.pairs, np.stack([i, j], 1).astype(np.uint32))
+    capped = accel.self_overlaps(max_pairs=3)
+    assert not capped.complete and capped.total == len(i) and len(capped.pairs) == 0
+    queries = boxes[:50].reshape(50, 6)
+    q = accel.query_overlaps(queries)
+    expect = np.stack(np.nonzero(overlap[:50]), 1).astype(np.uint32)
+    assert np.array_equal(q.pairs, expect)
+
+
+def test_bad_input_raises_naming_the_problem_and_changes_nothing(device, grid):
+    v, f = grid
+    o, d = random_rays(300, 8)
+    accel = bvhforge.Accel(v, f, device=device)
+    before = accel.closest_hit(o, d)
+
+    def raises(match, fn, exc=bvhforge.Error):
+        with pytest.raises(exc, match=match):
+            fn()
+
+    bad = v.copy()
+    bad[17, 1] = np.nan
+    raises(r"vertices: row 17 .* non-finite", lambda: accel.build(bad, f))
+    bad_f = f.copy()
+    bad_f[9, 2] = len(v)
+    raises(r"indices: triangle 9", lambda: accel.build(v, bad_f))
+    neg = f.copy()
+    neg[4, 0] = -1
+    raises(r"indices: triangle 4", lambda: accel.build(v, neg))
+    raises(r"vertices: .*float16.*|unsupported element type", lambda: accel.build(v.astype(np.float16), f), (bvhforge.Error, TypeError))
+    raises(r"vertices: shape \(\d+, 2\)", lambda: accel.build(v[:, :2], f))
+    raises(r"3 rows per triangle", lambda: accel.build(v[:4]))
+    raises(r"no triangles", lambda: accel.build(v, f[:0]))
+    raises(r"vertices: 5 rows, expected", lambda: accel.refit(v[:5]))
+    raises(r"directions: 10 rows", lambda: accel.closest_hit(o, d[:10]))
+    raises(r"3-dimensional|\(N, 3\)", lambda: accel.closest_hit(o[None], d[None]), (bvhforge.Error, ValueError))
+    raises(r"unknown builder", lambda: accel.build(v, f, builder="octree"))
+    raises(r"unknown build options", lambda: accel.build(v, f, leaf=3), TypeError)
+    raises(r"unknown triangle test", lambda: accel.closest_hit(o, d, test="fast"))
+    raises(r"expected an array", lambda: accel.closest_hit([1, 2, 3], d), TypeError)
+    if not bvhforge.cuda_available():
+        raises(r"cuda", lambda: bvhforge.Accel(v, f, device="cuda"))
+    # Nothing changed.
+    assert same_hits(accel.closest_hit(o, d), before)
+
+
+def test_a_fresh_accel_refuses_queries_until_built(device):
+    accel = bvhforge.Accel(device=device)
+    assert not accel.built
+    o, d = random_rays(10)
+    with pytest.raises(bvhforge.Error, match="build first"):
+        accel.closest_hit(o, d)
+
+
+def test_copies_between_devices_trace_the_same(device, grid):
+    v, f = grid
+    o, d = random_rays(1000, 9)
+    accel = bvhforge.Accel(v, f, device=device)
+    for other in devices():
+        assert same_hits(accel.to(other).closest_hit(o, d), accel.closest_hit(o, d))
+    assert "triangles on" in repr(accel)
+    assert accel.memory_bytes > 0 and accel.num_triangles == len(f) and accel.num_vertices == len(v)

@@ -1,0 +1,80 @@
+"""The course pipeline from Python: mesh files, cameras, frames and images, equal to what the C++
+command writes."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import bvhforge
+
+CLI = os.environ.get("BVHF_CLI")
+
+
+def test_load_mesh_reads_obj_and_reports_errors(tmp_path):
+    path = tmp_path / "quad.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n")
+    v, f = bvhforge.load_mesh(str(path))
+    assert v.dtype == np.float32 and v.shape == (4, 3)
+    assert f.dtype == np.uint32 and f.tolist() == [[0, 1, 2], [0, 2, 3]]
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nv 1 0 0\nf 1 2 7\n")
+    with pytest.raises(bvhforge.Error, match="bad.obj"):
+        bvhforge.load_mesh(str(bad))
+
+
+def test_cameras_round_trip_and_reject_bad_input(tmp_path):
+    cam = bvhforge.look_at((1, 2, 3), (0, 0, 0), fov=50, width=320, height=200)
+    assert (cam.width, cam.height) == (320, 200) and cam.centre == pytest.approx((1, 2, 3))
+    path = str(tmp_path / "cam.xml")
+    bvhforge.save_camera(cam, path)
+    back = bvhforge.load_camera(path)
+    assert back.width == 320 and back.fx == pytest.approx(cam.fx, rel=1e-5)
+    assert back.rotation == pytest.approx(cam.rotation, abs=1e-6)
+    with pytest.raises(bvhforge.Error, match="coincide"):
+        bvhforge.look_at((0, 0, 0), (0, 0, 0))
+    o, d = bvhforge.primary_rays(cam)
+    assert o.shape == (320 * 200, 3) and np.allclose(np.linalg.norm(d, axis=1), 1, atol=1e-6)
+
+
+def test_frames_equal_brute_force_and_images_are_written(tmp_path):
+    v, f, cam = bvhforge.procedural_scene(5000, 3)
+    cam.width, cam.height = 96, 54  # keep the focal length: a smaller viewport of the same view
+    cam.cx, cam.cy, cam.fx, cam.fy = cam.cx * 0.05, cam.cy * 0.05, cam.fx * 0.05, cam.fy * 0.05
+    accel = bvhforge.Accel(v, f)
+    frame = accel.render(cam)
+    oracle = accel.render(cam, brute_force=True)
+    assert np.array_equal(frame.face_ids, oracle.face_ids) and np.array_equal(frame.ao, oracle.ao)
+    assert frame.face_ids.shape == (54, 96) and (frame.face_ids >= 0).mean() > 0.5
+    assert np.all(frame.ao[frame.face_ids < 0] == 1) and np.all(np.isinf(frame.t[frame.face_ids < 0]))
+    bvhforge.write_face_id_png(frame.face_ids, str(tmp_path / "ids.png"))
+    bvhforge.write_ao_png(frame.ao, str(tmp_path / "ao.png"))
+    assert (tmp_path / "ids.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.skipif(not CLI, reason="BVHF_CLI (the bvhforge command) not set")
+def test_frames_equal_the_command_line_renderer_bit_for_bit(tmp_path):
+    out = tmp_path / "out"
+    cam_file = tmp_path / "cam.xml"
+    v, f, view = bvhforge.procedural_scene(20000, 4)
+    view.width, view.height = 160, 90
+    bvhforge.save_camera(view, str(cam_file))  # both sides read this file
+    subprocess.run([CLI, "render", "procedural:triangles=20000,seed=4", "--device", "cpu", "--camera", str(cam_file),
+                    "--builder", "lbvh", "--out", str(out)], check=True, capture_output=True)
+    accel = bvhforge.Accel(v, f, builder="lbvh")
+    frame = accel.render(bvhforge.load_camera(str(cam_file)))
+    assert np.array_equal(np.load(out / "face_ids.npy"), frame.face_ids)
+    assert np.array_equal(np.load(out / "ao.npy"), frame.ao)
+
+
+def test_workload_scenes_load_with_their_cameras(shared_dir):
+    if shared_dir is None:
+        pytest.skip("shared data folder not found (set BVHF_SHARED_DIR)")
+    v, f, cam = bvhforge.load_workload_scene("bunny", shared_dir)
+    assert len(f) == 69451 and cam is not None and cam.width == 1920
+    accel = bvhforge.Accel(v, f)
+    cam.width, cam.height, cam.cx, cam.cy, cam.fx, cam.fy = 192, 108, cam.cx / 10, cam.cy / 10, cam.fx / 10, cam.fy / 10
+    assert (accel.render(cam, ao_samples=0).face_ids >= 0).mean() > 0.05
