@@ -121,6 +121,10 @@ if(BVHF_BUILD_CLI)
   target_compile_options(bvhforge_cli PRIVATE ${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS})
 endif()
 
+if(BVHF_BUILD_CLI)
+  add_subdirectory(bench)
+endif()
+
 # ---- Python (nanobind) --------------------------------------------------------------------------
 set(BVHF_HAVE_PYTHON OFF)
 if(NOT BVHF_PYTHON STREQUAL "OFF")

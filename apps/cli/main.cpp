@@ -25,13 +25,16 @@ standard workload (gnome, sponza, bunny, sanfrancisco, dragon, dragon9,
 procedural-10M, procedural-30M), read from the shared folder with its camera.
 
 common options:
-  --device cpu|cuda|auto     where to build and trace (auto: the GPU when present)
+  --device cpu|cuda|cuda:N|auto  where to build and trace (auto: the GPU when present)
   --builder lbvh|hploc|sah   tree builder (default hploc; bench: a list, default lbvh,hploc,sah)
   --morton 30|63             Morton code bits of the LBVH and H-PLOC (default 30)
   --morton-layout auto|course|cubic  the point each triangle sorts by and the cells:
                              course = centroid, each axis scaled alone (lbvh's default);
                              cubic = box centre, cubic cells (hploc's default)
   --sah-bins N, --max-leaf N binned-SAH builder settings (defaults 32, 8)
+  --hploc-kernel K           GPU H-PLOC kernel variant for comparisons: standard (default),
+                             shared-counter, key64, block256
+  --frame-tile WxH           GPU pixels per thread block of the frame kernel (default 16x8)
   --test watertight|moller-trumbore   triangle test (default watertight)
   --ao-samples N             AO rays per hit pixel (default 8, as the course)
   --camera FILE              MeshLab camera file (ViewState XML)

@@ -35,7 +35,9 @@ int main() {
         origins[3 * k] = float(k % 100) / 100 + 0.003f, origins[3 * k + 1] = float(k / 100) / 100 + 0.007f, origins[3 * k + 2] = 1;
         directions[3 * k + 2] = -1;
     }
-    RayBatch batch{host_view(origins.data(), rays, 3), host_view(directions.data(), rays, 3)};
+    RayBatch batch;
+    batch.origins = host_view(origins.data(), rays, 3);
+    batch.directions = host_view(directions.data(), rays, 3);
     HitOutputs out;
     out.t = host_view(t.data(), rays);
     out.prim = host_view(prim.data(), rays);

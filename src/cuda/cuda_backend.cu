@@ -116,8 +116,13 @@ void CudaBackend::tree_changed() {
 
 uint32_t CudaBackend::traversal_depth_bound(bool wait) {
     if (depth_pending) {
-        if (!wait && cudaEventQuery(depth_event) == cudaErrorNotReady) return 128;  // the deepest variant's stack
-        cudaGetLastError();
+        const cudaError_t state = cudaEventQuery(depth_event);
+        if (state == cudaErrorNotReady) {
+            cudaGetLastError();  // "not ready" is no error: clear it before the next launch's check
+            if (!wait) return 128;  // the deepest traversal variant's stack
+        } else if (state != cudaSuccess) {
+            BVHF_CUDA_CHECK(state);
+        }
         BVHF_CUDA_CHECK(cudaEventSynchronize(depth_event));
         depth_bound = host->root_height;
         depth_pending = false;

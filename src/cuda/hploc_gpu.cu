@@ -282,8 +282,6 @@ __global__ void __launch_bounds__(kHplocBlockFor<kVariant>) hploc_kernel(const C
     }
 }
 
-/// The benchmark hook: BVHF_HPLOC_VARIANT names a variant; anything else is the standard kernel.
-/// Either way a set variable is reported once on stderr, since key64 trees differ from the CPU
 template <class Code, HplocKernel kVariant>
 void launch_hploc(cudaStream_t st, const Code* codes, uint32_t n, BvhNode* nodes, TraceNode* trace,
                   uint32_t* parent_slot, HplocCluster* clusters, uint32_t* free_idx, uint32_t* state) {
