@@ -23,10 +23,12 @@ log() { echo "== $*" | tee -a "$out/round.log"; }
 
 log "machine"
 nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv,noheader | tee -a "$out/round.log"
-git -C "$root" log -1 --format='commit %h %s' 2>/dev/null | cut -c1-100 | tee -a "$out/round.log"
+# The machine gets the working tree without its history: pass BVHF_COMMIT=<commit> (the benchmarks
+# record it).
+echo "commit ${BVHF_COMMIT:-unknown (set BVHF_COMMIT)}" | tee -a "$out/round.log"
 
-if [ ! -x "$build/bvhforge" ] || [ "$mode" = "check" ]; then
-  log "configure and build (sm_90, Python module)"
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  log "configure (sm_90, Python module)"
   cfg=(-DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90 -DBVHF_CUDA=ON -DBVHF_PYTHON=ON
        -DPython_EXECUTABLE="$(command -v python3)")
   if [ ! -f /usr/include/png.h ] && [ -d "$deps" ]; then
@@ -39,8 +41,9 @@ if [ ! -x "$build/bvhforge" ] || [ "$mode" = "check" ]; then
   fi
   gen=(); command -v ninja >/dev/null && gen=(-G Ninja)
   cmake -S "$root" -B "$build" "${gen[@]}" "${cfg[@]}" > "$out/configure.log" 2>&1 || { tail -30 "$out/configure.log"; exit 1; }
-  cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1 || { grep -E "error|Error" "$out/build.log" | head -30; exit 1; }
 fi
+log "build"
+cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1 || { grep -E "error|Error" "$out/build.log" | head -30; exit 1; }
 cli="$build/bvhforge"
 bench="$build/bench/accel_bench"
 
@@ -49,7 +52,9 @@ if [ "$mode" = "check" ]; then
   ctest --test-dir "$build" -L "cuda|accel|python" --output-on-failure -j6 --timeout 300 > "$out/tests.log" 2>&1
   tests_rc=$?
   grep -E "tests passed|tests failed|\*\*\*Failed|Failed|Not Run|Error" "$out/tests.log" | head -30
-  grep -E "passed|skipped|failed" "$out/tests.log" | grep -E "^[0-9]+ (passed|failed)|skipped" | head -10
+  log "the Python GPU tests, verbosely (which frameworks ran)"
+  (cd "$root/tests/python" && PYTHONPATH="$build/python" BVHF_CLI="$cli" timeout 200 python3 -m pytest -q -rs \
+     -p no:cacheprovider test_gpu.py 2>&1 | tail -8)
   log "compute-sanitizer: accel_bench --quick (ingest, both builds, refit, SAH, frames, ray batches), CLI kernels"
   for tool in memcheck racecheck synccheck; do
     timeout 200 compute-sanitizer --tool "$tool" --error-exitcode 9 "$bench" --quick --shared "$BVHF_SHARED_DIR" \

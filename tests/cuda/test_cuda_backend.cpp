@@ -181,9 +181,11 @@ TEST(Cuda, MisuseIsReportedClearly) {
     look.target = {0.5f, 0.5f, 0.5f};
     const Camera camera = camera_from_look_at(look, 32, 32);
     EXPECT_THROW(scene.render(camera), Error) << "render before build";
-    BuildOptions sah;
+    BuildOptions sah;  // the CPU reference, built there and uploaded: the same tree
     sah.builder = Builder::sah;
-    EXPECT_THROW(scene.build(sah), Error);
+    scene.build(sah);
+    const Bvh cpu_sah = build_bvh_cpu(mesh, sah);
+    EXPECT_EQ(0, std::memcmp(scene.download_bvh().nodes.data(), cpu_sah.nodes.data(), cpu_sah.nodes.size() * sizeof(BvhNode)));
     EXPECT_THROW(Accel(Device::cuda()).build(Mesh{}), Error);
     scene.build();
     EXPECT_NO_THROW(scene.render(camera));
