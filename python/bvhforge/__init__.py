@@ -175,20 +175,23 @@ class Accel:
         """
         n = _rows(origins)
         alloc = _arrays.Allocator(origins, self.device)
-        if alloc.kind == "jax":
+        dev = self._device_id()
+        tmin_, tmax_ = _arrays.optional_float_array(tmin, "tmin", dev), _arrays.optional_float_array(tmax, "tmax", dev)
+        stream_ = self._stream(origins, stream)
+        if alloc.kind == "jax":  # separate device arrays of our own (JAX lends no writable buffer)
             t, u, v = (alloc.empty((n,), _arrays.FLOAT32) for _ in range(3))
             prim = alloc.empty((n,), _arrays.INT32)
-        else:
-            buf = alloc.empty((4, n), _arrays.FLOAT32)
-            t, u, v, prim = buf[0], buf[1], buf[2], _view_int32(buf[3])
-        dev = self._device_id()
-        self._core.closest_hit(self._desc(origins, "origins"), self._desc(directions, "directions"),
-                               _arrays.optional_float_array(tmin, "tmin", dev), _arrays.optional_float_array(tmax, "tmax", dev),
-                               self._desc(t, "t"), self._desc(prim, "prim"), self._desc(u, "u"), self._desc(v, "v"),
-                               test, brute_force, self._stream(origins, stream))
-        if alloc.kind == "jax":
+            self._core.closest_hit(self._desc(origins, "origins"), self._desc(directions, "directions"), tmin_, tmax_,
+                                   self._desc(t, "t"), self._desc(prim, "prim"), self._desc(u, "u"), self._desc(v, "v"),
+                                   test, brute_force, stream_)
             self._core.synchronize()
-        return Hits(alloc.finish(t), alloc.finish(prim), alloc.finish(u), alloc.finish(v))
+            return Hits(t, prim, u, v)
+        # One (4, N) float32 allocation: rows t, u, v and the ids as int32 bits.
+        buf = alloc.empty((4, n), _arrays.FLOAT32)
+        self._core.closest_hit_packed(self._desc(origins, "origins"), self._desc(directions, "directions"), tmin_, tmax_,
+                                      self._desc(buf, "out"), test, brute_force, stream_)
+        t, u, v, bits = buf.unbind(0) if alloc.kind.startswith("torch") else (buf[0], buf[1], buf[2], buf[3])
+        return Hits(alloc.finish(t), alloc.finish(_view_int32(bits)), alloc.finish(u), alloc.finish(v))
 
     def any_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *, ignore: Any = None,
                 test: str = "watertight", brute_force: bool = False, stream: Any = None) -> Any:
@@ -301,8 +304,11 @@ class Accel:
     # ---- internals ----------------------------------------------------------------------------
 
     def _device_id(self) -> int:
-        d = self.device
-        return int(d.split(":")[1]) if d.startswith("cuda:") else 0
+        cached = getattr(self, "_device_index", None)
+        if cached is None:
+            d = self.device
+            cached = self._device_index = int(d.split(":")[1]) if d.startswith("cuda:") else 0
+        return cached
 
     def _desc(self, x: Any, name: str) -> Any:
         if x is None:

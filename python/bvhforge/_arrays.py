@@ -52,14 +52,18 @@ def _torch():
     return sys.modules["torch"]
 
 
+_TORCH_CODES: dict = {}
+
+
 def _torch_code(dtype) -> int:
-    torch = _torch()
-    codes = {torch.float32: FLOAT32, torch.float64: FLOAT64, torch.int32: INT32, torch.int64: INT64,
-             torch.uint8: UINT8, torch.bool: UINT8}
-    if hasattr(torch, "uint32"):
-        codes[torch.uint32] = UINT32
+    if not _TORCH_CODES:
+        torch = _torch()
+        _TORCH_CODES.update({torch.float32: FLOAT32, torch.float64: FLOAT64, torch.int32: INT32, torch.int64: INT64,
+                             torch.uint8: UINT8, torch.bool: UINT8})
+        if hasattr(torch, "uint32"):
+            _TORCH_CODES[torch.uint32] = UINT32
     try:
-        return codes[dtype]
+        return _TORCH_CODES[dtype]
     except KeyError:
         raise TypeError(f"unsupported element type {dtype}; use float32, float64, int32, int64, uint32 or uint8") from None
 
@@ -75,13 +79,14 @@ def descriptor(x: Any, name: str, device_hint: int = 0):
     if kind == "torch":
         ndim = x.dim()
         _check_dims(name, ndim)
-        dev = x.device
-        if dev.type not in ("cpu", "cuda"):
-            raise ValueError(f"{name}: tensors on {dev.type} are not supported (cpu or cuda)")
+        cuda = x.is_cuda
+        if not cuda and x.device.type != "cpu":
+            raise ValueError(f"{name}: tensors on {x.device.type} are not supported (cpu or cuda)")
         es = x.element_size()
         st = x.stride()
-        return (x.data_ptr(), _torch_code(x.dtype), x.shape[0], x.shape[1] if ndim == 2 else 1, st[0] * es,
-                (st[1] if ndim == 2 else 1) * es, 1 if dev.type == "cuda" else 0, dev.index or 0)
+        shape = x.shape
+        return (x.data_ptr(), _torch_code(x.dtype), shape[0], shape[1] if ndim == 2 else 1, st[0] * es,
+                (st[1] if ndim == 2 else 1) * es, 1 if cuda else 0, x.get_device() if cuda else 0)
     if kind == "cupy":
         _check_dims(name, x.ndim)
         code = _NUMPY_CODES.get(np.dtype(x.dtype))
@@ -129,8 +134,10 @@ def device_of(x: Any) -> str:
 def current_stream(x: Any) -> int:
     """The stream the framework of `x` is working on, as the core takes it (0: the Accel's own)."""
     kind = framework_of(x)
-    if kind == "torch" and x.device.type == "cuda":
-        s = _torch().cuda.current_stream(x.device).cuda_stream
+    if kind == "torch" and x.is_cuda:
+        torch = _torch()
+        raw = getattr(torch._C, "_cuda_getCurrentRawStream", None)  # the pointer, without a Stream object
+        s = raw(x.get_device()) if raw else torch.cuda.current_stream(x.device).cuda_stream
         return s if s else LEGACY_STREAM
     if kind == "cupy":
         import cupy

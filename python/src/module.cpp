@@ -295,6 +295,40 @@ NB_MODULE(_core, m) {
             "origins"_a, "directions"_a, "tmin"_a, "tmax"_a, "t"_a.none(), "prim"_a.none(), "u"_a.none(), "v"_a.none(),
             "test"_a, "brute_force"_a, "stream"_a)
         .def(
+            "closest_hit_packed",
+            [](PyAccel& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, nb::handle out,
+               const std::string& test, bool brute_force, uintptr_t stream) {
+                // `out` is one (4, N) float32 array: rows t, u, v and the ids as int32 bits, so a call
+                // allocates and describes one array, not four.
+                Keep keep;
+                RayBatch rays;
+                rays.origins = view_of(origins, "origins", keep);
+                rays.directions = view_of(directions, "directions", keep);
+                interval_end(tmin, "tmin", keep, rays.tmin, rays.tmin_value);
+                interval_end(tmax, "tmax", keep, rays.tmax, rays.tmax_value);
+                const MutableArrayView all = view_of(out, "out", keep);
+                if (all.rows != 4 || all.type != ScalarType::float32) throw Error("out: expected a (4, N) float32 array");
+                const auto row = [&](int k, ScalarType type) {
+                    MutableArrayView r = all;
+                    r.data = static_cast<char*>(all.data) + k * all.row_stride;
+                    r.rows = all.cols;
+                    r.cols = 1;
+                    r.row_stride = all.col_stride;
+                    r.type = type;
+                    return r;
+                };
+                HitOutputs hits;
+                hits.t = row(0, ScalarType::float32);
+                hits.u = row(1, ScalarType::float32);
+                hits.v = row(2, ScalarType::float32);
+                hits.prim = row(3, ScalarType::int32);
+                const QueryOptions o{parse_triangle_test(test), brute_force};
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.accel.closest_hit(rays, hits, o);
+            },
+            "origins"_a, "directions"_a, "tmin"_a, "tmax"_a, "out"_a, "test"_a, "brute_force"_a, "stream"_a)
+        .def(
             "any_hit",
             [](PyAccel& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, nb::handle occluded,
                nb::handle ignore, const std::string& test, bool brute_force, uintptr_t stream) {
