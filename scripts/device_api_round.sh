@@ -6,6 +6,7 @@
 #                                       Python), compute-sanitizer over the new kernels
 #   scripts/device_api_round.sh bench   accel_bench (refit vs build, ray batches), the Python-call
 #                                       overhead, the standard workload (no regression)
+#   scripts/device_api_round.sh all     both, in one call (about 5 minutes on an H100 or H200)
 # Logs and JSON go to $OUT; a short table comes last.
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -47,7 +48,7 @@ cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1 || { grep -E "error|
 cli="$build/bvhforge"
 bench="$build/bench/accel_bench"
 
-if [ "$mode" = "check" ]; then
+if [ "$mode" = "check" ] || [ "$mode" = "all" ]; then
   log "GPU tests: C++ (cuda, accel) and Python"
   ctest --test-dir "$build" -L "cuda|accel|python" --output-on-failure -j6 --timeout 300 > "$out/tests.log" 2>&1
   tests_rc=$?
@@ -71,7 +72,7 @@ if [ "$mode" = "check" ]; then
     done
   done
   echo "tests rc=$tests_rc"
-  exit $tests_rc
+  [ "$mode" = "check" ] && exit $tests_rc
 fi
 
 log "accel_bench: refit vs build (dragon9, procedural-10M), ray batches from device memory"

@@ -173,6 +173,8 @@ class Accel:
         on the tree or the device. ``brute_force`` tests every triangle (the oracle; slow).
         Results are in the framework and on the device of ``origins``.
         """
+        if type(origins).__module__.startswith("torch"):
+            return self._closest_hit_torch(origins, directions, tmin, tmax, test, brute_force, stream)
         n = _rows(origins)
         alloc = _arrays.Allocator(origins, self.device)
         dev = self._device_id()
@@ -192,6 +194,29 @@ class Accel:
                                       self._desc(buf, "out"), test, brute_force, stream_)
         t, u, v, bits = buf.unbind(0) if alloc.kind.startswith("torch") else (buf[0], buf[1], buf[2], buf[3])
         return Hits(alloc.finish(t), alloc.finish(_view_int32(bits)), alloc.finish(u), alloc.finish(v))
+
+    def _closest_hit_torch(self, origins: Any, directions: Any, tmin: Any, tmax: Any, test: str, brute_force: bool,
+                           stream: Any) -> Hits:
+        """closest_hit for PyTorch tensors, with as few Python-level steps as the call allows: the
+        Python-call overhead is most of the cost of a small batch."""
+        torch = _arrays._torch()
+        if origins.dim() != 2:
+            raise ValueError(f"origins: expected an (N, 3) array, got shape {tuple(origins.shape)}")
+        buf = torch.empty((4, origins.shape[0]), dtype=torch.float32, device=origins.device)
+        tensor_desc = _arrays.torch_descriptor
+        if stream is not None:
+            stream_ = _arrays.as_stream(stream)
+        elif origins.is_cuda:
+            stream_ = _arrays.torch_current_stream(origins.get_device())
+        else:
+            stream_ = 0
+        self._core.closest_hit_packed(
+            tensor_desc(origins, "origins"), _arrays.descriptor(directions, "directions"),
+            tmin if isinstance(tmin, float) else _arrays.optional_float_array(tmin, "tmin", self._device_id()),
+            tmax if isinstance(tmax, float) else _arrays.optional_float_array(tmax, "tmax", self._device_id()),
+            tensor_desc(buf, "out"), test, brute_force, stream_)
+        t, u, v, bits = buf.unbind(0)
+        return Hits(t, bits.view(torch.int32), u, v)
 
     def any_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *, ignore: Any = None,
                 test: str = "watertight", brute_force: bool = False, stream: Any = None) -> Any:

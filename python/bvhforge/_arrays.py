@@ -56,6 +56,9 @@ _TORCH_CODES: dict = {}
 
 
 def _torch_code(dtype) -> int:
+    code = _TORCH_CODES.get(dtype)
+    if code is not None:
+        return code
     if not _TORCH_CODES:
         torch = _torch()
         _TORCH_CODES.update({torch.float32: FLOAT32, torch.float64: FLOAT64, torch.int32: INT32, torch.int64: INT64,
@@ -73,20 +76,37 @@ def _check_dims(name: str, ndim: int) -> None:
         raise ValueError(f"{name}: expected a 1- or 2-dimensional array, got {ndim} dimensions")
 
 
+def torch_descriptor(x: Any, name: str):
+    """descriptor() of a torch.Tensor."""
+    ndim = x.dim()
+    if ndim != 1 and ndim != 2:
+        _check_dims(name, ndim)
+    cuda = x.is_cuda
+    if not cuda and x.device.type != "cpu":
+        raise ValueError(f"{name}: tensors on {x.device.type} are not supported (cpu or cuda)")
+    es = x.element_size()
+    st = x.stride()
+    shape = x.shape
+    if ndim == 2:
+        return (x.data_ptr(), _torch_code(x.dtype), shape[0], shape[1], st[0] * es, st[1] * es, 1 if cuda else 0,
+                x.get_device() if cuda else 0)
+    return (x.data_ptr(), _torch_code(x.dtype), shape[0], 1, st[0] * es, es, 1 if cuda else 0, x.get_device() if cuda else 0)
+
+
+def torch_current_stream(device_index: int) -> int:
+    """PyTorch's current stream on a device, as the core takes it (the raw pointer, without a
+    Stream object where this torch offers it)."""
+    torch = _torch()
+    raw = getattr(torch._C, "_cuda_getCurrentRawStream", None)
+    s = raw(device_index) if raw else torch.cuda.current_stream(device_index).cuda_stream
+    return s if s else LEGACY_STREAM
+
+
 def descriptor(x: Any, name: str, device_hint: int = 0):
     """What the core takes for array `x` (see the module docstring)."""
     kind = framework_of(x)
     if kind == "torch":
-        ndim = x.dim()
-        _check_dims(name, ndim)
-        cuda = x.is_cuda
-        if not cuda and x.device.type != "cpu":
-            raise ValueError(f"{name}: tensors on {x.device.type} are not supported (cpu or cuda)")
-        es = x.element_size()
-        st = x.stride()
-        shape = x.shape
-        return (x.data_ptr(), _torch_code(x.dtype), shape[0], shape[1] if ndim == 2 else 1, st[0] * es,
-                (st[1] if ndim == 2 else 1) * es, 1 if cuda else 0, x.get_device() if cuda else 0)
+        return torch_descriptor(x, name)
     if kind == "cupy":
         _check_dims(name, x.ndim)
         code = _NUMPY_CODES.get(np.dtype(x.dtype))
@@ -135,10 +155,7 @@ def current_stream(x: Any) -> int:
     """The stream the framework of `x` is working on, as the core takes it (0: the Accel's own)."""
     kind = framework_of(x)
     if kind == "torch" and x.is_cuda:
-        torch = _torch()
-        raw = getattr(torch._C, "_cuda_getCurrentRawStream", None)  # the pointer, without a Stream object
-        s = raw(x.get_device()) if raw else torch.cuda.current_stream(x.device).cuda_stream
-        return s if s else LEGACY_STREAM
+        return torch_current_stream(x.get_device())
     if kind == "cupy":
         import cupy
 

@@ -1,4 +1,4 @@
-// Ambient occlusion exactly as course-task.md specifies ("Ambient occlusion"): geometric normal
+// Ambient occlusion exactly as docs/conventions.md specifies ("Ambient occlusion"): geometric normal
 // facing the camera, origin pushed off the surface, a tangent frame, 8 uniform hemisphere
 // samples from a per-pixel LCG. Every step is explicitly rounded (fp.h) and the trigonometry is
 // our own polynomial, so the CPU and the GPU produce the same rays bit for bit.

@@ -1,4 +1,4 @@
-// Primary rays exactly as course-task.md defines them ("Primary ray").
+// Primary rays exactly as docs/conventions.md defines them ("Primary ray").
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// SAH-driven leaf collapsing (PLOC's adaptive leaf size; algorithms.md 5.3): the per-node steps
+// SAH-driven leaf collapsing (PLOC's adaptive leaf size; Meister and Bittner 2018 in docs/papers.md): the per-node steps
 // shared by the CPU pass (src/cpu/wide_cpu.cpp) and the GPU kernels (src/cuda/collapse_gpu.cu),
 // so both make the same choices and lay out the result alike, node for node.
 //

@@ -9,7 +9,7 @@
 // children's clusters (at most 2 x 16 = 32, one per lane): nearest neighbours by the surface area
 // of the merged box within kHplocRadius lanes, mutual pairs merge, survivors are compacted in
 // order, until at most 16 clusters are left (1 at the root). (Capping the last round so that
-// exactly 16 remain made the kernel 7% slower on dragon9 for 0.4% lower SAH: H100, 2026-12-13.)
+// exactly 16 remain cost more time than it gained SAH: docs/performance.md, rounds 4-5.)
 // The pair key, the nearest-neighbour rule and the node numbering below are shared by the warp
 // kernel (which evaluates each pair once, by shuffles) and the CPU twin, so both make the same
 // decisions and number the nodes alike.
@@ -46,13 +46,12 @@ BVHF_HD bool hploc_parent_is_right(const Code* codes, uint32_t n, uint32_t L, ui
 /// the areas do; a NaN area, from a degenerate box, sorts at or above +inf), then the lanes.
 /// The default, 32 bits, is HIPRT's form: the lanes replace the area's 10 lowest bits (13 mantissa
 /// bits kept). It halves the key shuffles of the 64-bit form (all the area's bits, then the lanes),
-/// which the GPU benchmark can still select; the 32-bit key made the kernel 14% faster on dragon9
-/// at the same SAH (2.69 against 3.12 ms, SAH 121.41 against 121.53; H100, 2026-12-14). The box
-/// is always merged
-/// lower-first, so the pair has one key whichever lane evaluates it (the GPU evaluates each pair
-/// once and shares it by shuffle). Keys of different pairs never tie (their lanes differ), and the
-/// globally smallest key is the best choice of both its lanes, so every round of merging merges at
-/// least that pair and the loop cannot livelock (algorithms.md 1.9).
+/// which the GPU benchmark can still select (`bench --hploc-kernel key64`; the two compared in
+/// docs/performance.md, round 8). The box is always merged lower-first, so the pair has one key
+/// whichever lane evaluates it (the GPU evaluates each pair once and shares it by shuffle). Keys of
+/// different pairs never tie (their lanes differ), and the globally smallest key is the best choice
+/// of both its lanes, so every round of merging merges at least that pair and the loop cannot
+/// livelock (a key symmetric in the pair: Meister and Bittner 2018 in docs/papers.md).
 template <class Key = uint32_t>
 BVHF_HD Key ploc_pair_key(const Aabb& lower, const Aabb& higher, uint32_t lo, uint32_t hi) {
     const float area = surface_area(merge(lower, higher));
@@ -96,9 +95,9 @@ BVHF_HD uint32_t ploc_nearest(const Aabb* boxes, uint32_t n, uint32_t lane) {
 /// all. A range that still holds c clusters has used all but c - 1 of its ids (c - 2 when L = 0),
 /// and hands those on with its clusters; a parent's free ids are its children's plus its own
 /// boundary. So every merge takes an id that no other warp can take, with no atomic in the merge
-/// loop, and the numbering does not depend on the order in which warps run. (In place of one
-/// atomicAdd per merge round on a counter every warp shares: 2.69 against 2.79 ms on dragon9,
-/// H100, 2026-12-14.)
+/// loop, and the numbering does not depend on the order in which warps run (in place of the
+/// paper's atomic counter that every warp shares: `--hploc-kernel shared-counter`, compared in
+/// docs/performance.md, round 8).
 inline constexpr uint32_t kHplocFreeSlots = kHplocThreshold - 1;  // free ids a merged range keeps
 
 /// True when the range [begin, end] was merged, so that its lists are stored at position begin;

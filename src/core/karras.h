@@ -2,7 +2,7 @@
 // (HPG 2012), section 4: the binary radix tree over sorted Morton codes, one internal node at a
 // time, with no dependency between nodes.
 //
-// Numbering (course-task.md, "BVH conventions"): N leaves, internal nodes 0..N-2 with the root
+// Numbering (docs/conventions.md, "The course's BVH layout"): N leaves, internal nodes 0..N-2 with the root
 // at 0, leaf k at node N-1+k. Internal node i covers a key range that starts or ends at i.
 #pragma once
 

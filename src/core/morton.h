@@ -83,7 +83,7 @@ BVHF_HD Vec3 morton_point(bool cubic, Vec3 a, Vec3 b, Vec3 c) {
 
 /// Maps Morton points into the unit cube of their bounds: per axis (p - lo) / extent, clamped to
 /// [0, 1]. The course layout normalises each axis on its own, extent = max(hi - lo, 1e-9)
-/// (course-task.md, "Morton codes"), so a flat scene's cells are as flat as the scene; the cubic
+/// (docs/conventions.md, "Morton codes"), so a flat scene's cells are as flat as the scene; the cubic
 /// layout divides every axis by the longest extent, so cells are cubes and the curve's first
 /// splits cut the long axes (Vinkler et al. 2017, "Extended Morton codes", section 4, gets the
 /// same cells while also spending all bits; 63-bit codes in that layout measured no better).

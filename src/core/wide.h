@@ -78,7 +78,7 @@ BVHF_HD double leaf_cost(double area, uint32_t count) { return dmul(dmul(kSahCos
 BVHF_HD double inner_cost(double area, double children_cost) { return dadd(dmul(kSahCostInternal, area), children_cost); }
 
 /// The collapse decision at an inner node over `count` triangles (PLOC's adaptive leaf size,
-/// algorithms.md 5.3): a leaf where that costs no more than the inner node over its children.
+/// Meister and Bittner 2018 in docs/papers.md): a leaf where that costs no more than the inner node over its children.
 struct CollapseChoice {
     double cost;    ///< the subtree's cost with the choice made
     bool collapse;  ///< the node becomes one leaf of `count` triangles

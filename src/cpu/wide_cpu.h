@@ -20,7 +20,7 @@ WideBvh convert_to_wide(const Bvh& bvh, uint32_t width);
 
 /// SAH-driven leaf collapsing: bottom-up, a subtree of at most max_leaf_size (1..64) triangles
 /// becomes one leaf where C_t * A * N is no more than C_i * A + the children's costs (PLOC's
-/// adaptive leaf size; algorithms.md 5.3); the source's leaves stay, whatever their size. The kept
+/// adaptive leaf size; Meister and Bittner 2018 in docs/papers.md); the source's leaves stay, whatever their size. The kept
 /// nodes keep their relative order (the root stays 0), and the triangles are renumbered leaf by
 /// leaf in that order, each leaf's left to right, so every leaf is a contiguous slot range; the
 /// result has a fresh trace layout and validates like any BVH2. cuda::DeviceScene::collapse_leaves

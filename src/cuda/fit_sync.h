@@ -2,7 +2,7 @@
 // refit): the visit counter is an acquire-release atomic at device scope, so the box a sibling
 // stored before its increment is visible after ours (PTX memory model); boxes are still read
 // through L2 (ld.global.cg), L1 not being coherent between SMs (Karras 2012 section 4). Full
-// __threadfence()s per level instead measured slower (docs/performance.md, GPU LBVH round 2).
+// __threadfence()s per level instead measured slower (docs/performance.md, GPU LBVH round 3).
 #pragma once
 
 #include <cuda/atomic>

@@ -5,9 +5,9 @@
 // one atomic and publishes them as new tasks. Tasks are taken in index order and each is written
 // by a task taken before it, so a waiting thread always waits on a thread that is running.
 // Waiting threads poll only their own task slot (with a growing sleep) and, now and then, a flag
-// that the last task to finish raises; the counters sit on separate cache lines. (The first
-// version polled the shared counters on every turn, and the polls queued in L2 ahead of the
-// working threads' atomics: 2.2-2.4 ms on the dragon, 5x its BVH2 build, H200, 2026-12-13.)
+// that the last task to finish raises; the counters sit on separate cache lines. (A first version
+// polled the shared counters on every turn, and the polls queued in L2 ahead of the working
+// threads' atomics: docs/performance.md, round 6.)
 #include <cooperative_groups.h>
 #include <cuda/atomic>
 
