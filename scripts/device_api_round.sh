@@ -17,7 +17,6 @@ mkdir -p "$final"
 trap 'cp "$out"/*.json "$final"/ 2>/dev/null; tar czf "$final/logs-${mode}.tgz" -C "$out" . 2>/dev/null' EXIT
 mode="${1:-check}"
 build="$root/build-gpu"
-deps="$root/.carry/deps"
 [ -d "$root/.carry/shared" ] && export BVHF_SHARED_DIR="$root/.carry/shared"
 export XLA_PYTHON_CLIENT_PREALLOCATE=false
 log() { echo "== $*" | tee -a "$out/round.log"; }
@@ -30,18 +29,8 @@ echo "commit ${BVHF_COMMIT:-unknown (set BVHF_COMMIT)}" | tee -a "$out/round.log
 
 if [ ! -f "$build/CMakeCache.txt" ]; then
   log "configure (sm_90, Python module)"
-  cfg=(-DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90 -DBVHF_CUDA=ON -DBVHF_PYTHON=ON
-       -DPython_EXECUTABLE="$(command -v python3)")
-  if [ ! -f /usr/include/png.h ] && [ -d "$deps" ]; then
-    lib="$deps/usr/lib/x86_64-linux-gnu"
-    cfg+=(-DPNG_PNG_INCLUDE_DIR="$deps/usr/include" -DPNG_LIBRARY="$lib/libpng16.a"
-          -DZLIB_INCLUDE_DIR="$deps/usr/include" -DZLIB_LIBRARY="$lib/libz.a")
-  fi
-  if [ ! -d /usr/src/googletest ] && [ -d "$deps/usr/src/googletest" ]; then
-    cfg+=(-DBVHF_GTEST_SOURCE_DIR="$deps/usr/src/googletest")
-  fi
-  gen=(); command -v ninja >/dev/null && gen=(-G Ninja)
-  cmake -S "$root" -B "$build" "${gen[@]}" "${cfg[@]}" > "$out/configure.log" 2>&1 || { tail -30 "$out/configure.log"; exit 1; }
+  "$root/scripts/device_configure.sh" "$build" "$out/configure.log" -DBVHF_PYTHON=ON \
+    -DPython_EXECUTABLE="$(command -v python3)" || exit 1
 fi
 log "build"
 cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1 || { grep -E "error|Error" "$out/build.log" | head -30; exit 1; }

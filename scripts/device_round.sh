@@ -13,7 +13,6 @@ mkdir -p "$final"
 trap 'cp "$out"/*.json "$final"/ 2>/dev/null; tar czf "$final/logs.tgz" -C "$out" . 2>/dev/null' EXIT
 mode="${1:-full}"
 build="$root/build-gpu"
-deps="$root/.carry/deps"
 [ -d "$root/.carry/shared" ] && export BVHF_SHARED_DIR="$root/.carry/shared"
 log() { echo "== $*" | tee -a "$out/round.log"; }
 
@@ -22,17 +21,7 @@ nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=c
 git -C "$root" log -1 --format='commit %h %s' 2>/dev/null | tee -a "$out/round.log"
 
 log "configure and build (sm_90)"
-cfg=(-DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90 -DBVHF_CUDA=ON)
-if [ ! -f /usr/include/png.h ] && [ -d "$deps" ]; then
-  lib="$deps/usr/lib/x86_64-linux-gnu"
-  cfg+=(-DPNG_PNG_INCLUDE_DIR="$deps/usr/include" -DPNG_LIBRARY="$lib/libpng16.a"
-        -DZLIB_INCLUDE_DIR="$deps/usr/include" -DZLIB_LIBRARY="$lib/libz.a")
-fi
-if [ ! -d /usr/src/googletest ] && [ -d "$deps/usr/src/googletest" ]; then
-  cfg+=(-DBVHF_GTEST_SOURCE_DIR="$deps/usr/src/googletest")
-fi
-gen=(); command -v ninja >/dev/null && gen=(-G Ninja)
-cmake -S "$root" -B "$build" "${gen[@]}" "${cfg[@]}" > "$out/configure.log" 2>&1 || { tail -30 "$out/configure.log"; exit 1; }
+"$root/scripts/device_configure.sh" "$build" "$out/configure.log" || exit 1
 cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1 || { grep -E "error" "$out/build.log" | head -30; exit 1; }
 cli="$build/bvhforge"
 

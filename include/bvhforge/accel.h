@@ -8,7 +8,9 @@
 // refit waits for its input check (a few bytes copied back after the first kernel, so bad input
 // raises before the tree is touched); results that live on the host (stats, trees, overlap pairs,
 // frames and hits written to host arrays) wait for their work. Arrays on the host given to a GPU
-// Accel are copied over and back.
+// Accel are copied over and back. Queries never wait for a build: while an H-PLOC tree's height
+// (which sizes the traversal stack) is still on its way to the host, they traverse with the
+// deepest stack variant instead.
 //
 // An Accel is not thread-safe: one thread at a time may call it. Errors are bvhforge::Error (bad
 // input, named by argument and element) or OutOfMemory; after either the Accel keeps its previous

@@ -26,6 +26,10 @@ struct Frame {
     std::vector<float> ao;
 };
 
+/// A frame of the camera's size to render into (ao empty unless with_ao). Throws Error as
+/// check_camera does.
+Frame make_frame(const Camera& camera, bool with_ao);
+
 /// The camera's primary rays (pixel (i, j) at j * width + i), t in [1e-6, FLT_MAX], exactly the
 /// rays the frame traces.
 std::vector<Ray> primary_rays(const Camera& camera);

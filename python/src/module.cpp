@@ -141,6 +141,13 @@ nb::dict phases_dict(const std::vector<Phase>& phases) {
     return d;
 }
 
+/// f() with the GIL released (the library's work needs no Python), its result kept.
+template <class F>
+auto without_gil(F&& f) {
+    nb::gil_scoped_release release;
+    return f();
+}
+
 /// The Python object behind bvhforge.Accel.
 struct PyAccel {
     Accel accel;
@@ -370,11 +377,8 @@ NB_MODULE(_core, m) {
         .def(
             "self_overlaps",
             [](PyAccel& self, float margin, std::optional<uint64_t> max_pairs, bool skip_shared_vertex) {
-                OverlapResult r;
-                {
-                    nb::gil_scoped_release release;
-                    r = self.accel.self_overlaps(overlap_options(margin, max_pairs, skip_shared_vertex));
-                }
+                const OverlapOptions o = overlap_options(margin, max_pairs, skip_shared_vertex);
+                OverlapResult r = without_gil([&] { return self.accel.self_overlaps(o); });
                 return overlap_tuple(std::move(r));
             },
             "margin"_a, "max_pairs"_a.none(), "skip_shared_vertex"_a)
@@ -383,11 +387,8 @@ NB_MODULE(_core, m) {
             [](PyAccel& self, nb::handle boxes, float margin, std::optional<uint64_t> max_pairs) {
                 Keep keep;
                 const ArrayView b = view_of(boxes, "boxes", keep);
-                OverlapResult r;
-                {
-                    nb::gil_scoped_release release;
-                    r = self.accel.query_overlaps(b, overlap_options(margin, max_pairs, false));
-                }
+                const OverlapOptions o = overlap_options(margin, max_pairs, false);
+                OverlapResult r = without_gil([&] { return self.accel.query_overlaps(b, o); });
                 return overlap_tuple(std::move(r));
             },
             "boxes"_a, "margin"_a, "max_pairs"_a.none())
@@ -396,11 +397,7 @@ NB_MODULE(_core, m) {
             return self.accel.sah_cost();
         })
         .def("stats", [](PyAccel& self) {
-            BvhStats s;
-            {
-                nb::gil_scoped_release release;
-                s = self.accel.stats();
-            }
+            const BvhStats s = without_gil([&] { return self.accel.stats(); });
             nb::dict d;
             d["sah_cost"] = s.sah_cost;
             d["nodes"] = s.nodes;
@@ -417,11 +414,7 @@ NB_MODULE(_core, m) {
             self.accel.validate();
         })
         .def("download_tree", [](PyAccel& self) {
-            BvhTree tree;
-            {
-                nb::gil_scoped_release release;
-                tree = self.accel.download_tree();
-            }
+            BvhTree tree = without_gil([&] { return self.accel.download_tree(); });
             const size_t n = tree.nodes.size();
             std::vector<float> bounds(6 * n);
             std::vector<uint32_t> links(2 * n);
@@ -437,32 +430,20 @@ NB_MODULE(_core, m) {
                                   numpy_array(std::move(tree.prim_ids), {p}), tree.depth_bound);
         })
         .def("last_phases", [](PyAccel& self) {
-            std::vector<Phase> p;
-            {
-                nb::gil_scoped_release release;
-                p = self.accel.last_phases();
-            }
+            const std::vector<Phase> p = without_gil([&] { return self.accel.last_phases(); });
             return phases_dict(p);
         })
         .def(
             "collapse_leaves",
             [](PyAccel& self, uint32_t max_leaf_size) {
-                std::vector<Phase> p;
-                {
-                    nb::gil_scoped_release release;
-                    p = self.accel.collapse_leaves(max_leaf_size);
-                }
+                const std::vector<Phase> p = without_gil([&] { return self.accel.collapse_leaves(max_leaf_size); });
                 return phases_dict(p);
             },
             "max_leaf_size"_a)
         .def(
             "convert_to_wide",
             [](PyAccel& self, uint32_t width) {
-                WideReport r;
-                {
-                    nb::gil_scoped_release release;
-                    r = self.accel.convert_to_wide(width);
-                }
+                const WideReport r = without_gil([&] { return self.accel.convert_to_wide(width); });
                 nb::dict d;
                 d["width"] = r.width;
                 d["sah_cost"] = r.sah_cost;
@@ -543,22 +524,14 @@ NB_MODULE(_core, m) {
     m.def(
         "load_mesh",
         [mesh_arrays](const std::string& path) {
-            Mesh mesh;
-            {
-                nb::gil_scoped_release release;
-                mesh = load_mesh(path);
-            }
+            Mesh mesh = without_gil([&] { return load_mesh(path); });
             return mesh_arrays(std::move(mesh));
         },
         "path"_a);
     m.def(
         "procedural_scene",
         [mesh_arrays](uint64_t triangles, uint32_t seed) {
-            Scene s;
-            {
-                nb::gil_scoped_release release;
-                s = make_procedural_scene(ProceduralOptions{triangles, seed});
-            }
+            Scene s = without_gil([&] { return make_procedural_scene(ProceduralOptions{triangles, seed}); });
             nb::object view = nb::none();
             if (s.suggested_view) {
                 const LookAt& l = *s.suggested_view;
@@ -574,34 +547,27 @@ NB_MODULE(_core, m) {
         [mesh_arrays](const std::string& name, const std::string& shared_dir) {
             const WorkloadScene* ws = find_workload_scene(name);
             if (!ws) throw Error("no standard workload scene named '" + name + "'");
-            Scene s;
-            {
-                nb::gil_scoped_release release;
-                s = load_workload_scene(*ws, shared_dir);
-            }
+            Scene s = without_gil([&] { return load_workload_scene(*ws, shared_dir); });
             nb::tuple arrays = mesh_arrays(std::move(s.mesh));
             return nb::make_tuple(arrays[0], arrays[1], ws->camera.empty() ? std::string() : shared_dir + "/" + ws->camera);
         },
         "name"_a, "shared_dir"_a);
+    // The images of the tools, from (H, W) host arrays: the frame's one field they read.
+    using IdImage = nb::ndarray<const int32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+    using AoImage = nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+    const auto frame_of = [](const auto& image, auto Frame::*field) {
+        Frame f;
+        f.height = uint32_t(image.shape(0));
+        f.width = uint32_t(image.shape(1));
+        (f.*field).assign(image.data(), image.data() + image.size());
+        return f;
+    };
     m.def(
         "write_face_id_png",
-        [](nb::ndarray<const int32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu> ids, const std::string& path) {
-            Frame f;
-            f.height = uint32_t(ids.shape(0));
-            f.width = uint32_t(ids.shape(1));
-            f.face_ids.assign(ids.data(), ids.data() + ids.size());
-            write_face_id_png(f, path);
-        },
+        [frame_of](const IdImage& ids, const std::string& path) { write_face_id_png(frame_of(ids, &Frame::face_ids), path); },
         "face_ids"_a, "path"_a);
     m.def(
-        "write_ao_png",
-        [](nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu> ao, const std::string& path) {
-            Frame f;
-            f.height = uint32_t(ao.shape(0));
-            f.width = uint32_t(ao.shape(1));
-            f.ao.assign(ao.data(), ao.data() + ao.size());
-            write_ao_png(f, path);
-        },
+        "write_ao_png", [frame_of](const AoImage& ao, const std::string& path) { write_ao_png(frame_of(ao, &Frame::ao), path); },
         "ao"_a, "path"_a);
 
     bind_device_memory(m);

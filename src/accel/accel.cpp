@@ -315,20 +315,12 @@ void Accel::render(const Camera& camera, const RenderOptions& options, const Fra
 }
 
 Frame Accel::render(const Camera& camera, const RenderOptions& options) {
-    check_camera(camera);
-    Frame f;
-    f.width = camera.width;
-    f.height = camera.height;
-    const size_t pixels = size_t(camera.width) * camera.height;
-    f.face_ids.resize(pixels);
-    f.t.resize(pixels);
+    Frame f = make_frame(camera, options.ao_samples > 0);
+    const size_t pixels = f.face_ids.size();
     FrameOutputs out;
     out.face_ids = host_view(f.face_ids.data(), pixels);
     out.t = host_view(f.t.data(), pixels);
-    if (options.ao_samples > 0) {
-        f.ao.resize(pixels);
-        out.ao = host_view(f.ao.data(), pixels);
-    }
+    if (!f.ao.empty()) out.ao = host_view(f.ao.data(), pixels);
     render(camera, options, out);
     return f;
 }

@@ -82,6 +82,9 @@ core::StridedOut strided(const std::optional<MutableArrayView>& view);
 core::RaySource ray_source(const RayBatch& rays);
 core::HitSink hit_sink(const HitOutputs& out);
 
+/// The rows of a host view gathered densely (row-major), whatever its strides.
+std::vector<unsigned char> gather_dense(const ArrayView& view);
+
 /// Row r of a host view as doubles (for messages).
 std::vector<double> row_as_doubles(const ArrayView& view, uint64_t r);
 

@@ -16,6 +16,18 @@ void check_camera(const Camera& camera) {
     }
 }
 
+Frame make_frame(const Camera& camera, bool with_ao) {
+    check_camera(camera);
+    Frame f;
+    f.width = camera.width;
+    f.height = camera.height;
+    const size_t pixels = size_t(camera.width) * camera.height;
+    f.face_ids.resize(pixels);
+    f.t.resize(pixels);
+    if (with_ao) f.ao.resize(pixels);
+    return f;
+}
+
 std::vector<Ray> primary_rays(const Camera& camera) {
     check_camera(camera);
     std::vector<Ray> rays(size_t(camera.width) * camera.height);

@@ -1,6 +1,7 @@
 // Views as the per-element code reads them, and the messages for bad geometry.
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 
 #include "accel/backend.h"
@@ -52,6 +53,18 @@ core::RaySource ray_source(const RayBatch& rays) {
 
 core::HitSink hit_sink(const HitOutputs& out) {
     return core::HitSink{strided(out.t), strided(out.prim), strided(out.u), strided(out.v)};
+}
+
+std::vector<unsigned char> gather_dense(const ArrayView& view) {
+    const size_t e = scalar_size(view.type);
+    std::vector<unsigned char> out(view.rows * view.cols * e);
+    const auto* base = static_cast<const unsigned char*>(view.data);
+    for (uint64_t r = 0; r < view.rows; ++r) {
+        for (uint32_t c = 0; c < view.cols; ++c) {
+            std::memcpy(&out[(r * view.cols + c) * e], base + int64_t(r) * view.row_stride + int64_t(c) * view.col_stride, e);
+        }
+    }
+    return out;
 }
 
 std::vector<double> row_as_doubles(const ArrayView& view, uint64_t r) {

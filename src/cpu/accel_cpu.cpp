@@ -145,18 +145,7 @@ public:
 
     WideReport convert_to_wide(uint32_t width) override {
         wide_ = bvhforge::convert_to_wide(bvh_, width);
-        const WideBvh& wide = wide_;
-        const WideStats s = wide_stats(wide);
-        WideReport r;
-        r.width = width;
-        r.sah_cost = s.sah_cost;
-        r.nodes = s.nodes;
-        r.leaves = s.leaves;
-        r.mean_children = s.mean_children;
-        r.max_depth = s.max_depth;
-        r.bytes = s.bytes;
-        r.phases = wide.phases;
-        return r;
+        return wide_report(wide_, wide_.phases);
     }
 
     WideBvh download_wide() override {
@@ -201,17 +190,7 @@ public:
                id_order_.capacity() * sizeof(PackedTriangle) + parents_.capacity() * sizeof(uint32_t);
     }
 
-    std::vector<unsigned char> copy_to_host(const ArrayView& view) override {
-        const size_t e = scalar_size(view.type);
-        std::vector<unsigned char> out(view.rows * view.cols * e);
-        const auto* base = static_cast<const unsigned char*>(view.data);
-        for (uint64_t r = 0; r < view.rows; ++r) {
-            for (uint32_t c = 0; c < view.cols; ++c) {
-                std::memcpy(&out[(r * view.cols + c) * e], base + int64_t(r) * view.row_stride + int64_t(c) * view.col_stride, e);
-            }
-        }
-        return out;
-    }
+    std::vector<unsigned char> copy_to_host(const ArrayView& view) override { return detail::gather_dense(view); }
 
 private:
     static void allocate(Mesh& m, uint64_t vertices, uint64_t triangles) {

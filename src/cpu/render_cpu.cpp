@@ -38,14 +38,7 @@ void render_with(const Query& query, const PackedTriangle* tris, const Camera& c
 }
 
 Frame host_frame(const Camera& camera, bool with_ao, FramePointers& out) {
-    check_camera(camera);
-    Frame f;
-    f.width = camera.width;
-    f.height = camera.height;
-    const size_t pixels = size_t(camera.width) * camera.height;
-    f.face_ids.resize(pixels);
-    f.t.resize(pixels);
-    if (with_ao) f.ao.resize(pixels);
+    Frame f = make_frame(camera, with_ao);
     out = FramePointers{f.face_ids.data(), f.t.data(), with_ao ? f.ao.data() : nullptr};
     return f;
 }

@@ -215,4 +215,18 @@ void validate_wide_bvh(const WideBvh& wide, const Mesh& mesh) {
     }
 }
 
+WideReport wide_report(const WideBvh& wide, const std::vector<Phase>& phases) {
+    const WideStats s = wide_stats(wide);
+    WideReport r;
+    r.width = wide.width;
+    r.sah_cost = s.sah_cost;
+    r.nodes = s.nodes;
+    r.leaves = s.leaves;
+    r.mean_children = s.mean_children;
+    r.max_depth = s.max_depth;
+    r.bytes = s.bytes;
+    r.phases = phases;
+    return r;
+}
+
 }  // namespace bvhforge

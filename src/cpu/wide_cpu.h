@@ -8,6 +8,7 @@
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/mesh.h"
+#include "bvhforge/accel.h"
 #include "core/tree.h"
 
 namespace bvhforge {
@@ -38,6 +39,9 @@ struct WideStats {
     uint64_t bytes = 0;
 };
 WideStats wide_stats(const WideBvh& wide);
+
+/// The public report of a converted tree (Accel::convert_to_wide) with the conversion's phases.
+WideReport wide_report(const WideBvh& wide, const std::vector<Phase>& phases);
 
 /// Every triangle reachable exactly once, every child box containing what lies under it, node
 /// indices in range and each node reached once. Throws Error describing the first violation.

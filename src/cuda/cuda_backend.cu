@@ -161,19 +161,6 @@ double CudaBackend::time_ms(const std::function<void()>& work) {
 
 namespace {
 
-/// Host rows of `view` gathered densely (row-major), or nullptr when the view already is dense.
-std::vector<unsigned char> gather_host(const ArrayView& view) {
-    const size_t e = scalar_size(view.type);
-    std::vector<unsigned char> out(view.rows * view.cols * e);
-    const auto* base = static_cast<const unsigned char*>(view.data);
-    for (uint64_t r = 0; r < view.rows; ++r) {
-        for (uint32_t c = 0; c < view.cols; ++c) {
-            std::memcpy(&out[(r * view.cols + c) * e], base + int64_t(r) * view.row_stride + int64_t(c) * view.col_stride, e);
-        }
-    }
-    return out;
-}
-
 MutableArrayView dense_like(void* data, const ArrayView& v) {
     const int64_t e = int64_t(scalar_size(v.type));
     return MutableArrayView(data, v.type, v.rows, v.cols, e * v.cols, e);
@@ -190,7 +177,7 @@ ArrayView CudaBackend::device_input(const ArrayView& view, DeviceBuffer<unsigned
             BVHF_CUDA_CHECK(cudaMemcpyAsync(d, view.data, bytes, cudaMemcpyHostToDevice, stream_));
         } else {
             // A pageable source: the copy has left it once cudaMemcpyAsync returns.
-            const std::vector<unsigned char> dense = gather_host(view);
+            const std::vector<unsigned char> dense = detail::gather_dense(view);
             BVHF_CUDA_CHECK(cudaMemcpyAsync(d, dense.data(), bytes, cudaMemcpyHostToDevice, stream_));
         }
     }
@@ -242,7 +229,7 @@ std::vector<double> CudaBackend::read_row(const ArrayView& view, uint64_t r) {
 
 std::vector<unsigned char> CudaBackend::copy_to_host(const ArrayView& view) {
     DeviceGuard guard(device_id);
-    if (view.memory == MemoryKind::host) return gather_host(view);
+    if (view.memory == MemoryKind::host) return detail::gather_dense(view);
     const size_t e = scalar_size(view.type);
     std::vector<unsigned char> out(view.rows * view.cols * e);
     if (view.rows == 0) return out;

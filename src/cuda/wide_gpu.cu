@@ -101,17 +101,7 @@ WideReport CudaBackend::convert_to_wide(uint32_t width) {
     BVHF_CUDA_CHECK(cudaStreamSynchronize(st));
     s.wide_count = allocated;
     s.wide_width = width;
-    const WideStats stats = wide_stats(download_wide());
-    WideReport r;
-    r.width = width;
-    r.sah_cost = stats.sah_cost;
-    r.nodes = stats.nodes;
-    r.leaves = stats.leaves;
-    r.mean_children = stats.mean_children;
-    r.max_depth = stats.max_depth;
-    r.bytes = stats.bytes;
-    r.phases = phases;
-    return r;
+    return wide_report(download_wide(), phases);
 }
 
 WideBvh CudaBackend::download_wide() {
