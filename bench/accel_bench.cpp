@@ -7,6 +7,7 @@
 //           Python-call overhead (bench/python_overhead.py runs the same rays from PyTorch)
 // Prints a table and writes JSON.
 //   accel_bench [--shared DIR] [--scenes dragon9,procedural-10M] [--repeat 10] [--json FILE] [--quick]
+//               [--rays-only]
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -62,6 +63,7 @@ struct Args {
     int repeat = 10;
     std::string json;
     bool quick = false;  // small scenes, few repeats: for the sanitizers
+    bool rays_only = false;
 };
 
 Args parse(int argc, char** argv) {
@@ -76,6 +78,7 @@ Args parse(int argc, char** argv) {
         else if (k == "--repeat") a.repeat = std::stoi(next());
         else if (k == "--json") a.json = next();
         else if (k == "--quick") a.quick = true;
+        else if (k == "--rays-only") a.rays_only = true;
         else if (k == "--scenes") {
             a.scenes.clear();
             std::string s = next();
@@ -128,7 +131,7 @@ int main(int argc, char** argv) {
         // ---- refit vs build --------------------------------------------------------------------
         std::printf("\n%-16s %-6s %9s %9s %9s %9s %9s %8s %8s %10s %10s\n", "scene", "build", "build ms", "bld call", "refit ms",
                     "rft call", "refit/bld", "SAH rft", "SAH reb", "frame rft", "frame reb");
-        for (const std::string& name : args.scenes) {
+        for (const std::string& name : args.rays_only ? std::vector<std::string>{} : args.scenes) {
             const WorkloadScene* ws = find_workload_scene(name);
             if (!ws) throw Error("no workload scene " + name);
             const Scene scene = load_workload_scene(*ws, args.shared);

@@ -35,7 +35,8 @@ def main() -> None:
         for row in json.load(open(args.cpp))["rays"]:
             cpp[row["rays"]] = row
     print(f"bvhforge {bvhforge.__version__} from Python, torch {torch.__version__}, {bvhforge.device_description('cuda:0')}")
-    print(f"{'rays':>10} {'GPU ms':>10} {'C++ GPU ms':>11} {'ratio':>7} {'call us':>9} {'C++ call us':>12} {'overhead us':>12}")
+    print(f"{'rays':>10} {'GPU ms':>10} {'C++ GPU ms':>11} {'ratio':>7} {'call us':>9} {'out= us':>8} {'C++ call us':>12} "
+          f"{'overhead us':>12}")
     rows = []
     for count in (1000, 1_000_000, 16_000_000):
         reps = -(-count // len(o))
@@ -57,13 +58,22 @@ def main() -> None:
             accel.closest_hit(origins, directions, 1e-6)
         torch.cuda.synchronize()
         call_us = (time.perf_counter() - t0) / calls * 1e6
+        # The same, writing over the previous call's results (no allocation).
+        hits = accel.closest_hit(origins, directions, 1e-6)
+        torch.cuda.synchronize()
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            accel.closest_hit(origins, directions, 1e-6, out=hits)
+        torch.cuda.synchronize()
+        out_us = (time.perf_counter() - t0) / calls * 1e6
         g = statistics.median(gpu)
         ref = cpp.get(count, {})
-        row = dict(rays=count, gpu_ms=g, call_us=call_us, cpp_gpu_ms=ref.get("gpu_ms"), cpp_call_us=ref.get("call_us"))
+        row = dict(rays=count, gpu_ms=g, call_us=call_us, out_call_us=out_us, cpp_gpu_ms=ref.get("gpu_ms"),
+                   cpp_call_us=ref.get("call_us"))
         rows.append(row)
         ratio = f"{g / ref['gpu_ms']:.3f}" if ref else "-"
         over = f"{call_us - ref['call_us']:.2f}" if ref else "-"
-        print(f"{count:>10} {g:>10.4f} {ref.get('gpu_ms', float('nan')):>11.4f} {ratio:>7} {call_us:>9.2f} "
+        print(f"{count:>10} {g:>10.4f} {ref.get('gpu_ms', float('nan')):>11.4f} {ratio:>7} {call_us:>9.2f} {out_us:>8.2f} "
               f"{ref.get('call_us', float('nan')):>12.2f} {over:>12}")
     if args.json:
         json.dump({"hardware": bvhforge.device_description("cuda:0"), "torch": torch.__version__, "rows": rows},

@@ -7,6 +7,8 @@
 #   scripts/device_api_round.sh bench   accel_bench (refit vs build, ray batches), the Python-call
 #                                       overhead, the standard workload (no regression)
 #   scripts/device_api_round.sh all     both, in one call (about 5 minutes on an H100 or H200)
+#   scripts/device_api_round.sh calls   the Python GPU tests and the per-call figures only (C++ and
+#                                       Python ray batches), for a short call
 # Logs and JSON go to $OUT; a short table comes last.
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -33,7 +35,9 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
     -DPython_EXECUTABLE="$(command -v python3)" || exit 1
 fi
 log "build"
-cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1 || { grep -E "error|Error" "$out/build.log" | head -30; exit 1; }
+targets=()
+[ "$mode" = "calls" ] && targets=(--target _core _core_stub accel_bench bvhforge_cli)
+cmake --build "$build" -j"$(nproc)" "${targets[@]}" > "$out/build.log" 2>&1 || { grep -E "error|Error" "$out/build.log" | head -30; exit 1; }
 cli="$build/bvhforge"
 bench="$build/bench/accel_bench"
 
@@ -64,6 +68,16 @@ if [ "$mode" = "check" ] || [ "$mode" = "all" ]; then
   [ "$mode" = "check" ] && exit $tests_rc
 fi
 
+if [ "$mode" = "calls" ]; then
+  log "Python GPU tests"
+  (cd "$root/tests/python" && PYTHONPATH="$build/python" BVHF_CLI="$cli" timeout 200 python3 -m pytest -q -rs \
+     -p no:cacheprovider test_gpu.py 2>&1 | tail -4)
+  log "per-call figures: C++ ray batches, then Python"
+  timeout 200 "$bench" --rays-only --shared "$BVHF_SHARED_DIR" --json "$out/accel_bench_rays.json" 2>&1 | tail -5
+  PYTHONPATH="$build/python" timeout 200 python3 "$root/bench/python_overhead.py" --shared "$BVHF_SHARED_DIR" \
+    --cpp "$out/accel_bench_rays.json" --json "$out/python_overhead.json" 2>&1 | tail -5
+  exit 0
+fi
 log "accel_bench: refit vs build (dragon9, procedural-10M), ray batches from device memory"
 timeout 300 "$bench" --shared "$BVHF_SHARED_DIR" --json "$out/accel_bench.json" > "$out/accel_bench.log" 2>&1
 cat "$out/accel_bench.log"

@@ -164,17 +164,19 @@ class Accel:
     # ---- queries ----------------------------------------------------------------------------
 
     def closest_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *,
-                    test: str = "watertight", brute_force: bool = False, stream: Any = None) -> Hits:
+                    test: str = "watertight", brute_force: bool = False, stream: Any = None,
+                    out: Optional[Hits] = None) -> Hits:
         """The closest hit of each ray origin + t * direction, t in [tmin, tmax].
 
         origins, directions: (N, 3) float32 or float64 (directions need not be unit length);
         tmin, tmax: numbers or (N) arrays. Rays with a NaN, an infinite origin, a zero direction or
         tmin > tmax hit nothing. Equal t resolves to the lower triangle id, so results do not depend
         on the tree or the device. ``brute_force`` tests every triangle (the oracle; slow).
-        Results are in the framework and on the device of ``origins``.
+        Results are in the framework and on the device of ``origins``; ``out``, the Hits of an
+        earlier call for as many rays there, is written over instead of allocating new arrays.
         """
         if type(origins).__module__.startswith("torch"):
-            return self._closest_hit_torch(origins, directions, tmin, tmax, test, brute_force, stream)
+            return self._closest_hit_torch(origins, directions, tmin, tmax, test, brute_force, stream, out)
         n = _rows(origins)
         alloc = _arrays.Allocator(origins, self.device)
         dev = self._device_id()
@@ -189,20 +191,25 @@ class Accel:
             self._core.synchronize()
             return Hits(t, prim, u, v)
         # One (4, N) float32 allocation: rows t, u, v and the ids as int32 bits.
-        buf = alloc.empty((4, n), _arrays.FLOAT32)
+        buf = _hits_buffer(out, n) if out is not None else alloc.empty((4, n), _arrays.FLOAT32)
         self._core.closest_hit_packed(self._desc(origins, "origins"), self._desc(directions, "directions"), tmin_, tmax_,
                                       self._desc(buf, "out"), test, brute_force, stream_)
+        if out is not None:
+            return out
         t, u, v, bits = buf.unbind(0) if alloc.kind.startswith("torch") else (buf[0], buf[1], buf[2], buf[3])
         return Hits(alloc.finish(t), alloc.finish(_view_int32(bits)), alloc.finish(u), alloc.finish(v))
 
     def _closest_hit_torch(self, origins: Any, directions: Any, tmin: Any, tmax: Any, test: str, brute_force: bool,
-                           stream: Any) -> Hits:
+                           stream: Any, out: Optional[Hits]) -> Hits:
         """closest_hit for PyTorch tensors, with as few Python-level steps as the call allows: the
         Python-call overhead is most of the cost of a small batch."""
         torch = _arrays._torch()
         if origins.dim() != 2:
             raise ValueError(f"origins: expected an (N, 3) array, got shape {tuple(origins.shape)}")
-        buf = torch.empty((4, origins.shape[0]), dtype=torch.float32, device=origins.device)
+        if out is not None:
+            buf = _hits_buffer(out, origins.shape[0])
+        else:
+            buf = torch.empty((4, origins.shape[0]), dtype=torch.float32, device=origins.device)
         tensor_desc = _arrays.torch_descriptor
         if stream is not None:
             stream_ = _arrays.as_stream(stream)
@@ -215,6 +222,8 @@ class Accel:
             tmin if isinstance(tmin, float) else _arrays.optional_float_array(tmin, "tmin", self._device_id()),
             tmax if isinstance(tmax, float) else _arrays.optional_float_array(tmax, "tmax", self._device_id()),
             tensor_desc(buf, "out"), test, brute_force, stream_)
+        if out is not None:
+            return out
         t, u, v, bits = buf.unbind(0)
         return Hits(t, bits.view(torch.int32), u, v)
 
@@ -362,6 +371,16 @@ def _rows(x: Any) -> int:
     if len(shape) != 2:
         raise ValueError(f"expected an (N, 3) array, got shape {tuple(shape)}")
     return int(shape[0])
+
+
+def _hits_buffer(out: Hits, n: int) -> Any:
+    """The (4, N) array an earlier closest_hit returned its Hits in (t, u, v and prim are its rows)."""
+    t = out.t
+    base = getattr(t, "_base", None) if _arrays.framework_of(t) == "torch" else getattr(t, "base", None)
+    shape = tuple(getattr(base, "shape", ()))
+    if base is None or shape != (4, n) or base.dtype != t.dtype:
+        raise ValueError(f"out: expected the Hits of an earlier closest_hit of {n} rays (in the same framework)")
+    return base
 
 
 def _view_int32(x: Any) -> Any:

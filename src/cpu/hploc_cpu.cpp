@@ -1,4 +1,4 @@
-// CPU twin of the H-PLOC kernel (hploc_kernel in src/cuda/build_gpu.cu): the same climb and the
+// CPU twin of the H-PLOC kernel (hploc_kernel in src/cuda/hploc_gpu.cu): the same climb and the
 // same warp-wide PLOC merging, with a warp emulated as 32 lanes run one after another. Warps run
 // in parallel (OpenMP) and meet only through atomic exchanges on the parent slots, as on the GPU,
 // so the tree is the GPU's node for node: merges take their ids from the free ids that ranges

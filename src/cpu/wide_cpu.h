@@ -21,11 +21,12 @@ WideBvh convert_to_wide(const Bvh& bvh, uint32_t width);
 
 /// SAH-driven leaf collapsing: bottom-up, a subtree of at most max_leaf_size (1..64) triangles
 /// becomes one leaf where C_t * A * N is no more than C_i * A + the children's costs (PLOC's
-/// adaptive leaf size; Meister and Bittner 2018 in docs/papers.md); the source's leaves stay, whatever their size. The kept
-/// nodes keep their relative order (the root stays 0), and the triangles are renumbered leaf by
-/// leaf in that order, each leaf's left to right, so every leaf is a contiguous slot range; the
-/// result has a fresh trace layout and validates like any BVH2. cuda::DeviceScene::collapse_leaves
-/// gives the same arrays. Throws Error for a leaf size outside 1..64 or an empty tree.
+/// adaptive leaf size; Meister and Bittner 2018 in docs/papers.md); the source's leaves stay,
+/// whatever their size. The kept nodes keep their relative order (the root stays 0), and the
+/// triangles are renumbered leaf by leaf in that order, each leaf's left to right, so every leaf is
+/// a contiguous slot range; the result has a fresh trace layout and validates like any BVH2. The
+/// CUDA backend (src/cuda/collapse_gpu.cu) gives the same arrays. Throws Error for a leaf size
+/// outside 1..64 or an empty tree.
 Bvh collapse_leaves(const Bvh& bvh, uint32_t max_leaf_size);
 
 /// Quality and size of a wide tree. The SAH counts C_i once per wide-node visit (the convention

@@ -1,4 +1,5 @@
-// The standard benchmark workload of ../shared/bench/README.md, and mesh tiling for dragon9.
+// The standard benchmark workload (docs/conventions.md, "The standard workload"), and mesh tiling
+// for dragon9.
 #include <filesystem>
 #include <string>
 #include <vector>

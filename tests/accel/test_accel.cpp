@@ -297,6 +297,24 @@ TEST_P(AccelOn, CopiesToTheOtherDeviceTraceTheSame) {
     }
 }
 
+TEST_P(AccelOn, UsesATreeBuiltByAnotherAccel) {
+    const Mesh mesh = bvhf_test::clustered_soup(3000, 9);
+    const std::vector<Ray> rays = test_rays(2000, 5);
+    BuildOptions sah;
+    sah.builder = Builder::sah;
+    Accel reference(Device::cpu());
+    reference.build(mesh, sah);
+    Accel accel(GetParam());
+    accel.build(mesh);
+    accel.use_tree_of(reference);
+    expect_same_topology(accel.download_tree(), reference.download_tree(), "use_tree_of");
+    EXPECT_EQ(accel.build_options().builder, Builder::sah);
+    EXPECT_TRUE(same_hits(accel.closest_hit(rays), brute_force_hits(mesh, rays)));
+    Accel other(GetParam());
+    other.build(grid_mesh(10, 10));
+    EXPECT_THROW(other.use_tree_of(reference), Error);
+}
+
 TEST_P(AccelOn, FramesThroughViewsEqualTheHostFrame) {
     const Mesh mesh = grid_mesh(30, 30);
     Accel accel(GetParam());

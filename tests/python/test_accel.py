@@ -85,6 +85,20 @@ def test_element_types_and_strides_give_the_same_tree_and_hits(device, grid):
     assert np.array_equal(soup.closest_hit(o, d).prim, expected.prim)
 
 
+def test_results_can_be_written_over_an_earlier_call(device, grid):
+    v, f = grid
+    o, d = random_rays(800, 11)
+    accel = bvhforge.Accel(v, f, device=device)
+    hits = accel.closest_hit(o, d)
+    o2, d2 = random_rays(800, 12)
+    again = accel.closest_hit(o2, d2, out=hits)
+    assert again is hits and same_hits(hits, accel.closest_hit(o2, d2))
+    with pytest.raises(ValueError, match="out: expected the Hits"):
+        accel.closest_hit(o2[:5], d2[:5], out=hits)
+    with pytest.raises(ValueError, match="out: expected the Hits"):
+        accel.closest_hit(o, d, out=bvhforge.Hits(np.zeros(800, np.float32), None, None, None))
+
+
 def test_interval_limits_and_degenerate_rays(device, grid):
     v, f = grid
     o, d = random_rays(500, 4)

@@ -44,6 +44,34 @@ def test_torch_cuda_tensors_in_torch_cuda_tensors_out(torch):
     assert occ.is_cuda and occ.dtype == torch.bool and torch.equal(occ, hits.prim >= 0)
 
 
+def test_results_written_over_an_earlier_call_stay_on_the_device(torch):
+    v, f = grid_mesh(40, 40)
+    o, d = random_rays(5000, 9)
+    accel = bvhforge.Accel(torch.from_numpy(v).cuda(), torch.from_numpy(f).cuda())
+    hits = accel.closest_hit(torch.from_numpy(o).cuda(), torch.from_numpy(d).cuda())
+    o2, d2 = random_rays(5000, 10)
+    ptr = hits.t.data_ptr()
+    again = accel.closest_hit(torch.from_numpy(o2).cuda(), torch.from_numpy(d2).cuda(), out=hits)
+    assert again is hits and hits.t.data_ptr() == ptr
+    assert_same(hits, cpu_hits(v, f, o2, d2))
+
+
+def test_objects_with_only_the_cuda_array_interface(torch):
+    class Interface:  # what Numba's device arrays and other libraries expose
+        def __init__(self, t):
+            self.t = t
+            self.__cuda_array_interface__ = t.__cuda_array_interface__
+
+    v, f = grid_mesh(30, 30)
+    o, d = random_rays(3000, 11)
+    tv, tf = torch.from_numpy(v).cuda(), torch.from_numpy(f).cuda()
+    to, td = torch.from_numpy(o).cuda(), torch.from_numpy(d).cuda()
+    accel = bvhforge.Accel(Interface(tv), Interface(tf), device="cuda:0")
+    hits = accel.closest_hit(Interface(to), Interface(td))
+    torch.cuda.synchronize()
+    assert_same(hits, cpu_hits(v, f, o, d))
+
+
 def test_strided_float64_tensors_and_per_ray_limits(torch):
     v, f = grid_mesh(40, 40)
     o, d = random_rays(5000, 2)

@@ -57,10 +57,10 @@ bool is_random_boxes_spec(const std::string& spec);
 
 /// Copies of `mesh` on an nx x nz grid in the XZ plane, copy (a, b) offset by
 /// (a * spacing * extent.x, 0, b * spacing * extent.z), a the outer loop; triangles of copy
-/// k = nz * a + b index vertices shifted by k * vertex count (../shared/bench/README.md, dragon9).
+/// k = nz * a + b index vertices shifted by k * vertex count (the standard workload's dragon9).
 Mesh tile_mesh(const Mesh& mesh, uint32_t nx, uint32_t nz, float spacing = 1.05f);
 
-/// A scene of the standard benchmark workload (../shared/bench/README.md).
+/// A scene of the standard benchmark workload (docs/conventions.md), read from the shared data folder.
 struct WorkloadScene {
     std::string name;         ///< gnome, sponza, bunny, sanfrancisco, dragon, dragon9, procedural-10M, ...
     std::string mesh;         ///< path relative to the shared folder, or a procedural spec
