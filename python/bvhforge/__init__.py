@@ -366,6 +366,8 @@ def _build_options(builder: str, options: Dict[str, Any]) -> Dict[str, Any]:
 
 def _rows(x: Any) -> int:
     shape = getattr(x, "shape", None)
+    if shape is None and hasattr(x, "__cuda_array_interface__"):
+        shape = x.__cuda_array_interface__["shape"]
     if shape is None:
         raise TypeError(f"expected an array, got {type(x).__name__}")
     if len(shape) != 2:
