@@ -8,9 +8,7 @@
 #include "accel/backend.h"
 #include "bvhforge/error.h"
 #include "core/collapse.h"
-#include "core/render_pixel.h"
-#include "core/sah.h"
-#include "cpu/tree_report.h"
+#include "accel/tree_report.h"
 
 namespace bvhforge {
 namespace {

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "bvhforge/accel.h"
@@ -67,6 +68,18 @@ public:
     /// Copies `view` (in this backend's memory) to dense host rows of the same element type.
     virtual std::vector<unsigned char> copy_to_host(const ArrayView& view) = 0;
 };
+
+namespace cuda {
+// What the CUDA backend reports about the machine (src/cuda/cuda_backend.cu; builds without nvcc
+// link src/cuda_stub/, where no device is ever available).
+/// True when this build has the CUDA backend and a usable GPU is present; otherwise false with
+/// the reason in *why.
+bool available(std::string* why = nullptr);
+/// Usable CUDA devices (0 without the backend).
+int device_count();
+/// "NVIDIA H100 80GB HBM3 (132 SMs, 79.1 GiB, 50 MB L2, driver API 13.0, runtime 13.0)".
+std::string device_description(int device);
+}  // namespace cuda
 
 namespace detail {
 

@@ -5,8 +5,8 @@
 #include <string>
 
 #include "bvhforge/error.h"
-#include "cpu/cpu_info.h"
-#include "cuda/cuda_info.h"
+#include "accel/backend.h"
+#include "accel/cpu_info.h"
 
 namespace bvhforge {
 

@@ -16,7 +16,7 @@
 #include "cpu/parallel.h"
 #include "cpu/query_cpu.h"
 #include "cpu/render_cpu.h"
-#include "cpu/tree_report.h"
+#include "accel/tree_report.h"
 #include "cpu/wide_cpu.h"
 #include "util/timer.h"
 

@@ -6,7 +6,6 @@
 #include "core/ingest.h"
 #include "core/pack.h"
 #include "cuda/cuda_backend.h"
-#include "cuda/cuda_info.h"
 #include "cuda/launch.h"
 #include "cuda/parallel_for.h"
 

@@ -25,7 +25,7 @@ void* device_allocate(size_t bytes, const char* what) {
         char text[256];
         std::snprintf(text, sizeof text, "GPU out of memory allocating %s: %.1f MiB requested, %.1f MiB free of %.1f MiB",
                       what, bytes / 1048576.0, free_bytes / 1048576.0, total / 1048576.0);
-        throw Error(text);
+        throw OutOfMemory(text);
     }
     BVHF_CUDA_CHECK(status);
     return ptr;

@@ -12,8 +12,8 @@
 
 namespace bvhforge::cuda {
 
-/// Allocates `bytes`; an out-of-memory failure throws Error saying how much was asked for and
-/// how much the device has free, and clears CUDA's sticky error state.
+/// Allocates `bytes`; an out-of-memory failure throws OutOfMemory (bvhforge/error.h) saying how
+/// much was asked for and how much the device has free, and clears CUDA's error state.
 void* device_allocate(size_t bytes, const char* what);
 
 template <class T>

@@ -1,7 +1,6 @@
 // Builds without nvcc: the CUDA entry points exist and say the backend is absent.
 #include "accel/backend.h"
 #include "bvhforge/error.h"
-#include "cuda/cuda_info.h"
 
 namespace bvhforge {
 namespace {

@@ -19,7 +19,7 @@
 #include "cpu/overlap_cpu.h"
 #include "cpu/query_cpu.h"
 #include "cpu/render_cpu.h"
-#include "cpu/tree_report.h"
+#include "accel/tree_report.h"
 #include "cpu/wide_cpu.h"
 
 namespace bvhf_test {

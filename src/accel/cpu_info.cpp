@@ -1,4 +1,4 @@
-#include "cpu/cpu_info.h"
+#include "accel/cpu_info.h"
 
 #include <omp.h>
 

@@ -1,4 +1,5 @@
-// Figures and checks of a host tree with its trace layout (the library's own Bvh).
+// Figures and checks of a host tree with its trace layout (the library's own Bvh), whichever
+// device built it: the Accel front and both backends use them.
 #pragma once
 
 #include "bvhforge/bvh.h"

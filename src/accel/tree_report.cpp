@@ -1,5 +1,5 @@
 // Quality figures, the structural validator and the course-layout export of a BVH2.
-#include "cpu/tree_report.h"
+#include "accel/tree_report.h"
 
 #include <cstring>
 #include <string>

@@ -1,0 +1,49 @@
+// The names of builders and kernel variants, and phase sums (bvhforge/bvh.h).
+#include <string>
+#include <vector>
+
+#include "bvhforge/bvh.h"
+#include "bvhforge/error.h"
+
+namespace bvhforge {
+
+double total_ms(const std::vector<Phase>& phases) {
+    double total = 0;
+    for (const Phase& p : phases) total += p.ms;
+    return total;
+}
+
+const char* builder_name(Builder builder) {
+    switch (builder) {
+        case Builder::lbvh: return "lbvh";
+        case Builder::sah: return "sah";
+        case Builder::hploc: return "hploc";
+    }
+    return "?";
+}
+
+Builder parse_builder(const std::string& name) {
+    if (name == "lbvh") return Builder::lbvh;
+    if (name == "sah") return Builder::sah;
+    if (name == "hploc") return Builder::hploc;
+    throw Error("unknown builder '" + name + "' (expected lbvh, hploc or sah)");
+}
+
+const char* hploc_kernel_name(HplocKernel kernel) {
+    switch (kernel) {
+        case HplocKernel::standard: return "standard";
+        case HplocKernel::shared_counter: return "shared-counter";
+        case HplocKernel::key64: return "key64";
+        case HplocKernel::block256: return "block256";
+    }
+    return "?";
+}
+
+HplocKernel parse_hploc_kernel(const std::string& name) {
+    for (HplocKernel k : {HplocKernel::standard, HplocKernel::shared_counter, HplocKernel::key64, HplocKernel::block256}) {
+        if (name == hploc_kernel_name(k)) return k;
+    }
+    throw Error("unknown H-PLOC kernel '" + name + "' (expected standard, shared-counter, key64 or block256)");
+}
+
+}  // namespace bvhforge
