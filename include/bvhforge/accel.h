@@ -13,8 +13,9 @@
 // deepest stack variant instead.
 //
 // An Accel is not thread-safe: one thread at a time may call it. Errors are bvhforge::Error (bad
-// input, named by argument and element) or OutOfMemory; after either the Accel keeps its previous
-// geometry and tree and stays usable.
+// input, named by argument and element) or OutOfMemory. After bad input the Accel keeps its
+// previous geometry and tree; after running out of memory in a build it holds the new geometry and
+// no tree (built() is false); either way it stays usable.
 #pragma once
 
 #include <cstdint>
