@@ -56,10 +56,10 @@ struct alignas(16) BvhNode {
 };
 static_assert(sizeof(BvhNode) == 32, "BvhNode must stay 32 bytes");
 
-/// Builder options. The default builder is H-PLOC: on the standard scenes its trees trace 1.1-1.5x
-/// faster than LBVH's for 1.3-1.5x LBVH's build time on the GPU (docs/performance.md), so build
-/// plus frames take less from the first frame on. Builder::lbvh with the other defaults gives the
-/// course's LBVH, bit for bit.
+/// Builder options. The default builder is H-PLOC: on the standard scenes its trees trace faster
+/// than LBVH's for a somewhat longer build, so build plus frames take less from the first frame on
+/// (docs/performance.md has the figures). Builder::lbvh with the other defaults gives the course's
+/// LBVH, bit for bit.
 struct BuildOptions {
     Builder builder = Builder::hploc;
     MortonBits morton = MortonBits::bits30;
@@ -70,8 +70,8 @@ struct BuildOptions {
 };
 
 /// The layout a build uses: `automatic` resolved by the builder. H-PLOC gets cubic cells over box
-/// centres, which on the standard scenes lowers its SAH cost by 3-18% (docs/performance.md);
-/// LBVH keeps the course's.
+/// centres, which lowers its SAH cost on every standard scene (docs/performance.md); LBVH keeps
+/// the course's.
 inline MortonLayout resolved_morton_layout(const BuildOptions& o) {
     if (o.morton_layout != MortonLayout::automatic) return o.morton_layout;
     return o.builder == Builder::hploc ? MortonLayout::cubic : MortonLayout::course;

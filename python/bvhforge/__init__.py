@@ -219,8 +219,8 @@ class Accel:
             stream_ = 0
         self._core.closest_hit_packed(
             tensor_desc(origins, "origins"), _arrays.descriptor(directions, "directions"),
-            tmin if isinstance(tmin, float) else _arrays.optional_float_array(tmin, "tmin", self._device_id()),
-            tmax if isinstance(tmax, float) else _arrays.optional_float_array(tmax, "tmax", self._device_id()),
+            _arrays.optional_float_array(tmin, "tmin", self._device_id()),
+            _arrays.optional_float_array(tmax, "tmax", self._device_id()),
             tensor_desc(buf, "out"), test, brute_force, stream_)
         if out is not None:
             return out

@@ -130,10 +130,7 @@ def descriptor(x: Any, name: str, device_hint: int = 0):
                 strides[1] if len(shape) == 2 else dt.itemsize, 1, device_hint)
     if kind == "jax":
         x.block_until_ready()  # JAX has no stream to share: its producer must be done
-        return x
-    if kind == "numpy" or kind == "other":
-        return x
-    return x
+    return x  # NumPy, JAX and the rest: nanobind imports them
 
 
 def device_of(x: Any) -> str:
@@ -238,8 +235,3 @@ def optional_float_array(x: Any, name: str, device_hint: int) -> Any:
         return float(x)
     return descriptor(x, name, device_hint)
 
-
-def check_same_memory(name: str, x: Any, reference: str) -> None:
-    where = device_of(x)
-    if where != reference:
-        raise ValueError(f"{name}: on {where}, but the other arrays are on {reference}")

@@ -110,6 +110,16 @@ void interval_end(nb::handle obj, const char* name, Keep& keep, std::optional<Ar
     }
 }
 
+/// The rays of a query call: origins and directions arrays, tmin and tmax arrays or numbers.
+RayBatch ray_batch_of(nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, Keep& keep) {
+    RayBatch rays;
+    rays.origins = view_of(origins, "origins", keep);
+    rays.directions = view_of(directions, "directions", keep);
+    interval_end(tmin, "tmin", keep, rays.tmin, rays.tmin_value);
+    interval_end(tmax, "tmax", keep, rays.tmax, rays.tmax_value);
+    return rays;
+}
+
 BuildOptions build_options(const std::string& builder, int morton_bits, const std::string& layout, uint32_t sah_bins,
                            uint32_t max_leaf_size, const std::string& hploc_kernel) {
     BuildOptions o;
@@ -284,11 +294,7 @@ NB_MODULE(_core, m) {
             [](PyAccel& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, nb::handle t,
                nb::handle prim, nb::handle u, nb::handle v, const std::string& test, bool brute_force, uintptr_t stream) {
                 Keep keep;
-                RayBatch rays;
-                rays.origins = view_of(origins, "origins", keep);
-                rays.directions = view_of(directions, "directions", keep);
-                interval_end(tmin, "tmin", keep, rays.tmin, rays.tmin_value);
-                interval_end(tmax, "tmax", keep, rays.tmax, rays.tmax_value);
+                const RayBatch rays = ray_batch_of(origins, directions, tmin, tmax, keep);
                 HitOutputs out;
                 out.t = optional_view(t, "t", keep);
                 out.prim = optional_view(prim, "prim", keep);
@@ -308,11 +314,7 @@ NB_MODULE(_core, m) {
                 // `out` is one (4, N) float32 array: rows t, u, v and the ids as int32 bits, so a call
                 // allocates and describes one array, not four.
                 Keep keep;
-                RayBatch rays;
-                rays.origins = view_of(origins, "origins", keep);
-                rays.directions = view_of(directions, "directions", keep);
-                interval_end(tmin, "tmin", keep, rays.tmin, rays.tmin_value);
-                interval_end(tmax, "tmax", keep, rays.tmax, rays.tmax_value);
+                const RayBatch rays = ray_batch_of(origins, directions, tmin, tmax, keep);
                 const MutableArrayView all = view_of(out, "out", keep);
                 if (all.rows != 4 || all.type != ScalarType::float32) throw Error("out: expected a (4, N) float32 array");
                 const auto row = [&](int k, ScalarType type) {
@@ -340,11 +342,7 @@ NB_MODULE(_core, m) {
             [](PyAccel& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, nb::handle occluded,
                nb::handle ignore, const std::string& test, bool brute_force, uintptr_t stream) {
                 Keep keep;
-                RayBatch rays;
-                rays.origins = view_of(origins, "origins", keep);
-                rays.directions = view_of(directions, "directions", keep);
-                interval_end(tmin, "tmin", keep, rays.tmin, rays.tmin_value);
-                interval_end(tmax, "tmax", keep, rays.tmax, rays.tmax_value);
+                const RayBatch rays = ray_batch_of(origins, directions, tmin, tmax, keep);
                 const MutableArrayView occ = view_of(occluded, "occluded", keep);
                 std::optional<ArrayView> skip;
                 if (!ignore.is_none()) skip = ArrayView(view_of(ignore, "ignore", keep));

@@ -245,11 +245,15 @@ namespace {
 void require_built(const Accel::Backend& b, const char* what) {
     if (!b.built()) throw Error(std::string(what) + ": no tree (call build first)");
 }
+/// A query needs the tree, or for brute force only the geometry.
+void require_queryable(const Accel::Backend& b, const char* what, bool brute_force) {
+    if (!brute_force) require_built(b, what);
+    else if (b.num_triangles() == 0) throw Error(std::string(what) + ": no geometry (call build first)");
+}
 }  // namespace
 
 void Accel::closest_hit(const RayBatch& rays, const HitOutputs& out, const QueryOptions& options) {
-    if (!options.brute_force) require_built(*backend_, "closest_hit");
-    else if (backend_->num_triangles() == 0) throw Error("closest_hit: no geometry (call build first)");
+    require_queryable(*backend_, "closest_hit", options.brute_force);
     check_rays(rays, device_);
     const uint64_t n = rays.origins.rows;
     check_optional(out.t, {"t", kReal, 1}, n, device_);
@@ -268,8 +272,7 @@ std::vector<Hit> Accel::closest_hit(std::span<const Ray> rays, const QueryOption
 
 void Accel::any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options,
                     const std::optional<ArrayView>& ignore) {
-    if (!options.brute_force) require_built(*backend_, "any_hit");
-    else if (backend_->num_triangles() == 0) throw Error("any_hit: no geometry (call build first)");
+    require_queryable(*backend_, "any_hit", options.brute_force);
     check_rays(rays, device_);
     const uint64_t n = rays.origins.rows;
     check_array(occluded, {"occluded", {ScalarType::uint8}, 1}, n, device_);
@@ -285,8 +288,7 @@ std::vector<uint8_t> Accel::any_hit(std::span<const Ray> rays, const QueryOption
 }
 
 void Accel::render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) {
-    if (!options.brute_force) require_built(*backend_, "render");
-    else if (backend_->num_triangles() == 0) throw Error("render: no geometry (call build first)");
+    require_queryable(*backend_, "render", options.brute_force);
     check_camera(camera);
     if (options.ao_samples > 1024) throw Error("render: ao_samples must be at most 1024, got " + std::to_string(options.ao_samples));
     if (options.tile_width == 0 || options.tile_height == 0 || options.tile_width * options.tile_height > 1024) {

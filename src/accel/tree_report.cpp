@@ -7,6 +7,7 @@
 
 #include "bvhforge/error.h"
 #include "core/math/vec.h"
+#include "core/sah.h"
 #include "core/trace_layout.h"
 
 namespace bvhforge {
@@ -27,7 +28,7 @@ BvhStats bvh_stats(const BvhTree& bvh) {
     if (bvh.nodes.empty()) return s;
     s.nodes = bvh.nodes.size();
     s.bytes = bvh.nodes.size() * sizeof(BvhNode) + bvh.prim_ids.size() * sizeof(uint32_t);
-    double inner_area = 0, leaf_area = 0, depth_sum = 0;
+    double cost = 0, depth_sum = 0;
     struct Item {
         uint32_t node, depth;
     };
@@ -36,24 +37,22 @@ BvhStats bvh_stats(const BvhTree& bvh) {
         const Item it = stack.back();
         stack.pop_back();
         const BvhNode& n = bvh.nodes[it.node];
-        const double area = core::surface_area(n.bounds);
+        cost += core::sah_term(n);
         if (it.depth > s.max_depth) s.max_depth = it.depth;
         if (n.is_leaf()) {
             const uint32_t count = n.leaf_count();
-            leaf_area += area * count;
             s.leaves++;
             depth_sum += it.depth;
             if (s.leaf_size_histogram.size() <= count) s.leaf_size_histogram.resize(count + 1, 0);
             s.leaf_size_histogram[count]++;
         } else {
-            inner_area += area;
             s.internal_nodes++;
             stack.push_back({n.right(), it.depth + 1});
             stack.push_back({n.left(), it.depth + 1});
         }
     }
     const double root_area = core::surface_area(bvh.nodes[0].bounds);
-    s.sah_cost = root_area > 0 ? (kSahCostInternal * inner_area + kSahCostTriangle * leaf_area) / root_area : 0.0;
+    s.sah_cost = root_area > 0 ? cost / root_area : 0.0;
     s.mean_leaf_depth = s.leaves ? depth_sum / static_cast<double>(s.leaves) : 0.0;
     return s;
 }

@@ -17,13 +17,6 @@
 
 namespace bvhforge::core {
 
-/// The SAH cost's term of one node before the division by the root's area (bvh.h): C_i * A for an
-/// inner node, C_t * A * T for a leaf of T triangles.
-BVHF_HD double sah_term(const BvhNode& n) {
-    const double area = surface_area(n.bounds);
-    return n.is_leaf() ? kSahCostTriangle * area * n.leaf_count() : kSahCostInternal * area;
-}
-
 /// Repacks the triangles of leaf `node` from the current vertices (slot s keeps its triangle id)
 /// and stores the leaf's new box with `sync` (core/fit.h), for the sibling's climb to read.
 template <class Sync>

@@ -5,9 +5,18 @@
 
 #include <cstdint>
 
+#include "core/layout.h"
 #include "core/math/vec.h"
 
 namespace bvhforge::core {
+
+/// The SAH cost's term of one node of a finished tree, before the division by the root's area
+/// (bvh.h, kSahCostInternal and kSahCostTriangle): C_i * A for an inner node, C_t * A * T for a
+/// leaf of T triangles. bvh_stats and the GPU's reduction (refit_gpu.cu) both sum it.
+BVHF_HD double sah_term(const BvhNode& n) {
+    const double area = surface_area(n.bounds);
+    return n.is_leaf() ? kSahCostTriangle * area * n.leaf_count() : kSahCostInternal * area;
+}
 
 inline constexpr uint32_t kMaxSahBins = 64;
 

@@ -90,12 +90,10 @@ public:
 
     void build(const BuildOptions& options) override {
         built_ = false;
-        parents_.clear();
-        wide_ = WideBvh{};
-        bvh_ = Bvh{};
+        bvh_ = Bvh{};  // its memory goes before the new tree's comes
+        tree_changed();
         bvh_ = cpu::build_tree(mesh_, options);
         options_ = options;
-        sah_at_build_ = kNaN;
         built_ = true;
     }
 
@@ -125,10 +123,8 @@ public:
 
     void upload(const Bvh& tree) override {
         bvh_ = tree;
-        wide_ = WideBvh{};
         options_ = tree.options;
-        parents_.clear();
-        sah_at_build_ = kNaN;
+        tree_changed();
         built_ = true;
     }
     Bvh download() override { return bvh_; }
@@ -138,8 +134,7 @@ public:
 
     std::vector<Phase> collapse_leaves(uint32_t max_leaf_size) override {
         bvh_ = bvhforge::collapse_leaves(bvh_, max_leaf_size);
-        parents_.clear();
-        wide_ = WideBvh{};
+        tree_changed();
         return bvh_.phases;
     }
 
@@ -208,9 +203,16 @@ private:
         mesh_.name = "geometry";
         built_ = false;
         bvh_ = Bvh{};
-        wide_ = WideBvh{};
-        parents_.clear();
+        tree_changed();
         id_order_.clear();
+    }
+
+    /// The tree was replaced (built, uploaded, collapsed): what was derived from the old one goes,
+    /// as in the CUDA backend's tree_changed().
+    void tree_changed() {
+        parents_.clear();
+        wide_ = WideBvh{};
+        sah_at_build_ = kNaN;
     }
 
     const std::vector<PackedTriangle>& id_order() {

@@ -4,8 +4,8 @@
 //   2 morton     Morton code of each point (core::morton_point: course or cubic layout), and the
 //                identity permutation
 //   3 sort       CUB DeviceRadixSort of (code, id) pairs over the bits in use
-//   4 leaves     packed triangles gathered into sorted order (48 useful bytes per gather instead
-//                of an index and three vertices in four or five sectors), one leaf node each
+//   4 leaves     packed triangles gathered into sorted order (one contiguous packed triangle per
+//                gather instead of an index and three scattered vertices), one leaf node each
 //   then LBVH's hierarchy and fit (lbvh_gpu.cu) or H-PLOC's one kernel (hploc_gpu.cu).
 // The same functions, fed the same sorted (code, id) pairs, give the CPU's tree bit for bit (and
 // H-PLOC's CPU twin node for node).

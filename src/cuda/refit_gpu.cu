@@ -7,6 +7,7 @@
 #include <cub/block/block_reduce.cuh>
 
 #include "core/refit.h"
+#include "core/sah.h"
 #include "cuda/cuda_backend.h"
 #include "cuda/fit_sync.h"
 #include "cuda/launch.h"
