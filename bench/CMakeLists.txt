@@ -6,3 +6,11 @@ if(BVHF_HAVE_CUDA)
   target_compile_definitions(accel_bench PRIVATE BVHF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(accel_bench PRIVATE ${BVHF_HOST_FLAGS})
 endif()
+
+# The watertightness proof (CPU or GPU, so built without CUDA too): closed meshes, rays aimed at
+# vertices and edges, misses counted per case for both triangle tests.
+add_executable(watertight_proof watertight_proof.cpp ${PROJECT_SOURCE_DIR}/tests/support/closed_meshes.cpp)
+target_link_libraries(watertight_proof PRIVATE bvhforge_tools)
+target_include_directories(watertight_proof PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(watertight_proof PRIVATE BVHF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_options(watertight_proof PRIVATE ${BVHF_HOST_FLAGS})

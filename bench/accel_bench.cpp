@@ -15,7 +15,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <string>
 #include <vector>
 
@@ -23,6 +22,7 @@
 #include "bvhforge/error.h"
 #include "bvhforge/tools/camera_io.h"
 #include "bvhforge/tools/mesh_io.h"
+#include "bvhforge/tools/output_files.h"
 #include "bvhforge/tools/scene.h"
 
 using namespace bvhforge;
@@ -237,7 +237,7 @@ int main(int argc, char** argv) {
         }
         json += "\n  ]\n}\n";
         if (!args.json.empty()) {
-            std::ofstream(args.json) << json;
+            bvhforge::write_file_atomically(args.json, json);
             std::printf("wrote %s\n", args.json.c_str());
         }
         return 0;

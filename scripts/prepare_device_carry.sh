@@ -16,7 +16,8 @@ for rel in data/course/gnome bench/cameras \
            data/meshes/architectural/dabrovic-sponza.ply \
            data/meshes/architectural/sionna-san-francisco.ply \
            data/meshes/scanned/stanford-bunny.obj \
-           data/meshes/scanned/stanford-dragon/dragon_vrip.ply.gz; do
+           data/meshes/scanned/stanford-dragon/dragon_vrip.ply.gz \
+           data/meshes/scanned/small; do  # closed meshes of the watertightness suite
   mkdir -p "$carry/shared/$(dirname "$rel")"
   cp -r "$shared/$rel" "$carry/shared/$rel"
 done

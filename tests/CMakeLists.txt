@@ -19,7 +19,8 @@ include(GoogleTest)
 # saying so, where they are absent.
 get_filename_component(BVHF_SHARED_DEFAULT "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 
-add_library(bvhf_test_support STATIC support/test_support.cpp support/synthetic.cpp support/tree_compare.cpp)
+add_library(bvhf_test_support STATIC support/test_support.cpp support/synthetic.cpp support/tree_compare.cpp
+  support/closed_meshes.cpp)
 target_link_libraries(bvhf_test_support PUBLIC bvhforge_tools GTest::gtest)
 target_include_directories(bvhf_test_support PUBLIC ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(bvhf_test_support PUBLIC

@@ -51,7 +51,8 @@ public:
         size_t used = 0;
         unsigned long long v = 0;
         try {
-            v = std::stoull(*text, &used);
+            // stoull would take "-1" as 2^64 - 1 and skip leading blanks: digits only.
+            if (!text->empty() && text->front() >= '0' && text->front() <= '9') v = std::stoull(*text, &used);
         } catch (const std::exception&) {
             used = 0;
         }

@@ -5,14 +5,15 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
-#include <fstream>
 #include <map>
+#include <optional>
 
 #include "bvhf_git_version.h"
 #include "bvhforge/accel.h"
 #include "bvhforge/error.h"
 #include "bvhforge/tools/camera_io.h"
 #include "bvhforge/tools/image.h"
+#include "bvhforge/tools/output_files.h"
 #include "bvhforge/tools/scene.h"
 #include "cli/progress.h"
 #include "cli/scene_setup.h"
@@ -29,9 +30,19 @@ double median(std::vector<double> v) {
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+/// parse(text), with its Error (an unknown name) turned into a usage error of `option`.
+template <class Parse>
+auto parse_option(const std::string& option, const std::string& text, Parse&& parse) {
+    try {
+        return parse(text);
+    } catch (const Error& e) {
+        throw UsageError(option + ": " + e.what());
+    }
+}
+
 BuildOptions build_options_from(Args& args, const std::string& builder) {
     BuildOptions o;
-    o.builder = parse_builder(builder);
+    o.builder = parse_option("--builder", builder, parse_builder);
     const std::string morton = args.option_or("--morton", "30");
     if (morton == "30") o.morton = MortonBits::bits30;
     else if (morton == "63") o.morton = MortonBits::bits63;
@@ -43,17 +54,33 @@ BuildOptions build_options_from(Args& args, const std::string& builder) {
     else throw UsageError("--morton-layout must be auto, course or cubic");
     o.sah_bins = static_cast<uint32_t>(args.uint_option("--sah-bins", 2, 64).value_or(o.sah_bins));
     o.max_leaf_size = static_cast<uint32_t>(args.uint_option("--max-leaf", 1, 64).value_or(o.max_leaf_size));
-    o.hploc_kernel = parse_hploc_kernel(args.option_or("--hploc-kernel", "standard"));
+    o.hploc_kernel = parse_option("--hploc-kernel", args.option_or("--hploc-kernel", "standard"), parse_hploc_kernel);
     return o;
+}
+
+/// Checks --device's spelling (a usage error) before any work; the device itself is opened later.
+void check_device_name(const std::string& device) {
+    const bool known = device == "cpu" || device == "auto" || device == "cuda" || device.rfind("cuda:", 0) == 0;
+    if (!known) throw UsageError("--device must be cpu, cuda, cuda:N or auto, got '" + device + "'");
 }
 
 /// The Accel on --device (cpu, cuda, cuda:N, auto): auto falls back to the CPU without a GPU.
 Accel make_accel(const std::string& device) {
+    check_device_name(device);
     try {
         return Accel(parse_device(device));
+    } catch (const OutOfMemory&) {
+        throw;
     } catch (const Error& e) {
         throw Error("--device " + device + ": " + e.what());
     }
+}
+
+/// An output file option's path ("" when not given; given but empty is a usage error).
+std::string output_option(Args& args, const std::string& name) {
+    const std::optional<std::string> path = args.option(name);
+    if (path && path->empty()) throw UsageError(name + " needs a file name");
+    return path.value_or("");
 }
 
 /// "cpu" or "cuda", as reports name the device kind.
@@ -61,7 +88,7 @@ const char* device_kind(const Accel& accel) { return accel.device().is_cpu() ? "
 
 RenderOptions render_options_from(Args& args) {
     RenderOptions o;
-    o.test = parse_triangle_test(args.option_or("--test", "watertight"));
+    o.test = parse_option("--test", args.option_or("--test", "watertight"), parse_triangle_test);
     o.ao_samples = static_cast<uint32_t>(args.uint_option("--ao-samples", 0, 1024).value_or(8));
     if (const auto tile = args.option("--frame-tile")) {  // a benchmark knob: the GPU's pixels per block
         unsigned w = 0, h = 0;
@@ -119,9 +146,7 @@ std::string histogram_text(const std::vector<uint64_t>& h) {
 }
 
 void write_json(const JsonWriter& json, const std::string& path) {
-    std::ofstream out(path);
-    out << json.str() << "\n";
-    if (!out) throw Error(located(path, 0, "cannot write JSON"));
+    write_file_atomically(path, json.str() + "\n");
     std::printf("wrote %s\n", path.c_str());
 }
 
@@ -136,10 +161,11 @@ std::string today() {
 
 int run_info(Args& args) {
     const std::string shared = shared_dir_from(args);
+    const LoadOptions load = load_options_from(args);
     const std::vector<std::string> scenes = args.positionals();
     if (scenes.empty()) throw UsageError("info needs at least one SCENE");
     for (const std::string& spec : scenes) {
-        const LoadedScene s = load_scene_arg(spec, shared);
+        const LoadedScene s = load_scene_arg(spec, shared, load);
         const MeshStats st = mesh_stats(s.scene.mesh);
         std::printf("%s\n", s.name.c_str());
         std::printf("  vertices      %llu\n", (unsigned long long)st.vertices);
@@ -156,17 +182,23 @@ int run_info(Args& args) {
 
 int run_render(Args& args) {
     const std::string shared = shared_dir_from(args);
+    const LoadOptions load = load_options_from(args);
     const CameraOptions cam_opts = camera_options_from(args);
     const BuildOptions build_opts = build_options_from(args, args.option_or("--builder", "hploc"));
     const RenderOptions render_opts = render_options_from(args);
     const std::string out_dir = args.option_or("--out", "out");
+    if (out_dir.empty()) throw UsageError("--out needs a folder name");
     const std::string device = args.option_or("--device", "auto");
-    const std::string save_camera = args.option_or("--save-camera", "");
+    const std::string save_camera = output_option(args, "--save-camera");
     const std::vector<std::string> pos = args.positionals();
     if (pos.size() > 1) throw UsageError("render takes at most one SCENE");
     const std::string spec = pos.empty() ? "procedural" : pos[0];
+    check_device_name(device);
+    // Every output is checked before any work: a bad --out is not found after the frame.
+    prepare_output_folder(out_dir, "--out");
+    if (!save_camera.empty()) check_output_file(save_camera, "--save-camera");
 
-    const LoadedScene scene = load_scene_arg(spec, shared);
+    const LoadedScene scene = load_scene_arg(spec, shared, load);
     std::string camera_source;
     const Camera camera = choose_camera(cam_opts, scene, camera_source);
     Accel accel = make_accel(device);
@@ -201,12 +233,12 @@ int run_render(Args& args) {
     std::printf("frame     %.1f ms (%.1f MRays/s AO metric, %s test), %.1f%% pixels hit, mean AO %.4f\n", frame_ms,
                 frame_ms > 0 ? ao_rays / frame_ms / 1e3 : 0.0, triangle_test_name(render_opts.test),
                 100 * sum.hit_fraction, sum.mean_ao);
-    std::filesystem::create_directories(out_dir);
+    // The four files as one step: all written beside their names, then renamed into place.
     const std::filesystem::path dir(out_dir);
-    write_face_id_png(frame, (dir / "face_ids.png").string());
-    write_ao_png(frame, (dir / "ao.png").string());
-    write_face_id_npy(frame, (dir / "face_ids.npy").string());
-    write_ao_npy(frame, (dir / "ao.npy").string());
+    write_files_atomically({{(dir / "face_ids.png").string(), face_id_png_bytes(frame)},
+                            {(dir / "ao.png").string(), ao_png_bytes(frame)},
+                            {(dir / "face_ids.npy").string(), face_id_npy_bytes(frame)},
+                            {(dir / "ao.npy").string(), ao_npy_bytes(frame)}});
     if (!save_camera.empty()) save_meshlab_camera(camera, save_camera);
     std::printf("wrote     %s/{face_ids.png, ao.png, face_ids.npy, ao.npy}\n", out_dir.c_str());
     return 0;
@@ -214,11 +246,12 @@ int run_render(Args& args) {
 
 int run_bench(Args& args) {
     const std::string shared = shared_dir_from(args);
+    const LoadOptions load = load_options_from(args);
     const CameraOptions cam_opts = camera_options_from(args);
     const RenderOptions render_opts = render_options_from(args);
     const std::vector<std::string> builders = split_list(args.option_or("--builder", "lbvh,hploc,sah"));
     const std::string device = args.option_or("--device", "auto");
-    const std::string json_path = args.option_or("--json", "");
+    const std::string json_path = output_option(args, "--json");
     const uint32_t builds = static_cast<uint32_t>(args.uint_option("--builds", 1, 10000).value_or(10));
     const uint32_t frames = static_cast<uint32_t>(args.uint_option("--frames", 0, 10000).value_or(10));
     const bool standard = args.flag("--standard");
@@ -237,6 +270,8 @@ int run_bench(Args& args) {
         for (const WorkloadScene& ws : standard_workload()) scenes.push_back(ws.name);
     }
     if (scenes.empty()) throw UsageError("bench needs SCENE arguments or --standard");
+    check_device_name(device);
+    if (!json_path.empty()) check_output_file(json_path, "--json");
 
     Accel accel = make_accel(device);
     const std::string hardware = device_description(accel.device());
@@ -263,7 +298,7 @@ int run_bench(Args& args) {
     };
     std::vector<Row> rows;
     for (const std::string& spec : scenes) {
-        const LoadedScene scene = load_scene_arg(spec, shared);
+        const LoadedScene scene = load_scene_arg(spec, shared, load);
         std::string camera_source;
         const Camera camera = choose_camera(cam_opts, scene, camera_source);
         const uint64_t tris = scene.scene.mesh.triangles.size();
@@ -460,10 +495,11 @@ namespace bvhforge::cli {
 // dropped, as a self-intersection prefilter would) or of random boxes, with counts and timings.
 int run_overlaps(Args& args) {
     const std::string shared = shared_dir_from(args);
+    const LoadOptions load = load_options_from(args);
     const std::string device = args.option_or("--device", "auto");
     const BuildOptions build_opts = build_options_from(args, args.option_or("--builder", "hploc"));
-    const std::string out_path = args.option_or("--out", "");
-    const std::string json_path = args.option_or("--json", "");
+    const std::string out_path = output_option(args, "--out");
+    const std::string json_path = output_option(args, "--json");
     const uint32_t repeats = static_cast<uint32_t>(args.uint_option("--repeat", 1, 10000).value_or(1));
     OverlapOptions options;
     if (const auto m = args.option("--margin")) {
@@ -477,6 +513,9 @@ int run_overlaps(Args& args) {
     if (pos.size() != 1) throw UsageError("overlaps takes one SCENE (a mesh, a workload name, procedural:..., or boxes:N)");
     const std::string spec = pos[0];
     check_overlap_options(options);
+    check_device_name(device);
+    if (!out_path.empty()) check_output_file(out_path, "--out");
+    if (!json_path.empty()) check_output_file(json_path, "--json");
 
     Accel accel = make_accel(device);
     std::string what;
@@ -487,7 +526,7 @@ int run_overlaps(Args& args) {
         primitives = boxes.size();
         what = "boxes";
     } else {
-        const Mesh mesh = load_scene_arg(spec, shared).scene.mesh;
+        const Mesh mesh = load_scene_arg(spec, shared, load).scene.mesh;
         accel.build(mesh, build_opts);
         primitives = mesh.triangles.size();
         options.skip_shared_vertex = !keep_adjacent;
@@ -522,7 +561,8 @@ int run_overlaps(Args& args) {
         total_ms.push_back(b + q);
     }
     const double total = median(total_ms);
-    std::printf("pairs %llu%s\n", (unsigned long long)result.total, result.complete ? "" : " (over --max-pairs)");
+    if (result.complete) std::printf("pairs %llu\n", (unsigned long long)result.total);
+    else std::printf("pairs more than %llu (at least %llu found)\n", (unsigned long long)options.max_pairs, (unsigned long long)result.total);
     std::printf("build %.3f ms, query %.3f ms (", median(build_ms), median(query_ms));
     for (size_t k = 0; k < phase_order.size(); ++k) {
         std::printf("%s%s %.3f", k ? ", " : "", phase_order[k].c_str(), median(phase_ms[phase_order[k]]));
@@ -548,8 +588,8 @@ int run_overlaps(Args& args) {
         write_json(json, json_path);
     }
     if (!result.complete) {
-        std::fprintf(stderr, "bvhforge: %llu pairs exceed --max-pairs %llu; no pairs written\n",
-                     (unsigned long long)result.total, (unsigned long long)options.max_pairs);
+        std::fprintf(stderr, "bvhforge: more pairs than --max-pairs %llu (at least %llu found; the query stopped there); "
+                     "no pairs written\n", (unsigned long long)options.max_pairs, (unsigned long long)result.total);
         return 4;
     }
     if (!out_path.empty()) {

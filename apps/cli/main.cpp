@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <new>
 #include <string>
 
 #include "bvhforge/error.h"
@@ -42,6 +43,7 @@ common options:
   --up x|y|z                 up axis of the automatic camera (default y)
   --width W --height H       viewport (rescales a camera file; default 1920x1080)
   --shared DIR               the shared data folder (default ../shared, or $BVHF_SHARED_DIR)
+  --max-decompressed SIZE    most a gzip mesh may inflate to (default 4G; 512M, 8G, bytes)
 
 render:  --out DIR (default out), --save-camera FILE
 bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing),
@@ -53,9 +55,36 @@ bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing),
          the binned-SAH tree when sah is among the builders; with --device cuda, the
          GPU's BVH4/BVH8 conversion is timed too)
 overlaps: --margin M (pairs closer than M also count), --out pairs.npy (uint32, (pairs, 2)),
-         --max-pairs N (more is an error, exit 4, with the count), --keep-adjacent (keep
-         pairs of triangles that share a vertex), --repeat N (medians), --json FILE
+         --max-pairs N (more is an error, exit 4; it also bounds the memory the query holds),
+         --keep-adjacent (keep pairs of triangles that share a vertex), --repeat N (medians),
+         --json FILE
+
+limits: coordinates (vertices, camera centres) within +-2^40 (1.1e12), where float32 ray
+        tests stop overflowing; at most 2^30 - 1 triangles and 2^32 - 1 vertices; viewports up
+        to 2^20 pixels a side and 2^32 pixels in all. Outputs are written whole or not at all
+        (to a temporary file beside each, renamed into place), and every output path is
+        checked before any work starts.
+
+exit codes:
+  0  success
+  1  the input cannot be used: a mesh, camera or scene (the message names the file and line
+     or element), a value out of range, or an unavailable device
+  2  usage: an unknown command or option, a missing or malformed option value
+  3  an output could not be written (the message names the file and the system's reason)
+  4  overlaps: more pairs than --max-pairs
+  5  out of memory (host or GPU; the message says how much was asked for)
+  70 internal error (a bug in bvhforge: please report it with the command line)
 )";
+
+/// The exit codes of the table above.
+enum ExitCode : int {
+    kExitOk = 0,
+    kExitInput = 1,
+    kExitUsage = 2,
+    kExitWrite = 3,
+    kExitOutOfMemory = 5,
+    kExitInternal = 70,
+};
 
 }  // namespace
 
@@ -63,7 +92,7 @@ int main(int argc, char** argv) {
     using namespace bvhforge;
     if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "help")) {
         std::fputs(kUsage, argc < 2 ? stderr : stdout);
-        return argc < 2 ? 2 : 0;
+        return argc < 2 ? kExitUsage : kExitOk;
     }
     const std::string command = argv[1];
     try {
@@ -74,16 +103,22 @@ int main(int argc, char** argv) {
         if (command == "overlaps") return cli::run_overlaps(args);
         throw cli::UsageError("unknown command '" + command + "'");
     } catch (const cli::UsageError& e) {
-        std::fprintf(stderr, "bvhforge: %s\n\n%s", e.what(), kUsage);
-        return 2;
+        std::fprintf(stderr, "bvhforge: %s\n(bvhforge --help lists the commands, options and exit codes)\n", e.what());
+        return kExitUsage;
+    } catch (const WriteError& e) {
+        std::fprintf(stderr, "bvhforge: error: %s\n", e.what());
+        return kExitWrite;
+    } catch (const OutOfMemory& e) {
+        std::fprintf(stderr, "bvhforge: error: %s\n", e.what());
+        return kExitOutOfMemory;
     } catch (const Error& e) {
         std::fprintf(stderr, "bvhforge: error: %s\n", e.what());
-        return 1;
+        return kExitInput;
     } catch (const std::bad_alloc&) {
-        std::fprintf(stderr, "bvhforge: error: out of memory\n");
-        return 1;
+        std::fprintf(stderr, "bvhforge: error: out of host memory\n");
+        return kExitOutOfMemory;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "bvhforge: internal error: %s\n", e.what());
-        return 3;
+        return kExitInternal;
     }
 }

@@ -4,15 +4,18 @@
 
 #include <chrono>
 #include <cstdio>
+#include <exception>
 
 namespace bvhforge::cli {
 
-Progress::Progress(std::string label) : label_(std::move(label)), thread_([this] { run(); }) {}
+Progress::Progress(std::string label)
+    : label_(std::move(label)), exceptions_(std::uncaught_exceptions()), thread_([this] { run(); }) {}
 
 Progress::~Progress() {
     {
         std::lock_guard<std::mutex> lock(mutex_);
         done_ = true;
+        failed_ = std::uncaught_exceptions() > exceptions_;  // left by an exception: not "done"
     }
     cv_.notify_all();
     thread_.join();
@@ -41,7 +44,7 @@ void Progress::run() {
         if (cv_.wait_for(lock, std::chrono::milliseconds(500), [this] { return done_; })) break;
     }
     if (tty) std::fprintf(stderr, "\r\033[K");
-    else std::fprintf(stderr, "%s done in %.1f s\n", label_.c_str(), seconds());
+    else std::fprintf(stderr, "%s %s %.1f s\n", label_.c_str(), failed_ ? "failed after" : "done in", seconds());
     std::fflush(stderr);
 }
 

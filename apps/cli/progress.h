@@ -11,7 +11,7 @@ namespace bvhforge::cli {
 
 /// While alive, shows "label ... 2.5 s" on stderr once the step has run for a second, refreshed
 /// twice a second on a terminal (one line when stderr is not a terminal); erased or closed with
-/// the total time when the step ends.
+/// the total time when the step ends ("failed after" when it ends by an exception).
 class Progress {
 public:
     explicit Progress(std::string label);
@@ -29,7 +29,9 @@ private:
     std::mutex mutex_;
     std::condition_variable cv_;
     bool done_ = false;
+    bool failed_ = false;
     bool shown_ = false;
+    int exceptions_ = 0;  // std::uncaught_exceptions() when the step began
     std::thread thread_;
 };
 

@@ -1,7 +1,9 @@
 #include "cli/scene_setup.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 
 #include "bvhforge/error.h"
@@ -49,17 +51,49 @@ std::string shared_dir_from(Args& args) {
     return (std::filesystem::path(BVHF_SOURCE_DIR) / ".." / "shared").lexically_normal().string();
 }
 
-LoadedScene load_scene_arg(const std::string& spec, const std::string& shared_dir) {
+uint64_t parse_byte_size(const std::string& text, const std::string& option) {
+    const UsageError bad(option + " must be a size such as 4G, 512M or 1000000 (bytes), got '" + text + "'");
+    // digits [. digits] then a unit: "", B, K/M/G/T with an optional B or iB (binary either way)
+    size_t i = 0;
+    while (i < text.size() && std::isdigit(static_cast<unsigned char>(text[i]))) ++i;
+    const size_t whole_digits = i;
+    if (i < text.size() && text[i] == '.') {
+        ++i;
+        while (i < text.size() && std::isdigit(static_cast<unsigned char>(text[i]))) ++i;
+    }
+    const std::string number = text.substr(0, i), unit = text.substr(i);
+    if (whole_digits == 0 || number.back() == '.') throw bad;
+    static constexpr const char* kUnits = "KMGT";
+    int shift = 0;
+    if (!unit.empty() && unit != "B") {
+        const char* at = std::strchr(kUnits, std::toupper(static_cast<unsigned char>(unit[0])));
+        const std::string tail = unit.substr(1);
+        if (!at || *at == '\0' || (!tail.empty() && tail != "B" && tail != "iB")) throw bad;
+        shift = 10 * static_cast<int>(at - kUnits + 1);
+    }
+    if (shift == 0 && number.size() != whole_digits) throw bad;  // a count of bytes is whole
+    const double bytes = std::round(std::ldexp(std::strtod(number.c_str(), nullptr), shift));
+    if (bytes < 1 || bytes >= 0x1p63) throw bad;
+    return static_cast<uint64_t>(bytes);
+}
+
+LoadOptions load_options_from(Args& args) {
+    LoadOptions options;
+    if (auto size = args.option("--max-decompressed")) options.max_decompressed_bytes = parse_byte_size(*size, "--max-decompressed");
+    return options;
+}
+
+LoadedScene load_scene_arg(const std::string& spec, const std::string& shared_dir, const LoadOptions& load) {
     LoadedScene out;
     out.name = spec;
     Progress progress("loading " + spec);
     Stopwatch watch;
     const WorkloadScene* ws = find_workload_scene(spec);
     if (ws && !std::filesystem::exists(spec)) {
-        out.scene = load_workload_scene(*ws, shared_dir);
+        out.scene = load_workload_scene(*ws, shared_dir, load);
         if (!ws->camera.empty()) out.workload_camera = (std::filesystem::path(shared_dir) / ws->camera).string();
     } else {
-        out.scene = load_scene(spec);
+        out.scene = load_scene(spec, load);
         out.name = is_procedural_spec(spec) ? spec : std::filesystem::path(spec).filename().string();
     }
     out.load_ms = watch.elapsed_ms();

@@ -1,9 +1,11 @@
 // Resolving a SCENE argument and its camera, shared by render and bench.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "bvhforge/camera.h"
+#include "bvhforge/tools/mesh_io.h"
 #include "bvhforge/tools/scene.h"
 #include "cli/args.h"
 
@@ -21,8 +23,16 @@ struct LoadedScene {
 /// source checkout.
 std::string shared_dir_from(Args& args);
 
-/// Loads SCENE: a standard workload name (sponza, dragon9, ...), a procedural spec or a mesh file.
-LoadedScene load_scene_arg(const std::string& spec, const std::string& shared_dir);
+/// --max-decompressed SIZE: the most a gzip mesh file may inflate to (default 4G).
+LoadOptions load_options_from(Args& args);
+
+/// "4G", "512M", "64K", "1.5G" (binary units; an optional trailing "B" or "iB") or plain bytes;
+/// throws UsageError naming `option` otherwise.
+uint64_t parse_byte_size(const std::string& text, const std::string& option);
+
+/// Loads SCENE: a standard workload name (sponza, dragon9, ...), a procedural spec or a mesh file
+/// (files with `load`).
+LoadedScene load_scene_arg(const std::string& spec, const std::string& shared_dir, const LoadOptions& load);
 
 /// Camera options every command that traces accepts.
 struct CameraOptions {

@@ -52,7 +52,8 @@ GeometryView geometry_view(const Mesh& mesh);
 /// A batch of N rays, each the segment origin + t * direction for t in [tmin, tmax]: origins and
 /// directions (N, 3) of float32 or float64; tmin and tmax (N) arrays of float32 or float64, or
 /// absent for the scalar values beside them. Directions need not be unit length (t is then in
-/// units of the direction's length). A ray with a NaN component, or a zero direction, hits nothing.
+/// units of the direction's length). A ray with a NaN component, a zero direction, or an origin
+/// beyond +-kMaxCoordinate (bvhforge/types.h), hits nothing.
 struct RayBatch {
     ArrayView origins, directions;
     std::optional<ArrayView> tmin, tmax;
@@ -133,7 +134,7 @@ public:
 
     /// Takes the geometry (copied into the Accel's own buffers, converted to float32 and uint32,
     /// checked: at least one triangle, at most kMaxTriangles, every index in range, every vertex
-    /// finite) and builds a tree over it, reusing the memory of earlier builds where it suffices.
+    /// finite and within +-kMaxCoordinate) and builds a tree over it, reusing the memory of earlier builds where it suffices.
     /// Throws Error naming the argument and the first bad element.
     void build(const GeometryView& geometry, const BuildOptions& options = {});
     void build(const Mesh& mesh, const BuildOptions& options = {});

@@ -1,4 +1,4 @@
-// bvhforge: the one exception type of the library.
+// bvhforge: the exception types of the library (Error and the kinds a caller may treat apart).
 #pragma once
 
 #include <cstdint>
@@ -19,6 +19,14 @@ public:
 class OutOfMemory : public Error {
 public:
     explicit OutOfMemory(const std::string& message) : Error(message) {}
+};
+
+/// Thrown when an output file cannot be written (no permission, a full disk, a name that is a
+/// folder): the message names the file and the system's reason. Nothing partial is left behind:
+/// files are written beside their destination and renamed into place only when complete.
+class WriteError : public Error {
+public:
+    explicit WriteError(const std::string& message) : Error(message) {}
 };
 
 /// Builds "file:line: message" (line omitted when 0) for input errors.

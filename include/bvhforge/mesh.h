@@ -23,6 +23,7 @@ inline constexpr uint64_t kMaxTriangles = (1ull << 30) - 1;
 
 /// Throws Error unless the mesh is usable by every builder: at least one triangle, at most
 /// kMaxTriangles, every index in range, every vertex finite. Degenerate triangles are allowed.
+/// (Accel::build also requires vertices within +-kMaxCoordinate; box meshes need not.)
 void validate_mesh(const Mesh& mesh);
 
 }  // namespace bvhforge

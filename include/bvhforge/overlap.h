@@ -24,7 +24,8 @@ namespace bvhforge {
 /// which of its boxes is the query.
 struct OverlapOptions {
     float margin = 0.0f;  ///< >= 0 and finite
-    /// The call returns complete = false and no pairs rather than more than this many.
+    /// The call returns complete = false and no pairs rather than more than this many; it also
+    /// bounds the memory the query holds (about 8 bytes a pair).
     uint64_t max_pairs = std::numeric_limits<uint64_t>::max();
     /// Drop pairs of triangles that share a vertex position (a self-intersection prefilter;
     /// meaningful for meshes, not for box_mesh() trees).
@@ -41,8 +42,11 @@ struct IdPair {
 
 struct OverlapResult {
     std::vector<IdPair> pairs;  ///< sorted by (a, b), no duplicates
-    uint64_t total = 0;         ///< pairs found; equals pairs.size() when complete
-    bool complete = true;       ///< false when total > max_pairs (pairs is then empty)
+    /// Pairs found; equals pairs.size() when complete. When incomplete, a lower bound above
+    /// max_pairs: the CPU stops soon after the limit (so it never holds much more than max_pairs
+    /// pairs), the GPU counts every pair in its first pass.
+    uint64_t total = 0;
+    bool complete = true;       ///< false when there are more than max_pairs pairs (pairs is then empty)
     std::vector<Phase> phases;  ///< timed steps (ms)
 };
 

@@ -34,7 +34,10 @@ Frame make_frame(const Camera& camera, bool with_ao);
 /// rays the frame traces.
 std::vector<Ray> primary_rays(const Camera& camera);
 
-/// Throws Error for a camera whose viewport is empty or larger than 2^32 pixels.
+/// Throws Error for a camera that cannot give a true frame: a viewport that is empty or larger than
+/// 2^32 pixels, focal lengths that are not finite and positive, a principal point that is not
+/// finite, a centre beyond +-kMaxCoordinate, or a rotation that is not one (rows of unit length
+/// and pairwise orthogonal within 1e-3, determinant +1).
 void check_camera(const Camera& camera);
 
 }  // namespace bvhforge

@@ -30,6 +30,14 @@ struct Ray {
     float tmax;
 };
 
+/// The largest coordinate magnitude (2^40, about 1.1e12) of vertices, camera centres and ray
+/// origins. The float32 ray-triangle test (Woop et al. 2013) forms products of three coordinates
+/// relative to the ray's origin, so beyond about 2^41 they overflow and rays miss silently; builds
+/// and cameras reject coordinates beyond this bound with an error, and rays whose origin lies
+/// beyond it are not traced (they hit nothing, as rays with NaN do). Inside it, precision is
+/// float32's: a coordinate of 1e9 is exact to 64 units.
+inline constexpr float kMaxCoordinate = 1099511627776.0f;
+
 /// Marks "no triangle" in a hit record.
 inline constexpr uint32_t kNoHit = 0xFFFFFFFFu;
 

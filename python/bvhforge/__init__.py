@@ -25,11 +25,11 @@ from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _arrays
-from ._core import Camera, Error, OutOfMemoryError
+from ._core import Camera, Error, OutOfMemoryError, WriteError
 from . import _core
 
 __all__ = [
-    "Accel", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError",
+    "Accel", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
     "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_camera", "save_camera",
     "look_at", "primary_rays", "procedural_scene", "load_workload_scene", "write_face_id_png", "write_ao_png",
 ]
@@ -418,10 +418,11 @@ def device_description(device: str = "cpu") -> str:
 
 # ---- files, cameras, scenes, images (bvhforge's tools) ------------------------------------------
 
-def load_mesh(path: str) -> Tuple[np.ndarray, np.ndarray]:
+def load_mesh(path: str, max_decompressed_bytes: int = 4 << 30) -> Tuple[np.ndarray, np.ndarray]:
     """An OBJ or PLY file (ascii or binary, optionally gzip-compressed): (vertices (V, 3) float32,
-    faces (T, 3) uint32). Raises bvhforge.Error naming the file and line on malformed input."""
-    return _core.load_mesh(path)
+    faces (T, 3) uint32). Raises bvhforge.Error naming the file and line on malformed input, or
+    when a gzip file inflates to more than max_decompressed_bytes (4 GiB by default)."""
+    return _core.load_mesh(path, max_decompressed_bytes)
 
 
 def load_camera(path: str) -> Camera:

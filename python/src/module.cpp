@@ -193,20 +193,28 @@ OverlapOptions overlap_options(float margin, std::optional<uint64_t> max_pairs, 
 NB_MODULE(_core, m) {
     m.doc() = "bvhforge's compiled core (use the bvhforge package, not this module)";
 
-    // Errors: bvhforge::Error is bvhforge.Error (a ValueError), OutOfMemory also a MemoryError.
+    // Errors: bvhforge::Error is bvhforge.Error (a ValueError), OutOfMemory also a MemoryError,
+    // WriteError also an OSError.
     static PyObject* error_type = PyErr_NewExceptionWithDoc(
         "bvhforge.Error", "Bad input or a failure the caller can act on; the message names the argument and element.",
         PyExc_ValueError, nullptr);
     static PyObject* oom_type = PyErr_NewExceptionWithDoc(
         "bvhforge.OutOfMemoryError", "Host or GPU memory ran out; the object that raised it stays usable.",
         nb::make_tuple(nb::handle(error_type), nb::handle(PyExc_MemoryError)).ptr(), nullptr);
+    static PyObject* write_type = PyErr_NewExceptionWithDoc(
+        "bvhforge.WriteError", "An output file could not be written; the message names the file and the reason. No "
+        "partial file is left behind.",
+        nb::make_tuple(nb::handle(error_type), nb::handle(PyExc_OSError)).ptr(), nullptr);
     m.attr("Error") = nb::handle(error_type);
     m.attr("OutOfMemoryError") = nb::handle(oom_type);
+    m.attr("WriteError") = nb::handle(write_type);
     nb::register_exception_translator([](const std::exception_ptr& p, void*) {
         try {
             std::rethrow_exception(p);
         } catch (const OutOfMemory& e) {
             PyErr_SetString(oom_type, e.what());
+        } catch (const WriteError& e) {
+            PyErr_SetString(write_type, e.what());
         } catch (const Error& e) {
             PyErr_SetString(error_type, e.what());
         }
@@ -521,11 +529,13 @@ NB_MODULE(_core, m) {
     };
     m.def(
         "load_mesh",
-        [mesh_arrays](const std::string& path) {
-            Mesh mesh = without_gil([&] { return load_mesh(path); });
+        [mesh_arrays](const std::string& path, uint64_t max_decompressed_bytes) {
+            LoadOptions options;
+            options.max_decompressed_bytes = max_decompressed_bytes;
+            Mesh mesh = without_gil([&] { return load_mesh(path, options); });
             return mesh_arrays(std::move(mesh));
         },
-        "path"_a);
+        "path"_a, "max_decompressed_bytes"_a = LoadOptions{}.max_decompressed_bytes);
     m.def(
         "procedural_scene",
         [mesh_arrays](uint64_t triangles, uint32_t seed) {

@@ -245,10 +245,12 @@ namespace {
 void require_built(const Accel::Backend& b, const char* what) {
     if (!b.built()) throw Error(std::string(what) + ": no tree (call build first)");
 }
-/// A query needs the tree, or for brute force only the geometry.
+/// A ray query needs the tree, or for brute force only the geometry, and coordinates its float32
+/// tests can take (bvhforge::kMaxCoordinate): beyond them rays would miss silently.
 void require_queryable(const Accel::Backend& b, const char* what, bool brute_force) {
     if (!brute_force) require_built(b, what);
     else if (b.num_triangles() == 0) throw Error(std::string(what) + ": no geometry (call build first)");
+    if (!b.trace_range_note.empty()) throw Error(std::string(what) + ": " + b.trace_range_note);
 }
 }  // namespace
 

@@ -22,6 +22,10 @@ public:
     virtual void set_stream(void* stream) = 0;
     virtual void* stream() const = 0;
 
+    /// "" or why ray queries refuse the geometry: the first vertex (or box) beyond
+    /// +-kMaxCoordinate, as a message. Every set_* below sets it (core/ingest.h's note).
+    std::string trace_range_note;
+
     // Geometry: converted and checked as a whole, and committed only when all of it is good (the
     // previous geometry and tree stay otherwise). Throws Error naming the first bad element.
     virtual void set_geometry(const GeometryView& geometry) = 0;
@@ -79,6 +83,33 @@ bool available(std::string* why = nullptr);
 int device_count();
 /// "NVIDIA H100 80GB HBM3 (132 SMs, 79.1 GiB, 50 MB L2, driver API 13.0, runtime 13.0)".
 std::string device_description(int device);
+
+// ---- for tests only (tests/cuda): hooks into the CUDA backend, not part of the library's API ----
+/// Device memory the CUDA backend holds now, over every Accel of the process: bytes and buffers,
+/// and the CUDA handles beside them (streams, events, pinned host words).
+struct AllocationCounts {
+    size_t bytes = 0;
+    size_t buffers = 0;
+    size_t handles = 0;
+};
+AllocationCounts allocation_counts();
+/// Caps the device memory the CUDA backend may hold (over every Accel of the process): an
+/// allocation that would go over it throws OutOfMemory as a full GPU does. SIZE_MAX lifts the cap
+/// (the default, unless BVHF_CUDA_ALLOC_CAP=<bytes>[K|M|G] is set). Returns the previous cap.
+size_t set_allocation_cap_for_testing(size_t bytes);
+/// Makes the allocation after `successes` more successful ones throw OutOfMemory (once), as a
+/// full GPU would: a sweep over `successes` fails every allocation point of a call in turn.
+/// SIZE_MAX disarms it.
+void fail_allocation_for_testing(size_t successes);
+/// Free memory of CUDA device `device` (cudaMemGetInfo), in bytes; 0 without the backend.
+size_t device_free_memory_for_testing(int device);
+/// Launches a kernel that faults (a store to an unmapped address) on the backend's stream, named
+/// "fault_for_testing", and returns without waiting: the fault surfaces at a later call. Poisons
+/// the process's CUDA context: only for a test process of its own (a death test).
+void launch_faulting_kernel_for_testing(Accel::Backend& backend);
+/// Points both children of the root of the backend's tree far outside it, so the next traversal
+/// faults (an illegal address) inside the query's kernel. The same warning applies.
+void corrupt_tree_for_testing(Accel::Backend& backend);
 }  // namespace cuda
 
 namespace detail {
@@ -103,6 +134,16 @@ std::vector<double> row_as_doubles(const ArrayView& view, uint64_t r);
 
 /// The first fault's message for geometry whose ingest (core/ingest.h) returned `key`; `read_row`
 /// gives the offending row of the named argument as doubles.
+/// " is beyond the supported coordinate range ..." (bvhforge::kMaxCoordinate), for messages.
+std::string beyond_range_text();
+
+/// For an ingest's first fault key: throws Error for a real fault (throw_geometry_fault /
+/// throw_box_fault), returns the trace-range note for a coordinate beyond +-kMaxCoordinate, and ""
+/// for no fault.
+using RowReader = std::function<std::vector<double>(const ArrayView&, uint64_t)>;
+std::string geometry_note(uint64_t key, const GeometryView& geometry, uint64_t vertex_count, const RowReader& read_row);
+std::string box_note(uint64_t key, const ArrayView& boxes, const RowReader& read_row);
+
 [[noreturn]] void throw_geometry_fault(uint64_t key, const GeometryView& geometry, uint64_t vertex_count,
                                        const std::function<std::vector<double>(const ArrayView&, uint64_t)>& read_row);
 [[noreturn]] void throw_box_fault(uint64_t key, const ArrayView& boxes,

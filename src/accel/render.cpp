@@ -1,9 +1,13 @@
 // The frame's cameras and primary rays, the same on every device.
+#include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "bvhforge/error.h"
 #include "bvhforge/render.h"
+#include "accel/backend.h"
 #include "core/camera_ray.h"
+#include "core/ingest.h"
 #include "core/render_pixel.h"
 
 namespace bvhforge {
@@ -14,6 +18,40 @@ void check_camera(const Camera& camera) {
         throw Error("camera viewport of " + std::to_string(camera.width) + " x " + std::to_string(camera.height) +
                     " pixels exceeds 2^32 pixels");
     }
+    if (!(std::isfinite(camera.fx) && camera.fx > 0 && std::isfinite(camera.fy) && camera.fy > 0)) {
+        throw Error("camera: the focal lengths in pixels (" + std::to_string(camera.fx) + ", " + std::to_string(camera.fy) +
+                    ") must be finite and positive");
+    }
+    if (!std::isfinite(camera.cx) || !std::isfinite(camera.cy)) throw Error("camera: the principal point is not finite");
+    if (!core::point_in_range(camera.centre)) {
+        char xyz[96];
+        std::snprintf(xyz, sizeof xyz, "(%.9g, %.9g, %.9g)", camera.centre.x, camera.centre.y, camera.centre.z);
+        throw Error(std::string("camera: the centre ") + xyz + detail::beyond_range_text());
+    }
+    // The rotation must be one (orthonormal rows, determinant +1): three equal rows would give an
+    // empty frame, skewed rows a distorted one, a reflection a mirrored one.
+    double r[3][3];
+    for (int i = 0; i < 9; ++i) {
+        if (!std::isfinite(camera.rot[i])) throw Error("camera: the rotation has a non-finite entry");
+        r[i / 3][i % 3] = camera.rot[i];
+    }
+    constexpr double kTolerance = 1e-3;
+    for (int i = 0; i < 3; ++i) {
+        for (int j = i; j < 3; ++j) {
+            const double d = r[i][0] * r[j][0] + r[i][1] * r[j][1] + r[i][2] * r[j][2];
+            if (i == j && std::fabs(std::sqrt(d) - 1.0) > kTolerance) {
+                throw Error("camera: rotation row " + std::to_string(i) + " has length " + std::to_string(std::sqrt(d)) +
+                            ", not 1");
+            }
+            if (i != j && std::fabs(d) > kTolerance) {
+                throw Error("camera: rotation rows " + std::to_string(i) + " and " + std::to_string(j) +
+                            " are not orthogonal (dot product " + std::to_string(d) + ")");
+            }
+        }
+    }
+    const double det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0]) +
+                       r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+    if (det < 0) throw Error("camera: the rotation is a reflection (determinant " + std::to_string(det) + ")");
 }
 
 Frame make_frame(const Camera& camera, bool with_ao) {

@@ -91,6 +91,11 @@ std::string numbers_text(const std::vector<double>& row) {
 
 }  // namespace
 
+std::string beyond_range_text() {
+    return " is beyond the supported coordinate range of +-2^40 (1.1e12) of ray queries: float32 ray tests "
+           "overflow there (builds and overlap queries take it)";
+}
+
 void throw_geometry_fault(uint64_t key, const GeometryView& geometry, uint64_t vertex_count,
                           const std::function<std::vector<double>(const ArrayView&, uint64_t)>& read_row) {
     const uint64_t e = core::fault_element(key);
@@ -110,6 +115,22 @@ void throw_geometry_fault(uint64_t key, const GeometryView& geometry, uint64_t v
         default: break;
     }
     throw Error("geometry: fault " + std::to_string(key));
+}
+
+std::string geometry_note(uint64_t key, const GeometryView& geometry, uint64_t vertex_count, const RowReader& read_row) {
+    if (key == core::kNoFault) return "";
+    if (core::fault_kind(key) != core::GeometryFault::beyond_trace_range) {
+        throw_geometry_fault(key, geometry, vertex_count, read_row);
+    }
+    const uint64_t e = core::fault_element(key);
+    return "vertices: row " + std::to_string(e) + " " + numbers_text(read_row(geometry.vertices, e)) + beyond_range_text();
+}
+
+std::string box_note(uint64_t key, const ArrayView& boxes, const RowReader& read_row) {
+    if (key == core::kNoFault) return "";
+    if (core::fault_kind(key) != core::GeometryFault::beyond_trace_range) throw_box_fault(key, boxes, read_row);
+    const uint64_t e = core::fault_element(key);
+    return "boxes: box " + std::to_string(e) + " " + numbers_text(read_row(boxes, e)) + beyond_range_text();
 }
 
 void throw_box_fault(uint64_t key, const ArrayView& boxes,

@@ -18,6 +18,10 @@ enum class GeometryFault : uint32_t {
     index_out_of_range = 2,  ///< a vertex index is negative or not below the vertex count
     box_not_finite = 3,
     box_empty = 4,           ///< lo > hi on some axis
+    /// Not an error, a note: a finite coordinate beyond +-kMaxCoordinate. Builds and overlap
+    /// queries take it; ray queries refuse the geometry (their float32 products would overflow).
+    /// Last in the order, so any real fault comes first.
+    beyond_trace_range = 5,
 };
 
 inline constexpr uint64_t kNoFault = ~0ull;
@@ -28,11 +32,19 @@ BVHF_HD uint64_t fault_key(GeometryFault fault, uint64_t element) {
 BVHF_HD GeometryFault fault_kind(uint64_t key) { return static_cast<GeometryFault>(key >> 48); }
 BVHF_HD uint64_t fault_element(uint64_t key) { return key & ((1ull << 48) - 1); }
 
-/// Vertex j into out[j]; the float64 value must also survive the rounding to float32.
+/// A coordinate the float pipeline supports: finite and within +-kMaxCoordinate (false for NaN).
+BVHF_HD bool coordinate_in_range(float x) { return x >= -kMaxCoordinate && x <= kMaxCoordinate; }
+BVHF_HD bool point_in_range(Vec3 v) {
+    return coordinate_in_range(v.x) && coordinate_in_range(v.y) && coordinate_in_range(v.z);
+}
+
+/// Vertex j into out[j]; the float64 value must also survive the rounding to float32 (and is
+/// noted when it lies beyond +-kMaxCoordinate).
 BVHF_HD uint64_t ingest_vertex(const Strided& vertices, uint64_t j, Vec3* out) {
     const Vec3 v = load_vec3(vertices, j);
     out[j] = v;
     if (!is_finite(v.x) || !is_finite(v.y) || !is_finite(v.z)) return fault_key(GeometryFault::vertex_not_finite, j);
+    if (!point_in_range(v)) return fault_key(GeometryFault::beyond_trace_range, j);
     return kNoFault;
 }
 
@@ -68,6 +80,7 @@ BVHF_HD uint64_t ingest_box(const Strided& boxes, uint64_t i, Vec3* vertices, Tr
         if (!is_finite(c[k])) return fault_key(GeometryFault::box_not_finite, i);
     }
     if (!(lo.x <= hi.x && lo.y <= hi.y && lo.z <= hi.z)) return fault_key(GeometryFault::box_empty, i);
+    if (!point_in_range(lo) || !point_in_range(hi)) return fault_key(GeometryFault::beyond_trace_range, i);
     return kNoFault;
 }
 

@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "bvhforge/types.h"
+#include "core/ingest.h"
 #include "core/math/fp.h"
 #include "core/ray.h"
 #include "core/strided.h"
@@ -27,12 +28,11 @@ BVHF_HD Ray load_ray(const RaySource& s, uint64_t i) {
     return r;
 }
 
-/// A ray the traversal can take: finite origin and direction, a direction that is not zero, and
-/// an interval with no NaN end and tmin <= tmax. Anything else hits nothing (documented in
-/// bvhforge/accel.h), so no NaN reaches the box and triangle tests.
+/// A ray the traversal can take: an origin within +-kMaxCoordinate, a finite direction that is
+/// not zero, and an interval with no NaN end and tmin <= tmax. Anything else hits nothing
+/// (documented in bvhforge/accel.h), so no NaN reaches the box and triangle tests.
 BVHF_HD bool ray_is_traceable(const Ray& r) {
-    const bool finite = is_finite(r.origin.x) && is_finite(r.origin.y) && is_finite(r.origin.z) && is_finite(r.dir.x) &&
-                        is_finite(r.dir.y) && is_finite(r.dir.z);
+    const bool finite = point_in_range(r.origin) && is_finite(r.dir.x) && is_finite(r.dir.y) && is_finite(r.dir.z);
     const bool nonzero = r.dir.x != 0.0f || r.dir.y != 0.0f || r.dir.z != 0.0f;
     return finite && nonzero && r.tmin <= r.tmax;  // false for a NaN end
 }

@@ -57,8 +57,9 @@ public:
                                       first_fault(int64_t(t), [&](uint64_t i) {
                                           return core::ingest_triangle(is, i, v, staged.triangles.data());
                                       }));
-        if (key != core::kNoFault) detail::throw_geometry_fault(key, g, v, detail::row_as_doubles);
+        std::string note = detail::geometry_note(key, g, v, detail::row_as_doubles);
         commit(std::move(staged));
+        trace_range_note = std::move(note);
     }
 
     void set_boxes(const ArrayView& boxes) override {
@@ -68,22 +69,31 @@ public:
         const uint64_t key = first_fault(int64_t(boxes.rows), [&](uint64_t i) {
             return core::ingest_box(bs, i, staged.vertices.data(), staged.triangles.data());
         });
-        if (key != core::kNoFault) detail::throw_box_fault(key, boxes, detail::row_as_doubles);
+        std::string note = detail::box_note(key, boxes, detail::row_as_doubles);
         commit(std::move(staged));
+        trace_range_note = std::move(note);
     }
 
     void set_vertices(const ArrayView& vertices) override {
         std::vector<Vec3> staged(vertices.rows);
         const core::Strided vs = detail::strided(vertices);
         const uint64_t key = first_fault(int64_t(vertices.rows), [&](uint64_t j) { return core::ingest_vertex(vs, j, staged.data()); });
-        if (key != core::kNoFault) {
-            detail::throw_geometry_fault(key, GeometryView{vertices, std::nullopt}, vertices.rows, detail::row_as_doubles);
-        }
+        std::string note = detail::geometry_note(key, GeometryView{vertices, std::nullopt}, vertices.rows, detail::row_as_doubles);
         mesh_.vertices.swap(staged);
+        trace_range_note = std::move(note);
         id_order_.clear();
     }
 
-    void set_mesh(const Mesh& mesh) override { commit(Mesh(mesh)); }
+    void set_mesh(const Mesh& mesh) override {
+        const int64_t n = static_cast<int64_t>(mesh.vertices.size());
+        const uint64_t key = first_fault(n, [&](uint64_t j) {
+            return core::point_in_range(mesh.vertices[j]) ? core::kNoFault : core::fault_key(core::GeometryFault::beyond_trace_range, j);
+        });
+        const ArrayView view = host_view(&mesh.vertices.data()->x, mesh.vertices.size(), 3);
+        std::string note = detail::geometry_note(key, GeometryView{view, std::nullopt}, mesh.vertices.size(), detail::row_as_doubles);
+        commit(Mesh(mesh));
+        trace_range_note = std::move(note);
+    }
     Mesh download_geometry() override { return mesh_; }
     uint32_t num_triangles() const override { return static_cast<uint32_t>(mesh_.triangles.size()); }
     uint32_t num_vertices() const override { return static_cast<uint32_t>(mesh_.vertices.size()); }

@@ -3,7 +3,9 @@
 // the schedule. Also box_mesh() (boxes as degenerate triangles) and the option checks.
 #include <omp.h>
 
+#include <atomic>
 #include <cmath>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -77,40 +79,74 @@ void require_traversable(const Bvh& bvh) {
     check_overlap_depth(bvh.depth_bound);
 }
 
+/// Pairs each thread stores before it publishes its count: the stored total can pass max_pairs by
+/// at most this many per thread.
+constexpr uint64_t kPublishEvery = 1024;
+
 /// Runs `walk(index, emit)` for every index in [0, count) on all threads, emit(key) collecting
-/// pair keys, and turns the sorted keys into the result (or only the count over max_pairs).
+/// pair keys, and turns them, sorted, into the result. Memory is bounded up front: the threads
+/// publish how many pairs they hold, and once the total passes max_pairs every thread stops, so no
+/// more than max_pairs + threads * kPublishEvery pairs are ever stored; the result is then
+/// incomplete with a total that is a lower bound (> max_pairs). Running out of memory throws
+/// OutOfMemory on the caller's thread, naming the pairs held; nothing throws inside the region.
 template <class Walk>
 OverlapResult collect_pairs(int64_t count, const OverlapOptions& options, PhaseTimer& timer, std::vector<Phase>& phases,
                             Walk&& walk) {
-    std::vector<std::vector<uint64_t>> per_thread(static_cast<size_t>(omp_get_max_threads()));
-    bool overflow = false;
+    std::vector<std::vector<IdPair>> per_thread(static_cast<size_t>(omp_get_max_threads()));
+    std::atomic<uint64_t> published{0};
+    std::atomic<bool> over_limit{false}, overflow{false};
+    cpu::FirstException first;
 #pragma omp parallel if (count > cpu::kMinParallelWork / 16)
     {
-        std::vector<uint64_t>& keys = per_thread[static_cast<size_t>(omp_get_thread_num())];
-#pragma omp for schedule(dynamic, 256) reduction(|| : overflow)
+        std::vector<IdPair>& pairs = per_thread[static_cast<size_t>(omp_get_thread_num())];
+        uint64_t unpublished = 0;
+        const auto publish = [&] {
+            if (published.fetch_add(unpublished, std::memory_order_relaxed) + unpublished > options.max_pairs) {
+                over_limit.store(true, std::memory_order_relaxed);
+            }
+            unpublished = 0;
+        };
+#pragma omp for schedule(dynamic, 256)
         for (int64_t i = 0; i < count; ++i) {
-            if (!walk(static_cast<uint32_t>(i), [&](uint64_t key) { keys.push_back(key); })) overflow = true;
+            if (over_limit.load(std::memory_order_relaxed)) continue;
+            first.run([&] {
+                const bool ok = walk(static_cast<uint32_t>(i), [&](uint64_t key) {
+                    if (over_limit.load(std::memory_order_relaxed)) return;
+                    pairs.push_back(IdPair{static_cast<uint32_t>(key >> 32), static_cast<uint32_t>(key)});
+                    if (++unpublished == kPublishEvery) publish();
+                });
+                if (!ok) overflow.store(true, std::memory_order_relaxed);
+            });
         }
+        publish();
+    }
+    uint64_t held = 0;
+    for (const auto& pairs : per_thread) held += pairs.size();
+    try {
+        first.rethrow_if_raised();
+    } catch (const std::bad_alloc&) {
+        throw OutOfMemory("overlap queries: out of host memory holding " + std::to_string(held) + " pairs (" +
+                          std::to_string(held * sizeof(IdPair) >> 20) + " MiB); set max_pairs to bound the result");
     }
     if (overflow) throw Error("overlap queries: traversal stack overflow (the tree is deeper than its depth bound)");
     timer.end("pairs");
     OverlapResult result;
-    for (const auto& keys : per_thread) result.total += keys.size();
-    if (result.total > options.max_pairs) {
+    result.total = held;
+    if (over_limit || held > options.max_pairs) {
         result.complete = false;
         result.phases = std::move(phases);
         return result;
     }
-    std::vector<uint64_t> all;
-    all.reserve(result.total);
-    for (auto& keys : per_thread) {
-        all.insert(all.end(), keys.begin(), keys.end());
-        std::vector<uint64_t>().swap(keys);
-    }
-    cpu::parallel_sort(all);
-    result.pairs.resize(all.size());
-    for (size_t k = 0; k < all.size(); ++k) {
-        result.pairs[k] = IdPair{static_cast<uint32_t>(all[k] >> 32), static_cast<uint32_t>(all[k])};
+    try {
+        result.pairs.reserve(held);
+        for (auto& pairs : per_thread) {
+            result.pairs.insert(result.pairs.end(), pairs.begin(), pairs.end());
+            std::vector<IdPair>().swap(pairs);
+        }
+        cpu::parallel_sort(result.pairs);
+    } catch (const std::bad_alloc&) {
+        throw OutOfMemory("overlap queries: out of host memory sorting " + std::to_string(held) + " pairs (" +
+                          std::to_string(held * sizeof(IdPair) >> 20) + " MiB); set max_pairs to bound the result");
     }
     timer.end("sort");
     result.phases = std::move(phases);

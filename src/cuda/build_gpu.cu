@@ -141,6 +141,7 @@ void build_gpu_tree(CudaBackend& s, DeviceBuffer<Code> (&codes)[2], const BuildO
            cubic, static_cast<const uint32_t*>(words), keys.Current(), values.Current());
     s.events.mark("morton", st);
     BVHF_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(s.sort_temp.get(), temp_bytes, keys, values, n, 0, end_bit, st));
+    record_launch("radix_sort (CUB)", st);
     s.events.mark("sort", st);
     const Code* sorted_codes = keys.Current();
     const uint32_t* sorted_ids = values.Current();
@@ -226,7 +227,10 @@ std::vector<Phase> CudaBackend::phases() {
 
 PhaseEvents::PhaseEvents() = default;
 PhaseEvents::~PhaseEvents() {
-    for (cudaEvent_t e : events_) cudaEventDestroy(e);
+    for (cudaEvent_t e : events_) {
+        cudaEventDestroy(e);
+        count_handle_destroyed();
+    }
 }
 
 void PhaseEvents::start(cudaStream_t stream) {
@@ -239,6 +243,7 @@ void PhaseEvents::mark(const char* name, cudaStream_t stream) {
     if (used_ == events_.size()) {
         cudaEvent_t e;
         BVHF_CUDA_CHECK(cudaEventCreate(&e));
+        count_handle_created();
         events_.push_back(e);
     }
     BVHF_CUDA_CHECK(cudaEventRecord(events_[used_++], stream));

@@ -135,6 +135,7 @@ std::vector<Phase> CudaBackend::collapse_leaves(uint32_t max_leaf_size) {
            w.kept.get(), w.leaf_tris.get());
     BVHF_CUDA_CHECK(cub::DeviceScan::ExclusiveSum(w.scan_temp.get(), scan_bytes, w.kept.get(), w.new_id.get(), count, st));
     BVHF_CUDA_CHECK(cub::DeviceScan::ExclusiveSum(w.scan_temp.get(), scan_bytes, w.leaf_tris.get(), w.first_slot.get(), count, st));
+    record_launch("collapse_scans (CUB)", st);
     launch("collapse_emit", grid, kBlock, st, collapse_emit_kernel, static_cast<const BvhNode*>(s.nodes.get()),
            static_cast<const PackedTriangle*>(s.triangles.get()), static_cast<const uint32_t*>(s.prim_ids.get()), count,
            static_cast<const uint32_t*>(w.kept.get()), static_cast<const uint8_t*>(w.collapse.get()),
@@ -148,7 +149,7 @@ std::vector<Phase> CudaBackend::collapse_leaves(uint32_t max_leaf_size) {
     BVHF_CUDA_CHECK(cudaMemcpyAsync(&last_id, w.new_id.get() + count - 1, sizeof last_id, cudaMemcpyDeviceToHost, st));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(&last_kept, w.kept.get() + count - 1, sizeof last_kept, cudaMemcpyDeviceToHost, st));
     std::vector<Phase> phases = s.events.read();
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(st));
+    BVHF_CUDA_CHECK(stream_synchronize(st));
     const uint32_t kept = last_id + last_kept;
     // The collapsed tree becomes the resident one (its source's depth bound still holds).
     s.nodes.swap(w.nodes);

@@ -65,28 +65,59 @@ CudaBackend::CudaBackend(const Device& device) : device_id(device.id) {
                     " present)");
     }
     DeviceGuard guard(device_id);
-    BVHF_CUDA_CHECK(cudaStreamCreateWithFlags(&own_stream_, cudaStreamNonBlocking));
-    stream_ = own_stream_;
-    BVHF_CUDA_CHECK(cudaMallocHost(reinterpret_cast<void**>(&host), sizeof(HostWords)));
-    std::memset(host, 0, sizeof(HostWords));
-    for (cudaEvent_t* e : {&depth_event, &sah_event, &time_start, &time_end}) {
-        BVHF_CUDA_CHECK(cudaEventCreate(e));
+    try {
+        BVHF_CUDA_CHECK(cudaStreamCreateWithFlags(&own_stream_, cudaStreamNonBlocking));
+        count_handle_created();
+        stream_ = own_stream_;
+        const cudaError_t pinned = cudaMallocHost(reinterpret_cast<void**>(&host), sizeof(HostWords));
+        if (pinned == cudaErrorMemoryAllocation) {
+            cudaGetLastError();
+            throw OutOfMemory("out of pinned host memory allocating " + std::to_string(sizeof(HostWords)) +
+                              " bytes for the GPU's results");
+        }
+        BVHF_CUDA_CHECK(pinned);
+        count_handle_created();
+        std::memset(host, 0, sizeof(HostWords));
+        for (cudaEvent_t* e : {&depth_event, &sah_event, &time_start, &time_end}) {
+            BVHF_CUDA_CHECK(cudaEventCreate(e));
+            count_handle_created();
+        }
+        fault.ensure(1);
+        flags.ensure(1);
+        BVHF_CUDA_CHECK(cudaMemsetAsync(flags.get(), 0, sizeof(uint32_t), stream_));
+        BVHF_CUDA_CHECK(stream_synchronize(stream_));
+    } catch (...) {
+        release_handles();  // a constructor that throws gets no destructor (the buffers free themselves)
+        throw;
     }
-    fault.ensure(1);
-    flags.ensure(1);
-    BVHF_CUDA_CHECK(cudaMemsetAsync(flags.get(), 0, sizeof(uint32_t), stream_));
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
 }
 
 CudaBackend::~CudaBackend() {
     cudaSetDevice(device_id);
-    if (stream_) cudaStreamSynchronize(stream_);
-    for (cudaEvent_t e : {depth_event, sah_event, time_start, time_end}) {
-        if (e) cudaEventDestroy(e);
-    }
-    if (host) cudaFreeHost(host);
-    if (own_stream_) cudaStreamDestroy(own_stream_);
+    release_handles();
     // The buffers free themselves (cudaFree is device-wide and ordered after the work above).
+}
+
+void CudaBackend::release_handles() noexcept {
+    if (stream_) stream_synchronize(stream_);
+    if (own_stream_ && own_stream_ != stream_) stream_synchronize(own_stream_);
+    for (cudaEvent_t* e : {&depth_event, &sah_event, &time_start, &time_end}) {
+        if (*e) {
+            cudaEventDestroy(*e);
+            count_handle_destroyed();
+        }
+        *e = nullptr;
+    }
+    if (host) {
+        cudaFreeHost(host);
+        count_handle_destroyed();
+    }
+    host = nullptr;
+    if (own_stream_) {
+        cudaStreamDestroy(own_stream_);
+        count_handle_destroyed();
+    }
+    own_stream_ = stream_ = nullptr;
 }
 
 void CudaBackend::set_stream(void* stream) {
@@ -131,7 +162,7 @@ uint32_t CudaBackend::traversal_depth_bound(bool wait) {
 
 void CudaBackend::check_flags(const char* what) {
     BVHF_CUDA_CHECK(cudaMemcpyAsync(&host->flags, flags.get(), sizeof(uint32_t), cudaMemcpyDeviceToHost, stream_));
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
     if (host->flags & 1u) {
         BVHF_CUDA_CHECK(cudaMemsetAsync(flags.get(), 0, sizeof(uint32_t), stream_));
         host->flags = 0;
@@ -200,12 +231,12 @@ void CudaBackend::finish_output(const MutableArrayView& host_view, const Mutable
     const size_t bytes = host_view.rows * host_view.cols * e;
     if (host_view.dense()) {
         BVHF_CUDA_CHECK(cudaMemcpyAsync(host_view.data, device.data, bytes, cudaMemcpyDeviceToHost, stream_));
-        BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
+        BVHF_CUDA_CHECK(stream_synchronize(stream_));
         return;
     }
     std::vector<unsigned char> dense(bytes);
     BVHF_CUDA_CHECK(cudaMemcpyAsync(dense.data(), device.data, bytes, cudaMemcpyDeviceToHost, stream_));
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
     auto* base = static_cast<unsigned char*>(host_view.data);
     for (uint64_t r = 0; r < host_view.rows; ++r) {
         for (uint32_t c = 0; c < host_view.cols; ++c) {
@@ -244,7 +275,7 @@ std::vector<unsigned char> CudaBackend::copy_to_host(const ArrayView& view) {
                                               size_t(view.row_stride), e, view.rows, cudaMemcpyDeviceToHost, stream_));
         }
     }
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
     return out;
 }
 
@@ -267,7 +298,7 @@ unsigned long long* CudaBackend::begin_ingest() {
 uint64_t CudaBackend::finish_ingest() {
     // The one synchronisation of a build or refit: bad input raises before the tree is touched.
     BVHF_CUDA_CHECK(cudaMemcpyAsync(&host->fault, fault.get(), sizeof(unsigned long long), cudaMemcpyDeviceToHost, stream_));
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
     return host->fault;
 }
 
@@ -296,10 +327,9 @@ void CudaBackend::set_geometry(const GeometryView& g) {
     parallel_for("ingest_triangles", t, stream_,
                  [=] __device__(uint64_t i) { report_fault(word, core::ingest_triangle(is, i, v, out_t)); });
     const uint64_t key = finish_ingest();
-    if (key != core::kNoFault) {
-        detail::throw_geometry_fault(key, g, v, [&](const ArrayView& a, uint64_t r) { return read_row(a, r); });
-    }
+    std::string note = detail::geometry_note(key, g, v, [&](const ArrayView& a, uint64_t r) { return read_row(a, r); });
     commit_geometry(static_cast<uint32_t>(v), static_cast<uint32_t>(t));
+    trace_range_note = std::move(note);
 }
 
 void CudaBackend::set_boxes(const ArrayView& boxes) {
@@ -312,8 +342,9 @@ void CudaBackend::set_boxes(const ArrayView& boxes) {
     unsigned long long* word = begin_ingest();
     parallel_for("ingest_boxes", n, stream_, [=] __device__(uint64_t i) { report_fault(word, core::ingest_box(bs, i, out_v, out_t)); });
     const uint64_t key = finish_ingest();
-    if (key != core::kNoFault) detail::throw_box_fault(key, boxes, [&](const ArrayView& a, uint64_t r) { return read_row(a, r); });
+    std::string note = detail::box_note(key, boxes, [&](const ArrayView& a, uint64_t r) { return read_row(a, r); });
     commit_geometry(static_cast<uint32_t>(3 * n), static_cast<uint32_t>(n));
+    trace_range_note = std::move(note);
 }
 
 void CudaBackend::set_vertices(const ArrayView& vertices_view) {
@@ -325,11 +356,10 @@ void CudaBackend::set_vertices(const ArrayView& vertices_view) {
     unsigned long long* word = begin_ingest();
     parallel_for("ingest_vertices", v, stream_, [=] __device__(uint64_t j) { report_fault(word, core::ingest_vertex(vs, j, out_v)); });
     const uint64_t key = finish_ingest();
-    if (key != core::kNoFault) {
-        detail::throw_geometry_fault(key, GeometryView{vertices_view, std::nullopt}, v,
-                                     [&](const ArrayView& a, uint64_t r) { return read_row(a, r); });
-    }
+    std::string note = detail::geometry_note(key, GeometryView{vertices_view, std::nullopt}, v,
+                                             [&](const ArrayView& a, uint64_t r) { return read_row(a, r); });
     vertices.swap(staged_vertices);
+    trace_range_note = std::move(note);
     id_order_valid = false;
 }
 
@@ -348,7 +378,7 @@ Mesh CudaBackend::download_geometry() {
         BVHF_CUDA_CHECK(cudaMemcpyAsync(m.triangles.data(), indices.get(), num_triangles_ * sizeof(TriangleIndices),
                                         cudaMemcpyDeviceToHost, stream_));
     }
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
     return m;
 }
 
@@ -378,7 +408,7 @@ Bvh CudaBackend::download() {
     BVHF_CUDA_CHECK(cudaMemcpyAsync(bvh.trace.data(), trace.get(), bvh.trace.size() * sizeof(TraceNode), cudaMemcpyDeviceToHost, stream_));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(bvh.prim_ids.data(), prim_ids.get(), n * sizeof(uint32_t), cudaMemcpyDeviceToHost, stream_));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(bvh.triangles.data(), triangles.get(), n * sizeof(PackedTriangle), cudaMemcpyDeviceToHost, stream_));
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
     bvh.options = built_options;
     bvh.depth_bound = depth_bound;
     return bvh;
@@ -402,7 +432,7 @@ void CudaBackend::upload(const Bvh& bvh) {
     BVHF_CUDA_CHECK(cudaMemcpyAsync(trace.get(), bvh.trace.data(), bvh.trace.size() * sizeof(TraceNode), cudaMemcpyHostToDevice, stream_));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(prim_ids.get(), bvh.prim_ids.data(), n * sizeof(uint32_t), cudaMemcpyHostToDevice, stream_));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(triangles.get(), bvh.triangles.data(), n * sizeof(PackedTriangle), cudaMemcpyHostToDevice, stream_));
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));  // the host arrays may go once this returns
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));  // the host arrays may go once this returns
     node_count = bvh.nodes.size();
     trace_count = bvh.trace.size();
     built_options = bvh.options;
@@ -412,7 +442,7 @@ void CudaBackend::upload(const Bvh& bvh) {
 
 size_t CudaBackend::memory_bytes() const {
     size_t total = vertices.bytes() + indices.bytes() + staged_vertices.bytes() + staged_indices.bytes() +
-                   input_staging.bytes() + fault.bytes() + nodes.bytes() + trace.bytes() + triangles.bytes() +
+                   input_staging.bytes() + index_staging.bytes() + fault.bytes() + nodes.bytes() + trace.bytes() + triangles.bytes() +
                    prim_ids.bytes() + point_bounds.bytes() + codes32[0].bytes() + codes32[1].bytes() + codes64[0].bytes() +
                    codes64[1].bytes() + ids_alt.bytes() + parents.bytes() + visits.bytes() + hploc_clusters.bytes() +
                    hploc_state.bytes() + sort_temp.bytes() + refit_parents.bytes() + refit_visits.bytes() +

@@ -227,6 +227,8 @@ public:
 
 private:
     void commit_geometry(uint32_t vertices, uint32_t triangles);
+    /// Destroys the stream, events and pinned words (waiting for the work first); idempotent.
+    void release_handles() noexcept;
 };
 
 }  // namespace bvhforge::cuda

@@ -1,5 +1,9 @@
 // Device memory: plain cudaMalloc allocations owned by RAII buffers that grow on demand and are
-// reused by later builds and frames (CUB-style: size the workspace first, then reuse it).
+// reused by later builds and frames (CUB-style: size the workspace first, then reuse it; CUB's
+// temporary storage is such a buffer too). device_allocate is the backend's one allocation point
+// and device_free its one release, so the bytes the backend holds are counted, and tests can cap
+// them (accel/backend.h: set_allocation_cap_for_testing, or BVHF_CUDA_ALLOC_CAP=<bytes>[K|M|G] in
+// the environment) to make any allocation fail as it would on a full GPU.
 #pragma once
 
 #include <cuda_runtime.h>
@@ -12,9 +16,16 @@
 
 namespace bvhforge::cuda {
 
-/// Allocates `bytes`; an out-of-memory failure throws OutOfMemory (bvhforge/error.h) saying how
-/// much was asked for and how much the device has free, and clears CUDA's error state.
+/// Allocates `bytes`; an out-of-memory failure (or going over the test cap) throws OutOfMemory
+/// (bvhforge/error.h) saying what was asked for, how much the device has free (or the cap leaves)
+/// and how much the backend holds, and clears CUDA's error state.
 void* device_allocate(size_t bytes, const char* what);
+/// Frees what device_allocate(bytes) returned.
+void device_free(void* ptr, size_t bytes);
+/// Counts the CUDA handles the backend holds (streams, events, pinned host memory), so tests can
+/// check that none outlives its Accel: call after each successful create and each destroy.
+void count_handle_created();
+void count_handle_destroyed();
 
 template <class T>
 class DeviceBuffer {
@@ -36,7 +47,7 @@ public:
         return ptr_;
     }
     void release() {
-        if (ptr_) cudaFree(ptr_);
+        if (ptr_) device_free(ptr_, bytes());
         ptr_ = nullptr;
         capacity_ = size_ = 0;
     }

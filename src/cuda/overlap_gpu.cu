@@ -141,10 +141,11 @@ OverlapResult collect_pairs(CudaBackend& s, const OverlapOptions& options, uint6
         BVHF_CUDA_CHECK(cub::DeviceRadixSort::SortKeys(nullptr, temp_bytes, keys, static_cast<int>(total), 0, 64, st));
         s.pair_sort_temp.ensure(temp_bytes);
         BVHF_CUDA_CHECK(cub::DeviceRadixSort::SortKeys(s.pair_sort_temp.get(), temp_bytes, keys, static_cast<int>(total), 0, 64, st));
+        record_launch("pair_sort (CUB)", st);
         s.events.mark("sort", st);
         std::vector<unsigned long long> host(total);
         BVHF_CUDA_CHECK(cudaMemcpyAsync(host.data(), keys.Current(), total * sizeof(unsigned long long), cudaMemcpyDeviceToHost, st));
-        BVHF_CUDA_CHECK(cudaStreamSynchronize(st));
+        BVHF_CUDA_CHECK(stream_synchronize(st));
         result.pairs.resize(total);
         for (uint64_t k = 0; k < total; ++k) {
             result.pairs[k] = IdPair{static_cast<uint32_t>(host[k] >> 32), static_cast<uint32_t>(host[k])};

@@ -94,14 +94,14 @@ double CudaBackend::sah_cost() {
     DeviceGuard guard(device_id);
     require_tree();
     enqueue_sah(*this, &host->sah[0]);
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
     return host->sah[0];
 }
 
 double CudaBackend::sah_cost_at_build() {
     DeviceGuard guard(device_id);
     if (sah_at_build_pending) {
-        BVHF_CUDA_CHECK(cudaStreamSynchronize(stream_));
+        BVHF_CUDA_CHECK(stream_synchronize(stream_));
         sah_at_build = host->sah[1];
         sah_at_build_pending = false;
     }

@@ -98,7 +98,7 @@ WideReport CudaBackend::convert_to_wide(uint32_t width) {
     uint32_t allocated = 0;
     BVHF_CUDA_CHECK(cudaMemcpyAsync(&allocated, s.wide_counters.get() + kAllocated, sizeof allocated, cudaMemcpyDeviceToHost, st));
     std::vector<Phase> phases = s.events.read();
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(st));
+    BVHF_CUDA_CHECK(stream_synchronize(st));
     s.wide_count = allocated;
     s.wide_width = width;
     return wide_report(download_wide(), phases);
@@ -120,7 +120,7 @@ WideBvh CudaBackend::download_wide() {
     BVHF_CUDA_CHECK(cudaMemcpyAsync(out.prim_ids.data(), s.prim_ids.get(), n * sizeof(uint32_t), cudaMemcpyDeviceToHost, s.stream_));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(out.triangles.data(), s.triangles.get(), n * sizeof(PackedTriangle),
                                     cudaMemcpyDeviceToHost, s.stream_));
-    BVHF_CUDA_CHECK(cudaStreamSynchronize(s.stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(s.stream_));
     return out;
 }
 

@@ -1,4 +1,6 @@
 // Builds without nvcc: the CUDA entry points exist and say the backend is absent.
+#include <cstdint>
+
 #include "accel/backend.h"
 #include "bvhforge/error.h"
 
@@ -14,6 +16,12 @@ bool available(std::string* why) {
 }
 int device_count() { return 0; }
 std::string device_description(int) { throw Error(kAbsent); }
+AllocationCounts allocation_counts() { return {}; }
+size_t set_allocation_cap_for_testing(size_t) { return SIZE_MAX; }
+void fail_allocation_for_testing(size_t) {}
+size_t device_free_memory_for_testing(int) { return 0; }
+void launch_faulting_kernel_for_testing(Accel::Backend&) { throw Error(kAbsent); }
+void corrupt_tree_for_testing(Accel::Backend&) { throw Error(kAbsent); }
 }  // namespace cuda
 
 namespace detail {

@@ -4,10 +4,14 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "bvhforge/tools/camera_io.h"
 #include "bvhforge/error.h"
+#include "bvhforge/render.h"
+#include "bvhforge/tools/output_files.h"
 #include "core/math/vec.h"
 
 namespace bvhforge {
@@ -63,17 +67,16 @@ std::vector<double> attribute_numbers(const std::string& path, const std::string
     return out;
 }
 
-double vlen(Vec3 v) { return std::sqrt(double(v.x) * v.x + double(v.y) * v.y + double(v.z) * v.z); }
-
 }  // namespace
 
-Camera load_meshlab_camera(const std::string& path) {
-    const std::string text = read_text(path);
+Camera load_meshlab_camera(const std::string& path) { return parse_meshlab_camera(read_text(path), path); }
+
+Camera parse_meshlab_camera(std::string_view text, const std::string& path) {
     const size_t start = text.find("<VCGCamera");
     if (start == std::string::npos) throw Error(located(path, 0, "no <VCGCamera> element (not a MeshLab camera file)"));
     const size_t end = text.find('>', start);
     if (end == std::string::npos) throw Error(located(path, 0, "<VCGCamera> element is not closed"));
-    const std::string tag = text.substr(start + 10, end - start - 10);
+    const std::string tag(text.substr(start + 10, end - start - 10));
 
     const double focal = attribute_numbers(path, tag, "FocalMm", 1)[0];
     const std::vector<double> pixel = attribute_numbers(path, tag, "PixelSizeMm", 2);
@@ -101,13 +104,26 @@ Camera load_meshlab_camera(const std::string& path) {
     for (int r = 0; r < 3; ++r) {
         for (int c = 0; c < 3; ++c) cam.rot[3 * r + c] = static_cast<float>(rotation[4 * r + c]);
     }
-    // The rotation must be one: rows of unit length (a typo in a file would skew every ray).
-    for (int r = 0; r < 3; ++r) {
-        const double len = vlen(Vec3{cam.rot[3 * r], cam.rot[3 * r + 1], cam.rot[3 * r + 2]});
-        if (std::fabs(len - 1.0) > 1e-3) {
-            throw Error(located(path, 0, "RotationMatrix row " + std::to_string(r) + " has length " +
-                                             std::to_string(len) + ", not 1"));
+    // Every value must survive the rounding to float (1e300 would become infinity), then the
+    // camera the checks every renderer makes (an orthonormal rotation, a centre in range, ...).
+    const auto fits_float = [](double v) { return std::fabs(v) <= 3.4028234663852886e38; };
+    const std::pair<const char*, const std::vector<double>*> all[] = {
+        {"PixelSizeMm", &pixel}, {"CenterPx", &centre_px}, {"TranslationVector", &translation}, {"RotationMatrix", &rotation}};
+    for (const auto& [name, values] : all) {
+        for (double v : *values) {
+            if (!fits_float(v)) {
+                throw Error(located(path, 0, std::string("attribute ") + name + ": " + std::to_string(v) +
+                                                 " is beyond float32's range"));
+            }
         }
+    }
+    if (!fits_float(focal / pixel[0]) || !fits_float(focal / pixel[1])) {
+        throw Error(located(path, 0, "FocalMm / PixelSizeMm is beyond float32's range"));
+    }
+    try {
+        check_camera(cam);
+    } catch (const Error& e) {
+        throw Error(located(path, 0, e.what()));
     }
     return cam;
 }
@@ -116,18 +132,22 @@ void save_meshlab_camera(const Camera& cam, const std::string& path) {
     const double pixel = 0.0369161;  // MeshLab's default pixel size in mm
     const double focal = double(cam.fx) * pixel;
     const double pixel_y = focal / double(cam.fy);
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    if (!f) throw Error(located(path, 0, "cannot write camera file"));
-    std::fprintf(f, "<!DOCTYPE ViewState>\n<project>\n <VCGCamera BinaryData=\"0\" FocalMm=\"%.17g\" RotationMatrix=\"", focal);
+    char buf[1024];
+    std::string text = "<!DOCTYPE ViewState>\n<project>\n <VCGCamera BinaryData=\"0\" FocalMm=\"";
+    std::snprintf(buf, sizeof buf, "%.17g\" RotationMatrix=\"", focal);
+    text += buf;
     for (int r = 0; r < 3; ++r) {
-        std::fprintf(f, "%.17g %.17g %.17g 0 ", cam.rot[3 * r], cam.rot[3 * r + 1], cam.rot[3 * r + 2]);
+        std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g 0 ", cam.rot[3 * r], cam.rot[3 * r + 1], cam.rot[3 * r + 2]);
+        text += buf;
     }
-    std::fprintf(f, "0 0 0 1 \" TranslationVector=\"%.17g %.17g %.17g 1\" LensDistortion=\"0 0\" "
-                    "PixelSizeMm=\"%.17g %.17g\" ViewportPx=\"%u %u\" CenterPx=\"%.17g %.17g\" CameraType=\"0\"/>\n",
-                 -double(cam.centre.x), -double(cam.centre.y), -double(cam.centre.z), pixel, pixel_y, cam.width,
-                 cam.height, double(cam.cx), double(cam.cy));
-    std::fprintf(f, " <ViewSettings TrackScale=\"1\" FarPlane=\"100\" NearPlane=\"0.1\"/>\n</project>\n");
-    if (std::fclose(f) != 0) throw Error(located(path, 0, "error writing camera file"));
+    std::snprintf(buf, sizeof buf,
+                  "0 0 0 1 \" TranslationVector=\"%.17g %.17g %.17g 1\" LensDistortion=\"0 0\" "
+                  "PixelSizeMm=\"%.17g %.17g\" ViewportPx=\"%u %u\" CenterPx=\"%.17g %.17g\" CameraType=\"0\"/>\n",
+                  -double(cam.centre.x), -double(cam.centre.y), -double(cam.centre.z), pixel, pixel_y, cam.width,
+                  cam.height, double(cam.cx), double(cam.cy));
+    text += buf;
+    text += " <ViewSettings TrackScale=\"1\" FarPlane=\"100\" NearPlane=\"0.1\"/>\n</project>\n";
+    write_file_atomically(path, text);
 }
 
 }  // namespace bvhforge

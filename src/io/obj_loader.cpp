@@ -1,7 +1,11 @@
-// Wavefront OBJ: only positions (`v`) and faces (`f`) matter for a BVH; every other statement is
-// skipped. Faces are fan-triangulated.
+// Wavefront OBJ: only positions (`v`) and faces (`f`, and the old `fo`) matter for a BVH; every
+// other statement is skipped, but only when it starts with a word, so stray bytes before a `v` or
+// `f` (a byte-order mark mid-file, a NUL, a missing blank) are an error rather than a lost
+// statement. Faces are fan-triangulated.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -9,6 +13,7 @@
 
 #include "bvhforge/error.h"
 #include "io/mesh_formats.h"
+#include "io/text_encoding.h"
 #include "io/text_numbers.h"
 
 namespace bvhforge::io {
@@ -25,18 +30,33 @@ public:
     ObjParser(std::string_view text, const std::string& path) : text_(text), path_(path) {}
 
     Mesh parse() {
-        LineCursor lines(text_);
+        reject_wide_encoding(text_, path_);
+        LineCursor lines(skip_utf8_bom(text_), LineEnds::LfOrLoneCr);
         std::string_view line;
+        std::string joined;  // a statement continued over several lines
         while (lines.next(line)) {
-            line_ = lines.number();
-            const size_t hash = line.find('#');  // comments run to the end of the line
-            if (hash != std::string_view::npos) line = line.substr(0, hash);
+            line_ = lines.number();  // a continued statement is reported at its first line
+            line = without_comment(line);
+            if (continues(line)) {
+                joined.assign(line.substr(0, line.size() - 1));
+                std::string_view more;
+                while (lines.next(more)) {
+                    more = without_comment(more);
+                    const bool again = continues(more);
+                    joined += ' ';
+                    joined.append(more.substr(0, more.size() - (again ? 1 : 0)));
+                    if (!again) break;
+                }
+                line = joined;
+            }
             LineTokens tokens(line);
             const std::string_view keyword = tokens.next();
             if (keyword == "v") {
                 vertex(tokens);
-            } else if (keyword == "f") {
+            } else if (keyword == "f" || keyword == "fo") {
                 face(tokens);
+            } else if (!keyword.empty()) {
+                check_skipped_keyword(keyword);
             }
         }
         check_forward_refs();
@@ -45,6 +65,41 @@ public:
 
 private:
     [[noreturn]] void fail(const std::string& message) const { throw Error(located(path_, line_, message)); }
+
+    /// Comments run from '#' to the end of the line; trailing blanks go too.
+    static std::string_view without_comment(std::string_view line) {
+        line = line.substr(0, line.find('#'));
+        while (!line.empty() && is_blank(line.back())) line.remove_suffix(1);
+        return line;
+    }
+    /// The OBJ specification continues a statement on the next line after a final backslash.
+    static bool continues(std::string_view line) { return !line.empty() && line.back() == '\\'; }
+
+    /// A statement the loader skips must start with a word (letters, digits, '_'): anything else
+    /// is damage in front of a keyword, and "v1.5" or "f1" a keyword missing its blank.
+    void check_skipped_keyword(std::string_view keyword) const {
+        const auto is_word_char = [](char c) {
+            return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
+        };
+        const char first = keyword[0];
+        const char second = keyword.size() > 1 ? keyword[1] : ' ';
+        if ((first == 'v' || first == 'f') && ((second >= '0' && second <= '9') || second == '-' || second == '+' || second == '.')) {
+            fail("statement " + quoted(keyword) + ": a blank is missing after '" + std::string(1, first) + "'");
+        }
+        const size_t bad = static_cast<size_t>(std::find_if_not(keyword.begin(), keyword.end(), is_word_char) - keyword.begin());
+        if (bad < keyword.size()) {
+            const unsigned char c = static_cast<unsigned char>(keyword[bad]);
+            char what[16];
+            if (c < 0x20 || c >= 0x7f) {
+                std::snprintf(what, sizeof what, "byte 0x%02X", c);
+            } else {
+                std::snprintf(what, sizeof what, "'%c'", c);
+            }
+            fail("statement " + quoted(keyword) + " holds " + what + " at offset " + std::to_string(bad) +
+                 ": not an OBJ keyword (stray bytes before a keyword, or a non-UTF-8 file?)");
+        }
+        if (first >= '0' && first <= '9') fail("statement starts with a number " + quoted(keyword) + ", not a keyword");
+    }
 
     /// `v x y z [w]`: further numbers (w, or the colours some writers append) are checked, not kept.
     void vertex(LineTokens& tokens) {
@@ -141,9 +196,14 @@ private:
     std::vector<ForwardRef> forward_;
 };
 
+/// The statements of the OBJ specification (geometry, free-form, grouping, display), for guessing
+/// the format of a file whose name does not say it.
 bool is_obj_keyword(std::string_view word) {
-    static constexpr std::string_view kKeywords[] = {"v",  "vt", "vn", "vp",     "f",      "o",     "g",
-                                                     "s",  "l",  "p",  "usemtl", "mtllib", "cstype"};
+    static constexpr std::string_view kKeywords[] = {
+        "v",    "vt",   "vn",   "vp",   "f",    "fo",    "o",        "g",        "s",          "l",
+        "p",    "mg",   "usemtl", "mtllib", "cstype", "deg", "bmat", "step",   "curv",       "curv2",
+        "surf", "parm", "trim", "hole", "scrp", "sp",    "end",      "con",      "bevel",      "c_interp",
+        "d_interp", "lod", "usemap", "maplib", "shadow_obj", "trace_obj", "ctech", "stech", "call", "csh"};
     for (std::string_view k : kKeywords) {
         if (word == k) return true;
     }
@@ -154,15 +214,15 @@ bool is_obj_keyword(std::string_view word) {
 
 Mesh parse_obj(std::string_view text, const std::string& path) { return ObjParser(text, path).parse(); }
 
-bool looks_like_obj(std::string_view text) {
-    LineCursor lines(text);
+ObjGuess guess_obj(std::string_view text) {
+    LineCursor lines(skip_utf8_bom(text), LineEnds::LfOrLoneCr);
     std::string_view line;
     while (lines.next(line)) {
         LineTokens tokens(line.substr(0, line.find('#')));
         const std::string_view keyword = tokens.next();
-        if (!keyword.empty()) return is_obj_keyword(keyword);  // decided by the first statement
+        if (!keyword.empty()) return is_obj_keyword(keyword) ? ObjGuess::Obj : ObjGuess::NotObj;  // the first statement decides
     }
-    return false;
+    return ObjGuess::Undecided;
 }
 
 }  // namespace bvhforge::io

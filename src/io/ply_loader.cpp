@@ -17,6 +17,7 @@
 
 #include "bvhforge/error.h"
 #include "io/mesh_formats.h"
+#include "io/text_encoding.h"
 #include "io/text_numbers.h"
 
 namespace bvhforge::io {
@@ -101,10 +102,18 @@ public:
         bool have_format = false;
         for (;;) {
             if (!lines_.next(line)) fail("missing end_header (the header runs to the end of the file)");
+            // A lone CR would join two header lines into one, a comment hiding an element.
+            const size_t cr = line.find('\r');
+            if (cr != std::string_view::npos && cr + 1 != line.size()) {
+                fail("carriage return inside a header line (PLY header lines end with LF or CR LF)");
+            }
             LineTokens tokens(line);
             const std::string_view keyword = tokens.next();
             if (keyword.empty() || keyword == "comment" || keyword == "obj_info") continue;
-            if (keyword == "end_header") break;
+            if (keyword == "end_header") {
+                expect_end(tokens);
+                break;
+            }
             if (keyword == "format") {
                 if (have_format) fail("second format line");
                 format_line(tokens);
@@ -557,6 +566,8 @@ void read_body(Reader& r, const PlyHeader& header, Mesh& mesh, const std::string
 }  // namespace
 
 Mesh parse_ply(std::string_view bytes, const std::string& path) {
+    reject_wide_encoding(bytes, path);
+    bytes = skip_utf8_bom(bytes);
     const PlyHeader header = HeaderParser(bytes, path).parse();
     if (!header.has_vertex_element) throw Error(located(path, 0, "PLY header declares no vertex element"));
     const std::string_view body = bytes.substr(header.body_offset);

@@ -87,17 +87,29 @@ private:
     std::string_view rest_;
 };
 
+/// Which bytes end a line: LF (a CR before it stays in the line, as a blank), or also a lone CR
+/// (old Mac files), so that a comment or skipped statement cannot run on over the next line.
+enum class LineEnds { Lf, LfOrLoneCr };
+
 /// Iterates over the lines of a buffer, numbering them from 1; the last line may lack its '\n'.
 class LineCursor {
 public:
-    explicit LineCursor(std::string_view text) : text_(text) {}
+    explicit LineCursor(std::string_view text, LineEnds ends = LineEnds::Lf) : text_(text), ends_(ends) {}
 
     bool next(std::string_view& line) {
         if (pos_ >= text_.size()) return false;
         const size_t nl = text_.find('\n', pos_);
-        const size_t end = nl == std::string_view::npos ? text_.size() : nl;
+        size_t end = nl == std::string_view::npos ? text_.size() : nl;
+        size_t next_pos = nl == std::string_view::npos ? text_.size() : nl + 1;
+        if (ends_ == LineEnds::LfOrLoneCr) {
+            const size_t cr = text_.substr(0, end).find('\r', pos_);
+            if (cr != std::string_view::npos && cr + 1 != end) {  // not the CR of a CR LF
+                end = cr;
+                next_pos = cr + 1;
+            }
+        }
         line = text_.substr(pos_, end - pos_);
-        pos_ = nl == std::string_view::npos ? text_.size() : nl + 1;
+        pos_ = next_pos;
         ++number_;
         return true;
     }
@@ -106,6 +118,7 @@ public:
 
 private:
     std::string_view text_;
+    LineEnds ends_;
     size_t pos_ = 0;
     uint64_t number_ = 0;
 };

@@ -1,13 +1,13 @@
-// Frame output: PNG through libpng, raw arrays as NumPy .npy (format version 1.0).
+// Frame output: PNG through libpng, raw arrays as NumPy .npy (format version 1.0), encoded in
+// memory and written atomically (bvhforge/tools/output_files.h).
 #include <png.h>
 
-#include <cstdio>
-#include <cstring>
 #include <string>
 #include <vector>
 
 #include "bvhforge/error.h"
 #include "bvhforge/tools/image.h"
+#include "bvhforge/tools/output_files.h"
 
 namespace bvhforge {
 namespace {
@@ -19,24 +19,42 @@ void check_frame(const Frame& frame, size_t values, const char* what) {
     }
 }
 
-/// Writes 8-bit rows (channels 1 = grey, 3 = RGB) as a PNG.
-void write_png(const std::string& path, uint32_t width, uint32_t height, int channels,
-               const std::vector<uint8_t>& pixels) {
-    std::FILE* file = std::fopen(path.c_str(), "wb");
-    if (!file) throw Error(located(path, 0, "cannot open for writing"));
+/// Where libpng writes: a string with room reserved for the whole image, so appending never
+/// reallocates (no C++ exception may cross libpng's C frames; a longjmp through png_error may).
+struct PngSink {
+    std::string* bytes;
+};
+
+void png_append(png_structp png, png_bytep data, size_t n) {
+    std::string& out = *static_cast<PngSink*>(png_get_io_ptr(png))->bytes;
+    if (out.size() + n > out.capacity()) png_error(png, "the PNG outgrew its reserved buffer");
+    out.append(reinterpret_cast<const char*>(data), n);
+}
+
+void png_flush_nothing(png_structp) {}
+
+/// 8-bit rows (channels 1 = grey, 3 = RGB) as the bytes of a PNG file.
+std::string encode_png(uint32_t width, uint32_t height, int channels, const std::vector<uint8_t>& pixels) {
+    std::string bytes;
+    // Stored deflate blocks cost 5 bytes per 64 KiB; each row has one filter byte; 4 KiB for the
+    // signature, header and end chunks.
+    const size_t raw = size_t(height) * (size_t(width) * channels + 1);
+    bytes.reserve(raw + raw / 8192 * 5 + 4096);
+    PngSink sink{&bytes};
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
     png_infop info = png ? png_create_info_struct(png) : nullptr;
     if (!png || !info) {
         png_destroy_write_struct(&png, nullptr);
-        std::fclose(file);
-        throw Error(located(path, 0, "libpng could not start"));
+        throw Error("PNG: libpng could not start");
     }
     if (setjmp(png_jmpbuf(png))) {
         png_destroy_write_struct(&png, &info);
-        std::fclose(file);
-        throw Error(located(path, 0, "libpng failed while writing"));
+        throw Error("PNG: libpng failed while encoding a " + std::to_string(width) + " x " + std::to_string(height) +
+                    " image");
     }
-    png_init_io(png, file);
+    // libpng's default limit is 10^6 pixels a side; PNG allows 2^31 - 1, and cameras go to 2^20.
+    png_set_user_limits(png, 0x7fffffff, 0x7fffffff);
+    png_set_write_fn(png, &sink, png_append, png_flush_nothing);
     png_set_compression_level(png, 3);
     png_set_IHDR(png, info, width, height, 8, channels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
@@ -46,27 +64,22 @@ void write_png(const std::string& path, uint32_t width, uint32_t height, int cha
     }
     png_write_end(png, nullptr);
     png_destroy_write_struct(&png, &info);
-    if (std::fclose(file) != 0) throw Error(located(path, 0, "error closing file"));
+    return bytes;
 }
 
 /// NumPy .npy v1.0: magic, header length, a dict padded with spaces to a multiple of 64, data.
-void write_npy(const std::string& path, const char* descr, uint32_t height, uint32_t width, const void* data,
-               size_t bytes) {
+std::string encode_npy(const char* descr, uint64_t rows, uint64_t columns, const void* data, size_t bytes) {
     std::string header = std::string("{'descr': '") + descr + "', 'fortran_order': False, 'shape': (" +
-                         std::to_string(height) + ", " + std::to_string(width) + "), }";
+                         std::to_string(rows) + ", " + std::to_string(columns) + "), }";
     const size_t preamble = 10;  // magic (6) + version (2) + header length (2)
     while ((preamble + header.size() + 1) % 64 != 0) header += ' ';
     header += '\n';
-    std::FILE* file = std::fopen(path.c_str(), "wb");
-    if (!file) throw Error(located(path, 0, "cannot open for writing"));
     const uint16_t len = static_cast<uint16_t>(header.size());
-    const unsigned char head[10] = {0x93, 'N', 'U', 'M', 'P', 'Y', 1, 0, static_cast<unsigned char>(len & 0xff),
-                                    static_cast<unsigned char>(len >> 8)};
-    bool ok = std::fwrite(head, 1, sizeof head, file) == sizeof head;
-    ok = ok && std::fwrite(header.data(), 1, header.size(), file) == header.size();
-    ok = ok && std::fwrite(data, 1, bytes, file) == bytes;
-    ok = (std::fclose(file) == 0) && ok;
-    if (!ok) throw Error(located(path, 0, "error writing .npy"));
+    const char head[10] = {'\x93', 'N', 'U', 'M', 'P', 'Y', 1, 0, static_cast<char>(len & 0xff), static_cast<char>(len >> 8)};
+    std::string out;
+    out.reserve(sizeof head + header.size() + bytes);
+    out.append(head, sizeof head).append(header).append(static_cast<const char*>(data), bytes);
+    return out;
 }
 
 }  // namespace
@@ -91,37 +104,44 @@ void face_id_colour(int32_t id, uint8_t rgb[3]) {
     rgb[2] = static_cast<uint8_t>(48 + ((x >> 16) & 0xff) * 207 / 255);
 }
 
-void write_face_id_png(const Frame& frame, const std::string& path) {
+std::string face_id_png_bytes(const Frame& frame) {
     check_frame(frame, frame.face_ids.size(), "face ids");
     std::vector<uint8_t> pixels(frame.face_ids.size() * 3);
     for (size_t p = 0; p < frame.face_ids.size(); ++p) face_id_colour(frame.face_ids[p], &pixels[3 * p]);
-    write_png(path, frame.width, frame.height, 3, pixels);
+    return encode_png(frame.width, frame.height, 3, pixels);
 }
 
-void write_ao_png(const Frame& frame, const std::string& path) {
+std::string ao_png_bytes(const Frame& frame) {
     check_frame(frame, frame.ao.size(), "AO values");
     std::vector<uint8_t> pixels(frame.ao.size());
     for (size_t p = 0; p < frame.ao.size(); ++p) {
         const float v = frame.ao[p] < 0.0f ? 0.0f : (frame.ao[p] > 1.0f ? 1.0f : frame.ao[p]);
         pixels[p] = static_cast<uint8_t>(v * 255.0f + 0.5f);
     }
-    write_png(path, frame.width, frame.height, 1, pixels);
+    return encode_png(frame.width, frame.height, 1, pixels);
 }
 
-void write_pairs_npy(const OverlapResult& result, const std::string& path) {
-    if (result.pairs.size() > 0xFFFFFFFFull) throw Error(located(path, 0, "too many pairs for one .npy header"));
-    static_assert(sizeof(IdPair) == 8, "IdPair is two packed uint32");
-    write_npy(path, "<u4", static_cast<uint32_t>(result.pairs.size()), 2, result.pairs.data(), result.pairs.size() * sizeof(IdPair));
-}
-
-void write_face_id_npy(const Frame& frame, const std::string& path) {
+std::string face_id_npy_bytes(const Frame& frame) {
     check_frame(frame, frame.face_ids.size(), "face ids");
-    write_npy(path, "<i4", frame.height, frame.width, frame.face_ids.data(), frame.face_ids.size() * 4);
+    return encode_npy("<i4", frame.height, frame.width, frame.face_ids.data(), frame.face_ids.size() * 4);
 }
 
-void write_ao_npy(const Frame& frame, const std::string& path) {
+std::string ao_npy_bytes(const Frame& frame) {
     check_frame(frame, frame.ao.size(), "AO values");
-    write_npy(path, "<f4", frame.height, frame.width, frame.ao.data(), frame.ao.size() * 4);
+    return encode_npy("<f4", frame.height, frame.width, frame.ao.data(), frame.ao.size() * 4);
+}
+
+std::string pairs_npy_bytes(const OverlapResult& result) {
+    static_assert(sizeof(IdPair) == 8, "IdPair is two packed uint32");
+    return encode_npy("<u4", result.pairs.size(), 2, result.pairs.data(), result.pairs.size() * sizeof(IdPair));
+}
+
+void write_face_id_png(const Frame& frame, const std::string& path) { write_file_atomically(path, face_id_png_bytes(frame)); }
+void write_ao_png(const Frame& frame, const std::string& path) { write_file_atomically(path, ao_png_bytes(frame)); }
+void write_face_id_npy(const Frame& frame, const std::string& path) { write_file_atomically(path, face_id_npy_bytes(frame)); }
+void write_ao_npy(const Frame& frame, const std::string& path) { write_file_atomically(path, ao_npy_bytes(frame)); }
+void write_pairs_npy(const OverlapResult& result, const std::string& path) {
+    write_file_atomically(path, pairs_npy_bytes(result));
 }
 
 }  // namespace bvhforge

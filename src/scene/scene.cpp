@@ -116,13 +116,13 @@ std::vector<Aabb> make_random_boxes(const RandomBoxesOptions& options) {
     return boxes;
 }
 
-Scene load_scene(const std::string& spec) {
+Scene load_scene(const std::string& spec, const LoadOptions& load) {
     Scene scene;
     if (is_procedural_spec(spec)) {
         scene = make_procedural_scene(parse_procedural_spec(spec));
         scene.mesh.name = spec;
     } else {
-        scene.mesh = load_mesh(spec);
+        scene.mesh = load_mesh(spec, load);
     }
     validate_mesh(scene.mesh);
     return scene;

@@ -59,7 +59,7 @@ const WorkloadScene* find_workload_scene(const std::string& name) {
     return nullptr;
 }
 
-Scene load_workload_scene(const WorkloadScene& ws, const std::string& shared_dir) {
+Scene load_workload_scene(const WorkloadScene& ws, const std::string& shared_dir, const LoadOptions& load) {
     Scene scene;
     if (is_procedural_spec(ws.mesh)) {
         scene = load_scene(ws.mesh);
@@ -69,7 +69,7 @@ Scene load_workload_scene(const WorkloadScene& ws, const std::string& shared_dir
             throw Error("workload scene " + ws.name + ": " + path.string() +
                         " not found (pass --shared DIR or set BVHF_SHARED_DIR)");
         }
-        scene.mesh = load_mesh(path.string());
+        scene.mesh = load_mesh(path.string(), load);
     }
     if (ws.tile > 1) scene.mesh = tile_mesh(scene.mesh, ws.tile, ws.tile);
     scene.mesh.name = ws.name;

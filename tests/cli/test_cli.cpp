@@ -1,12 +1,15 @@
 // The bvhforge command: outputs, exit codes and messages.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstring>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "bvhforge/device.h"
 #include "bvhforge/tools/scene.h"
@@ -130,6 +133,19 @@ TEST(Cli, BadInputFailsWithAClearMessage) {
 
 TEST(Cli, UsageErrorsExitWithTwo) {
     EXPECT_EQ(run("render --no-such-option").code, 2);
+    // Names the options do not know are usage errors too, whichever option they belong to.
+    EXPECT_EQ(run("render --builder foo --device cpu").code, 2);
+    EXPECT_EQ(run("render --device gpu").code, 2);
+    EXPECT_EQ(run("render --morton 31 --device cpu").code, 2);
+    EXPECT_EQ(run("render --test exact --device cpu").code, 2);
+    EXPECT_EQ(run("render --hploc-kernel fast --device cpu").code, 2);
+    EXPECT_EQ(run("render --out '' --device cpu").code, 2);
+    EXPECT_EQ(run("overlaps boxes:100 --device cpu --json ''").code, 2);
+    // A negative count is not "unlimited".
+    const Result negative = run("overlaps boxes:100 --device cpu --max-pairs -1");
+    EXPECT_EQ(negative.code, 2) << negative.out;
+    EXPECT_NE(negative.out.find("--max-pairs must be an integer"), std::string::npos) << negative.out;
+    EXPECT_EQ(run("render --width ' 64' --device cpu").code, 2);
     EXPECT_EQ(run("frobnicate").code, 2);
     EXPECT_EQ(run("render --width").code, 2);
     EXPECT_EQ(run("render --width 0").code, 2);
@@ -204,16 +220,17 @@ TEST(Cli, OverlapsOverTheLimitFailWithTheCount) {
     ASSERT_EQ(full.code, 0) << full.out;
     const Result r = run("overlaps boxes:800 --device cpu --max-pairs 5 --out " + dir + "/p.npy");
     EXPECT_EQ(r.code, 4) << r.out;
-    EXPECT_NE(r.out.find("exceed --max-pairs 5"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("more pairs than --max-pairs 5"), std::string::npos) << r.out;
     EXPECT_FALSE(std::filesystem::exists(dir + "/p.npy"));
-    // The count reported over the limit is the full result's.
-    std::istringstream lines(full.out);
-    std::string line, count;
-    while (std::getline(lines, line)) {
-        if (line.rfind("pairs ", 0) == 0) count = line.substr(6);
-    }
-    ASSERT_FALSE(count.empty()) << full.out;
-    EXPECT_NE(r.out.find(count + " pairs exceed"), std::string::npos) << r.out;
+    // The count reported over the limit is a lower bound: above the limit, at most the full count.
+    const auto number_after = [](const std::string& out, const std::string& key) {
+        const size_t at = out.find(key);
+        return at == std::string::npos ? -1.0 : std::stod(out.substr(at + key.size()));
+    };
+    const double all = number_after(full.out, "\npairs ");
+    const double found = number_after(r.out, "(at least ");
+    EXPECT_GT(found, 5) << r.out;
+    EXPECT_LE(found, all) << r.out;
 }
 
 TEST(Cli, OverlapsOfAMeshDropAdjacentTriangles) {
@@ -246,4 +263,140 @@ TEST(Cli, OverlapsBadArgumentsSayWhy) {
     EXPECT_EQ(r.code, 2) << r.out;
     r = run("overlaps --device cpu");
     EXPECT_EQ(r.code, 2) << r.out;
+}
+
+namespace {
+
+/// The files in a folder (names only), to see that nothing partial or temporary was left.
+std::vector<std::string> files_in(const std::string& dir) {
+    std::vector<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(dir)) names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+}
+
+bool built_with_asan() {
+#if defined(__SANITIZE_ADDRESS__)
+    return true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+    return true;
+#endif
+#endif
+    return false;
+}
+
+}  // namespace
+
+TEST(Cli, TheHelpListsTheExitCodesAndLimits) {
+    const Result r = run("--help");
+    ASSERT_EQ(r.code, 0);
+    for (const char* line : {"exit codes:", "  3  an output could not be written", "  5  out of memory",
+                             "  70 internal error", "+-2^40"}) {
+        EXPECT_NE(r.out.find(line), std::string::npos) << line;
+    }
+}
+
+TEST(Cli, BadOutputPathsFailBeforeAnyWork) {
+    const std::string dir = bvhf_test::scratch_dir("cli-bad-out");
+    bvhf_test::write_file(dir + "/a-file", "x");
+    struct Case {
+        std::string args, says;
+    };
+    const Case cases[] = {
+        {"render procedural:triangles=2000 --device cpu --out " + dir + "/a-file", "is a file, not a folder"},
+        {"render procedural:triangles=2000 --device cpu --out /sys/bvhforge-out", "cannot create the folder"},
+        {"render procedural:triangles=2000 --device cpu --out " + dir + " --save-camera " + dir, "is a folder"},
+        {"render procedural:triangles=2000 --device cpu --out " + dir + " --save-camera /nonexistent/c.xml", "does not exist"},
+        {"bench procedural:triangles=2000 --device cpu --json /sys/b.json", "cannot create files in /sys"},
+        {"overlaps boxes:100 --device cpu --out " + dir + "/missing/p.npy", "does not exist"},
+        {"overlaps boxes:100 --device cpu --json " + dir, "is a folder"},
+    };
+    for (const Case& c : cases) {
+        const Result r = run(c.args);
+        EXPECT_EQ(r.code, 3) << c.args << "\n" << r.out;
+        EXPECT_NE(r.out.find(c.says), std::string::npos) << c.args << "\n" << r.out;
+        // Found before the scene was loaded or anything built.
+        EXPECT_EQ(r.out.find("build"), std::string::npos) << c.args << "\n" << r.out;
+    }
+    // The system's reason is in the message.
+    const Result r = run("bench procedural:triangles=2000 --device cpu --json /sys/b.json");
+    EXPECT_TRUE(r.out.find("Permission denied") != std::string::npos ||
+                r.out.find("Read-only file system") != std::string::npos) << r.out;
+    EXPECT_EQ(files_in(dir), std::vector<std::string>{"a-file"});
+}
+
+TEST(Cli, AFullDiskLeavesNoPartialOutputs) {
+    // A file-size limit makes every write past 64 KiB fail (EFBIG once SIGXFSZ is ignored), as a
+    // full disk would: the 256 x 256 frame's .npy files need 256 KiB each.
+    const std::string dir = bvhf_test::scratch_dir("cli-full-disk");
+    const std::string cmd = "trap '' XFSZ; ulimit -f 64; exec " + std::string(BVHF_CLI_PATH) +
+                            " render procedural:triangles=3000 --device cpu --width 256 --height 256 --ao-samples 1 --out " +
+                            dir + " 2>&1";
+    FILE* pipe = popen(("sh -c \"" + cmd + "\"").c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string out;
+    std::array<char, 4096> buf;
+    size_t n;
+    while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
+    const int status = pclose(pipe);
+    ASSERT_TRUE(WIFEXITED(status)) << out;
+    EXPECT_EQ(WEXITSTATUS(status), 3) << out;
+    EXPECT_NE(out.find("File too large"), std::string::npos) << out;
+    // None of the four files, and no temporary file, is left.
+    EXPECT_TRUE(files_in(dir).empty()) << out;
+}
+
+TEST(Cli, OutputsReplaceEarlierOnesWhole) {
+    const std::string dir = bvhf_test::scratch_dir("cli-replace");
+    ASSERT_EQ(run("render procedural:triangles=2000 --device cpu --width 32 --height 16 --out " + dir).code, 0);
+    ASSERT_EQ(run("render procedural:triangles=2000 --device cpu --width 16 --height 8 --out " + dir).code, 0);
+    EXPECT_EQ(read_all(dir + "/face_ids.npy").size(), 128u + 16 * 8 * 4);
+    EXPECT_EQ(files_in(dir), (std::vector<std::string>{"ao.npy", "ao.png", "face_ids.npy", "face_ids.png"}));
+    // A new file gets the usual permissions (not mkstemp's 0600).
+    const auto perms = std::filesystem::status(dir + "/ao.png").permissions();
+    EXPECT_NE(perms & std::filesystem::perms::others_read, std::filesystem::perms::none);
+}
+
+TEST(Cli, AViewportAMillionPixelsWideWritesItsPngs) {
+    // libpng's default limit is 10^6 pixels a side; the camera allows 2^20.
+    const std::string dir = bvhf_test::scratch_dir("cli-wide");
+    bvhf_test::write_file(dir + "/wide.xml",
+                          "<!DOCTYPE ViewState>\n<project>\n <VCGCamera FocalMm=\"30\" PixelSizeMm=\"0.0369161 0.0369161\" "
+                          "CenterPx=\"524288 0.5\" ViewportPx=\"1048576 1\" TranslationVector=\"0 -2 -40 1\" "
+                          "RotationMatrix=\"1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\"/>\n</project>\n");
+    const Result r = run("render procedural:triangles=2000 --device cpu --camera " + dir + "/wide.xml --ao-samples 1 --out " + dir);
+    ASSERT_EQ(r.code, 0) << r.out;
+    const std::string png = read_all(dir + "/face_ids.png");
+    ASSERT_GT(png.size(), 24u);
+    // The IHDR chunk: width and height, big-endian, at bytes 16 and 20.
+    const auto be32 = [&](size_t at) {
+        return uint32_t(uint8_t(png[at])) << 24 | uint32_t(uint8_t(png[at + 1])) << 16 | uint32_t(uint8_t(png[at + 2])) << 8 |
+               uint32_t(uint8_t(png[at + 3]));
+    };
+    EXPECT_EQ(be32(16), 1048576u);
+    EXPECT_EQ(be32(20), 1u);
+}
+
+TEST(Cli, OverlapsMaxPairsBoundsTheMemoryItHolds) {
+    if (built_with_asan()) GTEST_SKIP() << "an address-space limit and AddressSanitizer's shadow memory do not mix";
+    // 20,000 boxes with a margin that joins every pair: 2 * 10^8 pairs, 1.6 GB to hold them all,
+    // under a 1.2 GB address-space limit. With --max-pairs the query stops at the limit and says so;
+    // without it, running out of memory is a clear error (exit 5), not an abort.
+    const std::string limited = "ulimit -v 1200000; exec " + std::string(BVHF_CLI_PATH) + " overlaps boxes:20000 --device cpu --margin 10 ";
+    const auto sh = [](const std::string& cmd) {
+        FILE* pipe = popen(("sh -c '" + cmd + " 2>&1'").c_str(), "r");
+        std::string out;
+        std::array<char, 4096> buf;
+        size_t n;
+        while (pipe && (n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
+        const int status = pipe ? pclose(pipe) : -1;
+        return Result{WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+    };
+    const Result bounded = sh(limited + "--max-pairs 1000");
+    EXPECT_EQ(bounded.code, 4) << bounded.out;
+    EXPECT_NE(bounded.out.find("more pairs than --max-pairs 1000"), std::string::npos) << bounded.out;
+    const Result unbounded = sh(limited);
+    EXPECT_EQ(unbounded.code, 5) << unbounded.out;
+    EXPECT_NE(unbounded.out.find("out of host memory holding"), std::string::npos) << unbounded.out;
 }

@@ -176,3 +176,27 @@ TEST(Ao, LcgAndSeedAreTheCourses) {
     EXPECT_EQ(x, float(s >> 8) / 16777216.0f);
     EXPECT_EQ(ao_seed(7, 2.0f), 0x9E3779B9u ^ 7u ^ 0x40000000u);
 }
+
+// normalize() at every scale: where the squared length fits float the result is v * (1 / |v|)
+// bit for bit (the course's AO normal); beyond it (|v| > 1.8e19 or < 1e-19) the direction is
+// still found, where plain squaring gives zero or an unnormalised vector.
+TEST(Geometry, NormalizeFindsTheDirectionAtEveryScale) {
+    using bvhforge::Vec3;
+    const Vec3 common{3.0f, -4.0f, 12.0f};
+    const Vec3 n = bvhforge::core::normalize(common);
+    const float inv = 1.0f / std::sqrt(169.0f);
+    EXPECT_EQ(n.x, 3.0f * inv);
+    EXPECT_EQ(n.y, -4.0f * inv);
+    EXPECT_EQ(n.z, 12.0f * inv);
+    for (float scale : {1e-30f, 1e-20f, 1e20f, 1e30f, 3e38f / 13.0f}) {
+        const Vec3 v{3.0f * scale, -4.0f * scale, 12.0f * scale};
+        const Vec3 d = bvhforge::core::normalize(v);
+        EXPECT_NEAR(d.x, 3.0f / 13.0f, 1e-6f) << scale;
+        EXPECT_NEAR(d.y, -4.0f / 13.0f, 1e-6f) << scale;
+        EXPECT_NEAR(d.z, 12.0f / 13.0f, 1e-6f) << scale;
+    }
+    const Vec3 zero = bvhforge::core::normalize(Vec3{0, 0, 0});
+    EXPECT_EQ(zero.x, 0.0f);
+    EXPECT_EQ(zero.y, 0.0f);
+    EXPECT_EQ(zero.z, 0.0f);
+}

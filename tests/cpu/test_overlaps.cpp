@@ -3,7 +3,10 @@
 // the shared-vertex filter, the overflow path, bad input and determinism.
 #include <gtest/gtest.h>
 
+#include <omp.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -251,11 +254,14 @@ TEST(Overlaps, BunnyMatchesSweepAndPrune) {
 }
 
 // Past max_pairs: no pairs, complete = false, and the true total; at exactly the total: complete.
-TEST(Overlaps, OverflowReportsTheTrueTotal) {
+// Over max_pairs the query stops soon after the limit: it holds at most max_pairs plus 1024 pairs
+// per thread, and reports a total above the limit and at most the true count.
+TEST(Overlaps, OverTheLimitTheQueryStopsWithALowerBound) {
     const std::vector<Aabb> boxes = bvhf_test::uniform_boxes(3000, 1);
     const std::vector<Aabb> queries = bvhf_test::random_queries(boxes, 200, 5);
     const std::vector<IdPair> self_want = bvhf_test::brute_self_overlaps(boxes, 0.0f);
     const std::vector<IdPair> query_want = bvhf_test::brute_query_overlaps(boxes, queries, 0.0f);
+    const uint64_t slack = uint64_t(omp_get_max_threads()) * 1024;
     const Mesh mesh = box_mesh(boxes);
     for (const BuildOptions& o : builders()) {
         const Bvh bvh = build_bvh_cpu(mesh, o);
@@ -265,7 +271,8 @@ TEST(Overlaps, OverflowReportsTheTrueTotal) {
             const OverlapResult r = self_overlaps_cpu(bvh, oo);
             EXPECT_FALSE(r.complete) << label(o) << " cap " << cap;
             EXPECT_TRUE(r.pairs.empty()) << label(o) << " cap " << cap;
-            EXPECT_EQ(r.total, self_want.size()) << label(o) << " cap " << cap;
+            EXPECT_GT(r.total, cap) << label(o);
+            EXPECT_LE(r.total, std::min<uint64_t>(self_want.size(), cap + slack)) << label(o) << " cap " << cap;
         }
         OverlapOptions exact;
         exact.max_pairs = self_want.size();
@@ -276,7 +283,8 @@ TEST(Overlaps, OverflowReportsTheTrueTotal) {
         const OverlapResult q = query_overlaps_cpu(bvh, queries, qcap);
         EXPECT_FALSE(q.complete) << label(o);
         EXPECT_TRUE(q.pairs.empty()) << label(o);
-        EXPECT_EQ(q.total, query_want.size()) << label(o);
+        EXPECT_GT(q.total, qcap.max_pairs) << label(o);
+        EXPECT_LE(q.total, query_want.size()) << label(o);
         qcap.max_pairs = query_want.size();
         EXPECT_TRUE(matches(query_overlaps_cpu(bvh, queries, qcap), query_want)) << label(o);
     }
@@ -285,6 +293,23 @@ TEST(Overlaps, OverflowReportsTheTrueTotal) {
     zero.max_pairs = 0;
     const Bvh apart = build_bvh_cpu(box_mesh({{{0, 0, 0}, {1, 1, 1}}, {{2, 0, 0}, {3, 1, 1}}}));
     EXPECT_TRUE(matches(self_overlaps_cpu(apart, zero), {}));
+}
+
+// Every pair of 20,000 boxes overlaps with this margin: 2 * 10^8 pairs, 1.6 GB to hold. A small
+// max_pairs ends the query after a few thousand pairs, in a fraction of the full query's time.
+TEST(Overlaps, ASmallLimitEndsAHugeQueryEarly) {
+    const std::vector<Aabb> boxes = bvhf_test::uniform_boxes(20000, 3);
+    const Bvh bvh = build_bvh_cpu(box_mesh(boxes));
+    OverlapOptions o;
+    o.margin = 10.0f;
+    o.max_pairs = 1000;
+    const auto start = std::chrono::steady_clock::now();
+    const OverlapResult r = self_overlaps_cpu(bvh, o);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_FALSE(r.complete);
+    EXPECT_GT(r.total, 1000u);
+    EXPECT_LE(r.total, 1000u + uint64_t(omp_get_max_threads()) * 1024);
+    EXPECT_LT(seconds, 5.0) << "the query went on past its limit";
 }
 
 TEST(Overlaps, BadInputIsRejected) {

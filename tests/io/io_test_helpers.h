@@ -14,6 +14,7 @@
 
 #include "bvhforge/error.h"
 #include "bvhforge/mesh.h"
+#include "bvhforge/tools/mesh_io.h"
 #include "support/test_support.h"
 
 namespace bvhf_test::io {
@@ -58,11 +59,12 @@ inline std::string read_raw(const std::string& path) {
     return out;
 }
 
-/// Expects load_mesh(path) to throw bvhforge::Error whose message holds the path and every part.
-/// Set BVHF_PRINT_ERRORS=1 to see the messages.
-inline void expect_load_error(const std::string& path, const std::vector<std::string>& parts) {
+/// Expects load_mesh(path, options) to throw bvhforge::Error whose message holds the path and
+/// every part. Set BVHF_PRINT_ERRORS=1 to see the messages.
+inline void expect_load_error_with(const std::string& path, const bvhforge::LoadOptions& options,
+                                   const std::vector<std::string>& parts) {
     try {
-        const bvhforge::Mesh mesh = bvhforge::load_mesh(path);
+        const bvhforge::Mesh mesh = bvhforge::load_mesh(path, options);
         ADD_FAILURE() << "no error loading " << path << " (" << mesh.vertices.size() << " vertices, "
                       << mesh.triangles.size() << " triangles)";
     } catch (const bvhforge::Error& e) {
@@ -73,6 +75,11 @@ inline void expect_load_error(const std::string& path, const std::vector<std::st
             EXPECT_NE(message.find(part), std::string::npos) << "message lacks '" << part << "': " << message;
         }
     }
+}
+
+/// expect_load_error_with the default options.
+inline void expect_load_error(const std::string& path, const std::vector<std::string>& parts) {
+    expect_load_error_with(path, bvhforge::LoadOptions{}, parts);
 }
 
 inline bool operator==(const bvhforge::Vec3& a, const bvhforge::Vec3& b) {

@@ -24,6 +24,13 @@ def test_load_mesh_reads_obj_and_reports_errors(tmp_path):
     bad.write_text("v 0 0 0\nv 1 0 0\nf 1 2 7\n")
     with pytest.raises(bvhforge.Error, match="bad.obj"):
         bvhforge.load_mesh(str(bad))
+    # A gzip file that inflates past the limit is refused, naming the file and the limit.
+    import gzip
+    packed = tmp_path / "many.obj.gz"
+    packed.write_bytes(gzip.compress(b"v 0 0 0\nv 1 0 0\nv 1 1 0\n" + b"# padding\n" * 200000 + b"f 1 2 3\n"))
+    assert bvhforge.load_mesh(str(packed))[1].shape == (1, 3)
+    with pytest.raises(bvhforge.Error, match="many.obj.gz.*limit"):
+        bvhforge.load_mesh(str(packed), max_decompressed_bytes=1 << 20)
 
 
 def test_cameras_round_trip_and_reject_bad_input(tmp_path):
@@ -53,6 +60,12 @@ def test_frames_equal_brute_force_and_images_are_written(tmp_path):
     bvhforge.write_face_id_png(frame.face_ids, str(tmp_path / "ids.png"))
     bvhforge.write_ao_png(frame.ao, str(tmp_path / "ao.png"))
     assert (tmp_path / "ids.png").read_bytes()[:4] == b"\x89PNG"
+    # A write that cannot happen is a WriteError (an OSError too) naming the file; nothing is left.
+    with pytest.raises(bvhforge.WriteError, match="missing/ids.png"):
+        bvhforge.write_face_id_png(frame.face_ids, str(tmp_path / "missing" / "ids.png"))
+    with pytest.raises(OSError):
+        bvhforge.write_ao_png(frame.ao, str(tmp_path))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ao.png", "ids.png"]
 
 
 @pytest.mark.skipif(not CLI, reason="BVHF_CLI (the bvhforge command) not set")

@@ -145,7 +145,7 @@ TEST(Camera, BadFilesNameTheProblem) {
     expect_error(edit("FocalMm", "FocalXX"), "FocalMm");
     expect_error(edit("\"64 48\"", "\"64\""), "ViewportPx");
     expect_error(edit("\"32 24\"", "\"a b\""), "CenterPx");
-    expect_error(edit("1 0 0 0 0 1", "2 0 0 0 0 1"), "RotationMatrix");
+    expect_error(edit("1 0 0 0 0 1", "2 0 0 0 0 1"), "rotation row 0 has length");
     expect_error(edit("\"64 48\"", "\"0 48\""), "ViewportPx");
     EXPECT_THROW(load_meshlab_camera(dir + "/missing.xml"), Error);
 }

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 
 #include "bvhforge/camera.h"
 
@@ -10,6 +11,9 @@ namespace bvhforge {
 /// Reads a MeshLab camera (<VCGCamera .../> with FocalMm, PixelSizeMm, CenterPx, ViewportPx,
 /// TranslationVector, RotationMatrix). Throws Error naming the file and attribute on bad input.
 Camera load_meshlab_camera(const std::string& path);
+
+/// The same from the file's text; `path` only names the source in messages.
+Camera parse_meshlab_camera(std::string_view text, const std::string& path);
 
 /// Writes a camera back as a MeshLab ViewState file (round-trips through load_meshlab_camera).
 void save_meshlab_camera(const Camera& camera, const std::string& path);

@@ -23,4 +23,12 @@ void face_id_colour(int32_t id, uint8_t rgb[3]);
 /// Writes the pairs as a NumPy .npy array of uint32, shape (pairs, 2).
 void write_pairs_npy(const OverlapResult& result, const std::string& path);
 
+/// The bytes of those files, for writing several as one step (write_files_atomically in
+/// bvhforge/tools/output_files.h). Every write_* above writes atomically (WriteError on failure).
+std::string face_id_png_bytes(const Frame& frame);
+std::string ao_png_bytes(const Frame& frame);
+std::string face_id_npy_bytes(const Frame& frame);
+std::string ao_npy_bytes(const Frame& frame);
+std::string pairs_npy_bytes(const OverlapResult& result);
+
 }  // namespace bvhforge

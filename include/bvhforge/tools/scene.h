@@ -37,8 +37,8 @@ ProceduralOptions parse_procedural_spec(const std::string& spec);
 bool is_procedural_spec(const std::string& spec);
 
 /// Loads a scene: the procedural scene for a procedural spec, else the mesh file at `spec`.
-/// The mesh is validated (validate_mesh) before it is returned.
-Scene load_scene(const std::string& spec);
+/// The mesh is validated (validate_mesh) before it is returned; files load with `load`.
+Scene load_scene(const std::string& spec, const LoadOptions& load = {});
 
 /// Random boxes for the overlap benchmarks ("boxes:1M", "boxes:10M,overlaps=10,seed=2"): centres
 /// uniform in the unit cube, edges uniform in [0.5, 1.5] x a mean chosen so that a box overlaps
@@ -75,6 +75,6 @@ const std::vector<WorkloadScene>& standard_workload();
 const WorkloadScene* find_workload_scene(const std::string& name);
 
 /// Loads a workload scene from the shared folder (tiling applied, mesh validated).
-Scene load_workload_scene(const WorkloadScene& scene, const std::string& shared_dir);
+Scene load_workload_scene(const WorkloadScene& scene, const std::string& shared_dir, const LoadOptions& load = {});
 
 }  // namespace bvhforge

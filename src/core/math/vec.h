@@ -1,6 +1,8 @@
 // Vec3 and Aabb arithmetic built on the explicitly rounded operations of fp.h.
 #pragma once
 
+#include <cmath>
+
 #include "bvhforge/types.h"
 #include "core/math/fp.h"
 
@@ -32,11 +34,21 @@ BVHF_HD Vec3 cross(Vec3 a, Vec3 b) {
 
 BVHF_HD float length(Vec3 v) { return fsqrt(dot(v, v)); }
 
-/// v / |v| as v * (1 / sqrt(v.v)); the zero vector stays zero.
+/// v / |v| as v * (1 / sqrt(v.v)); the zero vector stays zero. Where v.v would overflow (|v| above
+/// about 1.8e19, e.g. the normal of a triangle with edges of 1e10) or lose its precision to
+/// underflow (|v| below 1e-19), v is first scaled by a power of two that brings its largest
+/// component near 1: exact, so every vector normalises to the same direction at any scale, and
+/// vectors whose squares fit take the unchanged common path bit for bit.
 BVHF_HD Vec3 normalize(Vec3 v) {
     const float len2 = dot(v, v);
-    if (!(len2 > 0.0f)) return v;
-    return v * fdiv(1.0f, fsqrt(len2));
+    if (len2 >= 1.17549435e-38f && len2 <= 3.402823466e+38f) return v * fdiv(1.0f, fsqrt(len2));
+    const float largest = fmax_nn(fabs_(v.x), fmax_nn(fabs_(v.y), fabs_(v.z)));
+    if (!(largest > 0.0f) || !is_finite(largest)) return v;  // zero (or not finite) stays as it is
+    int exponent = 0;
+    frexpf(largest, &exponent);  // largest = m * 2^exponent, m in [0.5, 1)
+    const Vec3 s{ldexpf(v.x, -exponent), ldexpf(v.y, -exponent), ldexpf(v.z, -exponent)};
+    const float s2 = dot(s, s);
+    return s * fdiv(1.0f, fsqrt(s2));
 }
 
 BVHF_HD Vec3 vmin(Vec3 a, Vec3 b) { return {fmin_nn(a.x, b.x), fmin_nn(a.y, b.y), fmin_nn(a.z, b.z)}; }

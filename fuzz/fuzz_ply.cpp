@@ -1,0 +1,8 @@
+// libFuzzer target: the PLY parser (header, ASCII and both binary bodies, faces and tristrips).
+#include "fuzz_checks.h"
+#include "io/mesh_formats.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+    bvhf_fuzz::expect_success_or_error([&] { bvhf_fuzz::check_mesh(bvhforge::io::parse_ply(bvhf_fuzz::as_text(data, size), "fuzz.ply")); });
+    return 0;
+}
