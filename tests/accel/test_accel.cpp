@@ -16,17 +16,10 @@
 #include "support/test_support.h"
 
 using namespace bvhforge;
+using bvhf_test::device_name;
+using bvhf_test::devices_under_test;
 
 namespace {
-
-/// The devices of this machine (the GPU's name in the test's parameter).
-std::vector<Device> devices_under_test() {
-    std::vector<Device> d{Device::cpu()};
-    if (cuda_available()) d.push_back(Device::cuda(0));
-    return d;
-}
-
-std::string device_name(const testing::TestParamInfo<Device>& info) { return info.param.is_cpu() ? "cpu" : "cuda"; }
 
 /// A height field of nx x ny quads (two triangles each) with shared vertices, the shape refit is
 /// for: moving its vertices moves every triangle that shares them.

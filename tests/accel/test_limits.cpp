@@ -13,18 +13,13 @@
 #include "bvhforge/error.h"
 #include "bvhforge/render.h"
 #include "bvhforge/tools/camera_io.h"
+#include "support/test_support.h"
 
 using namespace bvhforge;
+using bvhf_test::device_name;
+using bvhf_test::devices_under_test;
 
 namespace {
-
-std::vector<Device> devices_under_test() {
-    std::vector<Device> d{Device::cpu()};
-    if (cuda_available()) d.push_back(Device::cuda(0));
-    return d;
-}
-
-std::string device_name(const testing::TestParamInfo<Device>& info) { return info.param.is_cpu() ? "cpu" : "cuda"; }
 
 /// A closed tetrahedron around the origin, scaled by `scale`.
 Mesh tetrahedron(float scale) {

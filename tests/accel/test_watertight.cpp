@@ -18,14 +18,6 @@ using namespace bvhf_test;
 
 namespace {
 
-std::vector<Device> devices_under_test() {
-    std::vector<Device> d{Device::cpu()};
-    if (cuda_available()) d.push_back(Device::cuda(0));
-    return d;
-}
-
-std::string device_name(const testing::TestParamInfo<Device>& info) { return info.param.is_cpu() ? "cpu" : "cuda"; }
-
 constexpr uint64_t kRaysPerCase = 64;
 
 /// Every placement and every aim and side of each mesh on `device`; the totals, with failures

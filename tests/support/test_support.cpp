@@ -50,4 +50,14 @@ size_t count_frame_differences(const bvhforge::Frame& a, const bvhforge::Frame& 
     return d;
 }
 
+std::vector<bvhforge::Device> devices_under_test() {
+    std::vector<bvhforge::Device> d{bvhforge::Device::cpu()};
+    if (bvhforge::cuda_available()) d.push_back(bvhforge::Device::cuda(0));
+    return d;
+}
+
+std::string device_name(const testing::TestParamInfo<bvhforge::Device>& info) {
+    return info.param.is_cpu() ? "cpu" : "cuda";
+}
+
 }  // namespace bvhf_test

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 // The suite tests the library from the inside too: the public API, the tools, and the internal
 // layers (core, the CPU backend's algorithms, the backends behind Accel).
@@ -42,6 +43,12 @@ void write_file(const std::string& path, const std::string& bytes);
 /// Pixels whose face id or hit distance differ between two frames of one size (and, with `ao`,
 /// whose AO value differs), compared bit for bit.
 size_t count_frame_differences(const bvhforge::Frame& a, const bvhforge::Frame& b, bool ao);
+
+/// The devices of this machine, for tests parameterised by device: the CPU always, CUDA device 0
+/// where there is a GPU.
+std::vector<bvhforge::Device> devices_under_test();
+/// "cpu" or "cuda", the parameter's name in the test's name.
+std::string device_name(const testing::TestParamInfo<bvhforge::Device>& info);
 
 }  // namespace bvhf_test
 
