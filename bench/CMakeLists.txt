@@ -11,6 +11,8 @@ endif()
 # vertices and edges, misses counted per case for both triangle tests.
 add_executable(watertight_proof watertight_proof.cpp ${PROJECT_SOURCE_DIR}/tests/support/closed_meshes.cpp)
 target_link_libraries(watertight_proof PRIVATE bvhforge_tools)
-target_include_directories(watertight_proof PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
+target_include_directories(watertight_proof PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests
+                           ${CMAKE_BINARY_DIR}/generated)
+add_dependencies(watertight_proof bvhf_git_version)
 target_compile_definitions(watertight_proof PRIVATE BVHF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_options(watertight_proof PRIVATE ${BVHF_HOST_FLAGS})

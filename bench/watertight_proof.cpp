@@ -11,12 +11,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
 #include <string>
 #include <vector>
 
+#include "bvhf_git_version.h"
 #include "bvhforge/accel.h"
+#include "bvhforge/tools/output_files.h"
 #include "bvhforge/error.h"
 #include "report/json.h"
 #include "support/closed_meshes.h"
@@ -59,17 +59,6 @@ Args parse(int argc, char** argv) {
     return a;
 }
 
-/// Writes next to the target and renames, so an interrupted run never leaves half a file.
-void write_file_whole(const std::string& path, const std::string& text) {
-    const std::string tmp = path + ".tmp";
-    {
-        std::ofstream out(tmp);
-        out << text << "\n";
-        if (!out) throw Error(path + ": cannot write");
-    }
-    std::filesystem::rename(tmp, path);
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -99,7 +88,7 @@ int main(int argc, char** argv) {
         json.begin_object();
         json.value("program", "watertight_proof");
         json.value("device", to_string(device));
-        json.value("hardware", hardware);
+        json.value("hardware", hardware).value("commit", BVHF_GIT_COMMIT);
         json.value("rays_requested", args.rays);
         json.value("seed", args.seed);
         json.begin_array("skipped");
@@ -213,7 +202,7 @@ int main(int argc, char** argv) {
                     total_rays / std::max(wt_seconds, 1e-9) / 1e6);
         for (const std::string& f : failures) std::printf("watertight failure: %s\n", f.c_str());
         if (!args.json.empty()) {
-            write_file_whole(args.json, json.str());
+            write_file_atomically(args.json, json.str() + "\n");
             std::printf("wrote %s\n", args.json.c_str());
         }
         return wt_misses + wt_wrong == 0 ? 0 : 1;
