@@ -8,6 +8,7 @@
 #   4 compute-sanitizer memcheck, racecheck, synccheck over accel_bench --quick (every kernel of a
 #     build, refit, frame and ray batch, the ingest kernels with the range note among them)
 #   5 the watertightness proof on the GPU: 10^8 rays (bench/watertight_proof.cpp)
+#   6 accel_bench --rays-only: the per-call cost of ray batches (C++)
 # Logs and JSON go to $OUT; a short summary comes last. About 7 minutes on an H100 or H200.
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -61,6 +62,11 @@ timeout 150 "$build/bench/watertight_proof" --device cuda --rays 100000000 --sha
 rc_water=$?
 tail -4 "$out/watertight-gpu.txt"
 summary+=("watertight proof: rc=$rc_water, $(grep -iE '^total' "$out/watertight-gpu.txt" | tail -1)")
+
+log "6 per-call cost of ray batches (the launch record is new on every launch)"
+timeout 100 "$build/bench/accel_bench" --rays-only --shared "$BVHF_SHARED_DIR" --json "$out/accel-bench-rays.json" \
+  > "$out/accel-bench-rays.txt" 2>&1
+tail -8 "$out/accel-bench-rays.txt"
 
 log "summary"
 printf '%s\n' "${summary[@]}" | tee -a "$out/round.log"
