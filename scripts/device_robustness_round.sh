@@ -5,11 +5,11 @@
 #   2 the GPU failure round (scripts/device_fail_round.sh: out of device memory, kernel faults named,
 #     1,000-cycle leak checks, ctest -L cuda, memcheck of the out-of-memory tests)
 #   3 ctest -L "accel|python" (limits, determinism and the watertightness tests on both devices)
-#   4 compute-sanitizer memcheck, racecheck, synccheck over accel_bench --quick (every kernel of a
+#   4 the watertightness proof on the GPU: 10^8 rays (bench/watertight_proof.cpp)
+#   5 compute-sanitizer memcheck, racecheck, synccheck over accel_bench --quick (every kernel of a
 #     build, refit, frame and ray batch, the ingest kernels with the range note among them)
-#   5 the watertightness proof on the GPU: 10^8 rays (bench/watertight_proof.cpp)
 #   6 accel_bench --rays-only: the per-call cost of ray batches (C++)
-# Logs and JSON go to $OUT; a short summary comes last. About 7 minutes on an H100 or H200.
+# Logs and JSON go to $OUT; a short summary comes last. Under 10 minutes on an H100 or H200.
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -29,26 +29,34 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
   "$root/scripts/device_configure.sh" "$build" "$out/configure.log" -DBVHF_PYTHON=ON \
     -DPython_EXECUTABLE="$(command -v python3)" || exit 1
 fi
-if ! timeout 280 cmake --build "$build" -j"$(nproc)" > "$out/build.log" 2>&1; then
+if ! timeout 280 cmake --build "$build" -j"$(nproc)" --target test_cuda test_accel accel_bench watertight_proof \
+     bvhforge_cli _core > "$out/build.log" 2>&1; then
   grep -E "error|Error" "$out/build.log" | head -30
   exit 1
 fi
 
 log "2 the GPU failure round"
-OUT="$out/fail" BVHF_BUILD_DIR="$build" timeout 200 "$root/scripts/device_fail_round.sh" > "$out/fail-round.log" 2>&1
+OUT="$out/fail" BVHF_BUILD_DIR="$build" timeout 170 "$root/scripts/device_fail_round.sh" > "$out/fail-round.log" 2>&1
 rc_fail=$?
 tail -6 "$out/fail-round.log"
 summary+=("failure round: rc=$rc_fail")
 
 log "3 ctest -L accel|python"
-timeout 200 ctest --test-dir "$build" -L "accel|python" --output-on-failure -j6 --timeout 180 > "$out/tests.log" 2>&1
+timeout 130 ctest --test-dir "$build" -L "accel|python" --output-on-failure -j8 --timeout 120 > "$out/tests.log" 2>&1
 rc_tests=$?
 grep -E "tests passed|tests failed|\*\*\*Failed|Not Run|Timeout" "$out/tests.log" | head -20
 summary+=("ctest -L accel|python: rc=$rc_tests, $(grep -E 'tests passed' "$out/tests.log" | tail -1)")
 
-log "4 compute-sanitizer over accel_bench --quick"
+log "4 the watertightness proof, 10^8 rays on the GPU"
+timeout 80 "$build/bench/watertight_proof" --device cuda --rays 100000000 --shared "$BVHF_SHARED_DIR" \
+  --json "$out/watertight-gpu.json" > "$out/watertight-gpu.txt" 2>&1
+rc_water=$?
+tail -4 "$out/watertight-gpu.txt"
+summary+=("watertight proof: rc=$rc_water, $(grep -iE '^total' "$out/watertight-gpu.txt" | tail -1)")
+
+log "5 compute-sanitizer over accel_bench --quick"
 for tool in memcheck racecheck synccheck; do
-  timeout 150 compute-sanitizer --tool "$tool" --error-exitcode 9 "$build/bench/accel_bench" --quick \
+  timeout 70 compute-sanitizer --tool "$tool" --error-exitcode 9 "$build/bench/accel_bench" --quick \
     --shared "$BVHF_SHARED_DIR" > "$out/sanitize-$tool.log" 2>&1
   rc=$?
   line="accel_bench $tool rc=$rc $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool.log" | tail -1)"
@@ -56,15 +64,8 @@ for tool in memcheck racecheck synccheck; do
   summary+=("$line")
 done
 
-log "5 the watertightness proof, 10^8 rays on the GPU"
-timeout 150 "$build/bench/watertight_proof" --device cuda --rays 100000000 --shared "$BVHF_SHARED_DIR" \
-  --json "$out/watertight-gpu.json" > "$out/watertight-gpu.txt" 2>&1
-rc_water=$?
-tail -4 "$out/watertight-gpu.txt"
-summary+=("watertight proof: rc=$rc_water, $(grep -iE '^total' "$out/watertight-gpu.txt" | tail -1)")
-
 log "6 per-call cost of ray batches (the launch record is new on every launch)"
-timeout 100 "$build/bench/accel_bench" --rays-only --shared "$BVHF_SHARED_DIR" --json "$out/accel-bench-rays.json" \
+timeout 40 "$build/bench/accel_bench" --rays-only --shared "$BVHF_SHARED_DIR" --json "$out/accel-bench-rays.json" \
   > "$out/accel-bench-rays.txt" 2>&1
 tail -8 "$out/accel-bench-rays.txt"
 
