@@ -10,6 +10,7 @@
 #     build, refit, frame and ray batch, the ingest kernels with the range note among them)
 #   6 accel_bench --rays-only: the per-call cost of ray batches (C++)
 # Logs and JSON go to $OUT; a short summary comes last. Under 10 minutes on an H100 or H200.
+# `device_robustness_round.sh short`: only the C++ GPU tests and the proof (about 5 minutes).
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -23,6 +24,28 @@ log() { echo "== $* ($((SECONDS - start)) s)" | tee -a "$out/round.log"; }
 summary=()
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee -a "$out/round.log"
 echo "commit ${BVHF_COMMIT:-unknown (set BVHF_COMMIT)}" | tee -a "$out/round.log"
+
+mode="${1:-full}"
+if [ "$mode" = "short" ]; then
+  # The short round, for a call with little device time left: the GPU tests of the C++ suites
+  # (failure tests alone first, as device_fail_round.sh runs them) and the 10^8-ray proof.
+  log "short: configure and build test_cuda, test_accel, watertight_proof"
+  [ -f "$build/CMakeCache.txt" ] || "$root/scripts/device_configure.sh" "$build" "$out/configure.log" -DBVHF_PYTHON=OFF || exit 1
+  timeout 200 cmake --build "$build" -j"$(nproc)" --target test_cuda test_accel watertight_proof > "$out/build.log" 2>&1 ||
+    { grep -E "error|Error" "$out/build.log" | head -30; exit 1; }
+  log "short: the failure tests alone"
+  timeout 70 "$build/tests/test_cuda" --gtest_filter='CudaOutOfMemory.*:CudaLeaks.*:CudaFaultDeathTest.*' > "$out/new-tests.log" 2>&1
+  echo "failure tests rc=$?: $(grep -c '^\[       OK \]' "$out/new-tests.log") passed; $(grep -E '^\[  FAILED  \] [A-Za-z]+\.' "$out/new-tests.log" | head -5)"
+  log "short: ctest -L cuda|accel"
+  timeout 100 ctest --test-dir "$build" -L "cuda|accel" -E 'CudaLeaks' --output-on-failure -j8 --timeout 90 > "$out/tests.log" 2>&1
+  echo "ctest rc=$?"; grep -E "tests passed|tests failed|\*\*\*Failed|Timeout" "$out/tests.log" | head -20
+  log "short: the watertightness proof, 10^8 rays"
+  timeout 60 "$build/bench/watertight_proof" --device cuda --rays 100000000 --shared "$BVHF_SHARED_DIR" \
+    --json "$out/watertight-gpu.json" > "$out/watertight-gpu.txt" 2>&1
+  echo "watertight rc=$?"; grep -E "^TOTAL" "$out/watertight-gpu.txt"
+  log "done"
+  exit 0
+fi
 
 log "1 configure and build"
 if [ ! -f "$build/CMakeCache.txt" ]; then
