@@ -195,7 +195,7 @@ int run_render(Args& args) {
     const std::string spec = pos.empty() ? "procedural" : pos[0];
     check_device_name(device);
     // Every output is checked before any work: a bad --out is not found after the frame.
-    prepare_output_folder(out_dir, "--out");
+    check_output_folder(out_dir, "--out");
     if (!save_camera.empty()) check_output_file(save_camera, "--save-camera");
 
     const LoadedScene scene = load_scene_arg(spec, shared, load);
@@ -234,6 +234,7 @@ int run_render(Args& args) {
                 frame_ms > 0 ? ao_rays / frame_ms / 1e3 : 0.0, triangle_test_name(render_opts.test),
                 100 * sum.hit_fraction, sum.mean_ao);
     // The four files as one step: all written beside their names, then renamed into place.
+    create_output_folder(out_dir, "--out");
     const std::filesystem::path dir(out_dir);
     write_files_atomically({{(dir / "face_ids.png").string(), face_id_png_bytes(frame)},
                             {(dir / "ao.png").string(), ao_png_bytes(frame)},

@@ -14,8 +14,11 @@
 //
 // An Accel is not thread-safe: one thread at a time may call it. Errors are bvhforge::Error (bad
 // input, named by argument and element) or OutOfMemory. After bad input the Accel keeps its
-// previous geometry and tree; after running out of memory in a build it holds the new geometry and
-// no tree (built() is false); either way it stays usable.
+// previous geometry and tree; after running out of memory in a build it holds either its previous
+// geometry and tree (memory ran out taking the new geometry in) or the new geometry and no tree
+// (built() is false); after running out in a query its tree is unchanged; it stays usable.
+// Geometry with a coordinate beyond +-kMaxCoordinate builds, and answers overlap queries, but ray
+// queries (closest_hit, any_hit, render) refuse it with an Error naming the vertex.
 #pragma once
 
 #include <cstdint>

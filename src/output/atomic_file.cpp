@@ -128,16 +128,23 @@ void check_output_file(const std::string& path, const std::string& what) {
     output::probe_folder(folder, path, what);
 }
 
-void prepare_output_folder(const std::string& dir, const std::string& what) {
+void check_output_folder(const std::string& dir, const std::string& what) {
     if (dir.empty()) throw WriteError(what + ": empty folder name");
     std::error_code ec;
-    const bool exists = std::filesystem::exists(dir, ec);
-    if (exists && !std::filesystem::is_directory(dir, ec)) throw WriteError(what + " " + dir + ": is a file, not a folder");
-    if (!exists) {
-        std::filesystem::create_directories(dir, ec);
-        if (ec) throw WriteError(what + " " + dir + ": cannot create the folder: " + ec.message());
+    // The folder, or the nearest folder above it that exists: where the first new entry will go.
+    std::filesystem::path at = std::filesystem::absolute(dir, ec);
+    while (!std::filesystem::exists(at, ec) && at.has_parent_path() && at.parent_path() != at) at = at.parent_path();
+    if (!std::filesystem::is_directory(at, ec)) {
+        throw WriteError(what + " " + dir + ": " + (at == std::filesystem::absolute(dir, ec) ? "is a file, not a folder"
+                                                                                         : at.string() + " is a file"));
     }
-    output::probe_folder(dir, dir, what);
+    output::probe_folder(at.string(), dir, what);
+}
+
+void create_output_folder(const std::string& dir, const std::string& what) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw WriteError(what + " " + dir + ": cannot create the folder: " + ec.message());
 }
 
 }  // namespace bvhforge

@@ -305,7 +305,8 @@ TEST(Cli, BadOutputPathsFailBeforeAnyWork) {
     };
     const Case cases[] = {
         {"render procedural:triangles=2000 --device cpu --out " + dir + "/a-file", "is a file, not a folder"},
-        {"render procedural:triangles=2000 --device cpu --out /sys/bvhforge-out", "cannot create the folder"},
+        {"render procedural:triangles=2000 --device cpu --out /sys/bvhforge-out", "cannot create files in /sys"},
+        {"render procedural:triangles=2000 --device cpu --out " + dir + "/a-file/sub", "a-file is a file"},
         {"render procedural:triangles=2000 --device cpu --out " + dir + " --save-camera " + dir, "is a folder"},
         {"render procedural:triangles=2000 --device cpu --out " + dir + " --save-camera /nonexistent/c.xml", "does not exist"},
         {"bench procedural:triangles=2000 --device cpu --json /sys/b.json", "cannot create files in /sys"},
@@ -324,6 +325,10 @@ TEST(Cli, BadOutputPathsFailBeforeAnyWork) {
     EXPECT_TRUE(r.out.find("Permission denied") != std::string::npos ||
                 r.out.find("Read-only file system") != std::string::npos) << r.out;
     EXPECT_EQ(files_in(dir), std::vector<std::string>{"a-file"});
+    // A run that fails after the check (a bad scene) leaves no empty output folder behind.
+    const Result bad = run("render " + dir + "/missing.obj --device cpu --out " + dir + "/new/out");
+    EXPECT_EQ(bad.code, 1) << bad.out;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/new")) << bad.out;
 }
 
 TEST(Cli, AFullDiskLeavesNoPartialOutputs) {

@@ -22,7 +22,12 @@ void write_files_atomically(const std::vector<std::pair<std::string, std::string
 /// option or argument in the message (e.g. "--json").
 void check_output_file(const std::string& path, const std::string& what);
 
-/// Creates the folder `dir` (and its parents) when missing and checks that it takes new files.
-void prepare_output_folder(const std::string& dir, const std::string& what);
+/// Checks that the folder `dir` takes new files, or, when it does not exist yet, that the nearest
+/// folder above it that does takes new entries (nothing is created: a run that fails later leaves
+/// no empty folder behind).
+void check_output_folder(const std::string& dir, const std::string& what);
+
+/// Creates the folder `dir` and its parents where missing (WriteError naming `what` otherwise).
+void create_output_folder(const std::string& dir, const std::string& what);
 
 }  // namespace bvhforge
