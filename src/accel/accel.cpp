@@ -231,6 +231,7 @@ Accel Accel::to(const Device& device) const {
     Accel out(device);
     if (backend_->num_triangles() == 0) return out;
     out.backend_->set_mesh(backend_->download_geometry());
+    out.backend_->trace_range_note = backend_->trace_range_note;  // checked geometry: its note comes along
     if (backend_->built()) out.backend_->upload(backend_->download());
     return out;
 }

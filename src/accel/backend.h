@@ -23,7 +23,8 @@ public:
     virtual void* stream() const = 0;
 
     /// "" or why ray queries refuse the geometry: the first vertex (or box) beyond
-    /// +-kMaxCoordinate, as a message. Every set_* below sets it (core/ingest.h's note).
+    /// +-kMaxCoordinate, as a message. The ingests below set it (core/ingest.h's note); set_mesh
+    /// takes checked geometry, and Accel::to copies the note with it.
     std::string trace_range_note;
 
     // Geometry: converted and checked as a whole, and committed only when all of it is good (the

@@ -84,16 +84,7 @@ public:
         id_order_.clear();
     }
 
-    void set_mesh(const Mesh& mesh) override {
-        const int64_t n = static_cast<int64_t>(mesh.vertices.size());
-        const uint64_t key = first_fault(n, [&](uint64_t j) {
-            return core::point_in_range(mesh.vertices[j]) ? core::kNoFault : core::fault_key(core::GeometryFault::beyond_trace_range, j);
-        });
-        const ArrayView view = host_view(&mesh.vertices.data()->x, mesh.vertices.size(), 3);
-        std::string note = detail::geometry_note(key, GeometryView{view, std::nullopt}, mesh.vertices.size(), detail::row_as_doubles);
-        commit(Mesh(mesh));
-        trace_range_note = std::move(note);
-    }
+    void set_mesh(const Mesh& mesh) override { commit(Mesh(mesh)); }
     Mesh download_geometry() override { return mesh_; }
     uint32_t num_triangles() const override { return static_cast<uint32_t>(mesh_.triangles.size()); }
     uint32_t num_vertices() const override { return static_cast<uint32_t>(mesh_.vertices.size()); }

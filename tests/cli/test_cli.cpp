@@ -22,9 +22,9 @@ struct Result {
     std::string out;  // stdout and stderr together
 };
 
-Result run(const std::string& args) {
-    const std::string cmd = std::string(BVHF_CLI_PATH) + " " + args + " 2>&1";
-    FILE* pipe = popen(cmd.c_str(), "r");
+/// Runs a shell command line, stdout and stderr together.
+Result run_shell(const std::string& cmd) {
+    FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
     if (!pipe) return {-1, "popen failed"};
     std::string out;
     std::array<char, 4096> buf;
@@ -33,6 +33,9 @@ Result run(const std::string& args) {
     const int status = pclose(pipe);
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
+
+/// Runs the bvhforge command with these arguments.
+Result run(const std::string& args) { return run_shell(std::string(BVHF_CLI_PATH) + " " + args); }
 
 std::string read_all(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
@@ -335,21 +338,13 @@ TEST(Cli, AFullDiskLeavesNoPartialOutputs) {
     // A file-size limit makes every write past 64 KiB fail (EFBIG once SIGXFSZ is ignored), as a
     // full disk would: the 256 x 256 frame's .npy files need 256 KiB each.
     const std::string dir = bvhf_test::scratch_dir("cli-full-disk");
-    const std::string cmd = "trap '' XFSZ; ulimit -f 64; exec " + std::string(BVHF_CLI_PATH) +
-                            " render procedural:triangles=3000 --device cpu --width 256 --height 256 --ao-samples 1 --out " +
-                            dir + " 2>&1";
-    FILE* pipe = popen(("sh -c \"" + cmd + "\"").c_str(), "r");
-    ASSERT_NE(pipe, nullptr);
-    std::string out;
-    std::array<char, 4096> buf;
-    size_t n;
-    while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
-    const int status = pclose(pipe);
-    ASSERT_TRUE(WIFEXITED(status)) << out;
-    EXPECT_EQ(WEXITSTATUS(status), 3) << out;
-    EXPECT_NE(out.find("File too large"), std::string::npos) << out;
+    const Result r = run_shell("sh -c \"trap '' XFSZ; ulimit -f 64; exec " + std::string(BVHF_CLI_PATH) +
+                               " render procedural:triangles=3000 --device cpu --width 256 --height 256 --ao-samples 1 "
+                               "--out " + dir + "\"");
+    EXPECT_EQ(r.code, 3) << r.out;
+    EXPECT_NE(r.out.find("File too large"), std::string::npos) << r.out;
     // None of the four files, and no temporary file, is left.
-    EXPECT_TRUE(files_in(dir).empty()) << out;
+    EXPECT_TRUE(files_in(dir).empty()) << r.out;
 }
 
 TEST(Cli, OutputsReplaceEarlierOnesWhole) {
@@ -389,19 +384,10 @@ TEST(Cli, OverlapsMaxPairsBoundsTheMemoryItHolds) {
     // under a 1.2 GB address-space limit. With --max-pairs the query stops at the limit and says so;
     // without it, running out of memory is a clear error (exit 5), not an abort.
     const std::string limited = "ulimit -v 1200000; exec " + std::string(BVHF_CLI_PATH) + " overlaps boxes:20000 --device cpu --margin 10 ";
-    const auto sh = [](const std::string& cmd) {
-        FILE* pipe = popen(("sh -c '" + cmd + " 2>&1'").c_str(), "r");
-        std::string out;
-        std::array<char, 4096> buf;
-        size_t n;
-        while (pipe && (n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
-        const int status = pipe ? pclose(pipe) : -1;
-        return Result{WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-    };
-    const Result bounded = sh(limited + "--max-pairs 1000");
+    const Result bounded = run_shell("sh -c '" + limited + "--max-pairs 1000'");
     EXPECT_EQ(bounded.code, 4) << bounded.out;
     EXPECT_NE(bounded.out.find("more pairs than --max-pairs 1000"), std::string::npos) << bounded.out;
-    const Result unbounded = sh(limited);
+    const Result unbounded = run_shell("sh -c '" + limited + "'");
     EXPECT_EQ(unbounded.code, 5) << unbounded.out;
     EXPECT_NE(unbounded.out.find("out of host memory holding"), std::string::npos) << unbounded.out;
 }
