@@ -55,6 +55,7 @@ BuildOptions build_options_from(Args& args, const std::string& builder) {
     o.sah_bins = static_cast<uint32_t>(args.uint_option("--sah-bins", 2, 64).value_or(o.sah_bins));
     o.max_leaf_size = static_cast<uint32_t>(args.uint_option("--max-leaf", 1, 64).value_or(o.max_leaf_size));
     o.hploc_kernel = parse_option("--hploc-kernel", args.option_or("--hploc-kernel", "standard"), parse_hploc_kernel);
+    o.layout = parse_option("--layout", args.option_or("--layout", "auto"), parse_trace_layout);
     return o;
 }
 
@@ -409,13 +410,17 @@ int run_bench(Args& args) {
             }
             std::printf("\n        phases (median ms):");
             for (const std::string& name : phase_order) std::printf(" %s %.3f", name.c_str(), median(phase_ms[name]));
-            std::printf("\n");
+            std::printf("\n        layout %s, device memory %.1f MB (%.1f bytes per triangle, geometry and workspace included)\n",
+                        trace_layout_name(accel.trace_layout()), accel.memory_bytes() / 1e6,
+                        double(accel.memory_bytes()) / double(tris));
             std::fflush(stdout);
 
             json.begin_object();
             json.value("scene", scene.name).value("triangles", tris).value("builder", builder);
             json.value("collapse_max_leaf_after_build", uint64_t(collapse ? bo.max_leaf_size : 0));
             json.value("morton_bits", uint64_t(static_cast<int>(bo.morton)));
+            json.value("layout", trace_layout_name(accel.trace_layout()));
+            json.value("device_bytes", uint64_t(accel.memory_bytes()));
             json.value("morton_layout", bo.builder == Builder::sah                           ? "none"
                                         : resolved_morton_layout(bo) == MortonLayout::cubic ? "cubic"
                                                                                              : "course");

@@ -166,6 +166,8 @@ public:
     uint32_t num_triangles() const;
     uint32_t num_vertices() const;
     const BuildOptions& build_options() const;
+    /// The layout ray queries traverse (BuildOptions::layout resolved for this device and tree).
+    TraceLayout trace_layout() const;
     /// Per-phase times of the last build, refit or collapse. GPU: waits for that work.
     std::vector<Phase> last_phases();
 

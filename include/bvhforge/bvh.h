@@ -38,6 +38,21 @@ enum class HplocKernel {
     block256,        ///< blocks of 8 warps
 };
 
+/// The layout ray queries traverse, made from the BVH2 at the end of each build.
+enum class TraceLayout {
+    automatic,  ///< wide8 on the GPU, bvh2 on the CPU (the faster on each: docs/performance.md)
+    bvh2,       ///< the binary tree, one 64-byte node per inner node (Aila and Laine 2009)
+    wide8,      ///< the compressed 8-wide BVH (Ylitie, Karras and Laine 2017): 80-byte nodes with
+                ///< 8-bit child boxes, leaves of up to 3 triangles; needs leaves of at most 24
+};
+
+/// Names as the CLI and Python spell them: "auto", "bvh2", "wide8".
+const char* trace_layout_name(TraceLayout layout);
+TraceLayout parse_trace_layout(const std::string& name);  ///< throws Error for an unknown name
+
+/// The largest BVH2 leaf the wide8 layout takes (8 slots of 3 triangles).
+inline constexpr uint32_t kWide8MaxLeaf = 24;
+
 /// High bit of BvhNode::b marks a leaf.
 inline constexpr uint32_t kLeafFlag = 0x80000000u;
 
@@ -67,7 +82,19 @@ struct BuildOptions {
     uint32_t sah_bins = 32;       ///< bins per axis for the binned-SAH builder (2..64)
     uint32_t max_leaf_size = 8;   ///< SAH builder: leaves never hold more triangles than this
     HplocKernel hploc_kernel = HplocKernel::standard;  ///< GPU only; benchmarks compare the others
+    TraceLayout layout = TraceLayout::automatic;       ///< what ray queries traverse (after this struct)
 };
+
+/// The layout a tree whose largest leaf holds `largest_leaf` triangles gets on that device:
+/// `automatic` as documented above, and bvh2 for trees whose leaves wide8 cannot take. An
+/// explicit wide8 stays wide8 (the conversion then refuses such leaves with an Error).
+inline TraceLayout resolved_trace_layout(const BuildOptions& o, bool gpu, uint32_t largest_leaf) {
+    if (o.layout != TraceLayout::automatic) return o.layout;
+    return gpu && largest_leaf <= kWide8MaxLeaf ? TraceLayout::wide8 : TraceLayout::bvh2;
+}
+
+/// The largest leaf a build with these options can make (LBVH and H-PLOC: one triangle).
+inline uint32_t largest_leaf_bound(const BuildOptions& o) { return o.builder == Builder::sah ? o.max_leaf_size : 1u; }
 
 /// The layout a build uses: `automatic` resolved by the builder. H-PLOC gets cubic cells over box
 /// centres, which lowers its SAH cost on every standard scene (docs/performance.md); LBVH keeps

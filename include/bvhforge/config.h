@@ -16,3 +16,14 @@
 #else
 #define BVHF_DEVICE_PASS 0
 #endif
+
+/// Fully unrolls the loop that follows (fixed trip counts over the lanes of a wide node).
+#if defined(__CUDACC__)
+#define BVHF_UNROLL _Pragma("unroll")
+#elif defined(__clang__)
+#define BVHF_UNROLL _Pragma("unroll")
+#elif defined(__GNUC__)
+#define BVHF_UNROLL _Pragma("GCC unroll 8")
+#else
+#define BVHF_UNROLL
+#endif

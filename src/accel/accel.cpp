@@ -6,6 +6,7 @@
 #include <string>
 
 #include "accel/backend.h"
+#include "cpu/wide_cpu.h"
 #include "bvhforge/error.h"
 #include "core/collapse.h"
 #include "accel/tree_report.h"
@@ -89,6 +90,11 @@ void check_build_options(const BuildOptions& o, const Device& device) {
     if (o.sah_bins < 2 || o.sah_bins > 64) throw Error("sah_bins must be 2..64, got " + std::to_string(o.sah_bins));
     if (o.max_leaf_size < 1 || o.max_leaf_size > 64) {
         throw Error("max_leaf_size must be 1..64, got " + std::to_string(o.max_leaf_size));
+    }
+    if (o.layout == TraceLayout::wide8 && largest_leaf_bound(o) > kWide8MaxLeaf) {
+        throw Error("the wide8 layout takes leaves of at most " + std::to_string(kWide8MaxLeaf) +
+                    " triangles, and max_leaf_size is " + std::to_string(o.max_leaf_size) +
+                    " (lower it, or use the bvh2 layout)");
     }
     if (o.hploc_kernel != HplocKernel::standard && (o.builder != Builder::hploc || device.is_cpu())) {
         throw Error(std::string("hploc_kernel ") + hploc_kernel_name(o.hploc_kernel) +
@@ -240,6 +246,8 @@ bool Accel::built() const { return backend_->built(); }
 uint32_t Accel::num_triangles() const { return backend_->num_triangles(); }
 uint32_t Accel::num_vertices() const { return backend_->num_vertices(); }
 const BuildOptions& Accel::build_options() const { return backend_->options(); }
+
+TraceLayout Accel::trace_layout() const { return backend_->traced_layout(); }
 std::vector<Phase> Accel::last_phases() { return backend_->phases(); }
 
 namespace {
@@ -369,7 +377,10 @@ BvhStats Accel::stats() {
 
 void Accel::validate() {
     require_built(*backend_, "validate");
-    validate_bvh(backend_->download(), backend_->download_geometry());
+    const Bvh tree = backend_->download();
+    const Mesh geometry = backend_->download_geometry();
+    validate_bvh(tree, geometry);
+    if (!tree.wide8.empty()) validate_cwbvh(tree.wide8, geometry);
 }
 
 BvhTree Accel::download_tree() {
@@ -385,6 +396,10 @@ CourseBvh Accel::course_layout() {
 std::vector<Phase> Accel::collapse_leaves(uint32_t max_leaf_size) {
     require_built(*backend_, "collapse_leaves");
     core::check_collapse_leaf_size(max_leaf_size);
+    if (backend_->options().layout == TraceLayout::wide8 && max_leaf_size > kWide8MaxLeaf) {
+        throw Error("collapse_leaves: the wide8 layout takes leaves of at most " + std::to_string(kWide8MaxLeaf) +
+                    " triangles, asked for " + std::to_string(max_leaf_size) + " (use the bvh2 layout)");
+    }
     return backend_->collapse_leaves(max_leaf_size);
 }
 

@@ -46,6 +46,8 @@ public:
     virtual void refit() = 0;
     virtual bool built() const = 0;
     virtual const BuildOptions& options() const = 0;
+    /// What ray queries traverse now: wide8 where the tree has its compressed wide form.
+    virtual TraceLayout traced_layout() const = 0;
     virtual std::vector<Phase> phases() = 0;
     virtual void upload(const Bvh& tree) = 0;
     virtual Bvh download() = 0;

@@ -39,6 +39,22 @@ const char* hploc_kernel_name(HplocKernel kernel) {
     return "?";
 }
 
+const char* trace_layout_name(TraceLayout layout) {
+    switch (layout) {
+        case TraceLayout::automatic: return "auto";
+        case TraceLayout::bvh2: return "bvh2";
+        case TraceLayout::wide8: return "wide8";
+    }
+    return "?";
+}
+
+TraceLayout parse_trace_layout(const std::string& name) {
+    for (TraceLayout l : {TraceLayout::automatic, TraceLayout::bvh2, TraceLayout::wide8}) {
+        if (name == trace_layout_name(l)) return l;
+    }
+    throw Error("unknown trace layout '" + name + "' (expected auto, bvh2 or wide8)");
+}
+
 HplocKernel parse_hploc_kernel(const std::string& name) {
     for (HplocKernel k : {HplocKernel::standard, HplocKernel::shared_counter, HplocKernel::key64, HplocKernel::block256}) {
         if (name == hploc_kernel_name(k)) return k;

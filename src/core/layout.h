@@ -1,5 +1,5 @@
 // The memory layouts queries read, private to the library: the traversal node, the packed
-// triangle and the wide node. Both backends store them alike, so a tree built on one device traces on the other.
+// triangle, the wide node and the compressed wide node. Both backends store them alike, so a tree built on one device traces on the other.
 #pragma once
 
 #include <cstdint>
@@ -44,5 +44,26 @@ struct WideNode {
     uint32_t child[kMaxWidth];
     uint32_t count[kMaxWidth];
 };
+
+/// One node of the compressed 8-wide BVH (Ylitie, Karras and Laine 2017, "Efficient Incoherent
+/// Ray Traversal on GPUs Through Compressed Wide BVHs", section 3.1), 80 bytes (five 16-byte
+/// loads). Child boxes are 8-bit offsets on a per-axis power-of-two grid from the origin p:
+/// lo = p + 2^e * q_lo, rounded outwards when encoded so the decoded box holds the child's.
+/// Children sit in slots chosen by direction (section 3.2): a ray of octant o visits slot s in the
+/// order of s ^ o. A slot's meta byte: 0 empty; kCwInner | s for an inner child, whose node is
+/// child_base + (inner slots below s); (count << 5) | offset for a leaf of 1..3 triangles at
+/// tri_base + offset.. (offset < 24).
+struct alignas(16) CompressedWideNode {
+    static constexpr uint32_t kWidth = 8;
+    static constexpr uint8_t kInnerMeta = 0x80;
+    float px, py, pz;
+    uint8_t ex, ey, ez;  ///< scale exponents, biased by 127 as in a float
+    uint8_t imask;       ///< bit s: slot s holds an inner child
+    uint32_t child_base, tri_base;
+    uint8_t meta[kWidth];
+    uint8_t qlo_x[kWidth], qlo_y[kWidth], qlo_z[kWidth];
+    uint8_t qhi_x[kWidth], qhi_y[kWidth], qhi_z[kWidth];
+};
+static_assert(sizeof(CompressedWideNode) == 80, "CompressedWideNode must stay 80 bytes");
 
 }  // namespace bvhforge

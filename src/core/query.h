@@ -3,6 +3,7 @@
 #pragma once
 
 #include "core/layout.h"
+#include "core/cwbvh.h"
 #include "core/traverse.h"
 
 namespace bvhforge::core {
@@ -16,6 +17,18 @@ struct BvhQuery {
     }
     BVHF_HD bool occluded(const RayData& r, uint32_t ignore, TraversalStatus& st) const {
         return any_hit_bvh2<kStack, kTest>(nodes, tris, r, ignore, st);
+    }
+};
+
+template <int kStack, TestKind kTest>
+struct CwbvhQuery {
+    const CompressedWideNode* nodes;
+    const PackedTriangle* tris;  ///< the wide tree's triangles (slots of its leaves)
+    BVHF_HD SlotHit closest(const RayData& r, TraversalStatus& st) const {
+        return closest_hit_cwbvh<kStack, kTest>(nodes, tris, r, st);
+    }
+    BVHF_HD bool occluded(const RayData& r, uint32_t ignore, TraversalStatus& st) const {
+        return any_hit_cwbvh<kStack, kTest>(nodes, tris, r, ignore, st);
     }
 };
 
@@ -33,5 +46,10 @@ struct BruteForceQuery {
 
 /// Traversal stack size for a tree of the given depth bound (a push per level).
 BVHF_HD constexpr int stack_size_for(uint32_t depth_bound) { return depth_bound <= 64 ? 64 : 128; }
+
+/// The wide traversal's stack: one 8-byte group per wide level.
+BVHF_HD constexpr int cw_stack_size_for(uint32_t depth_bound) {
+    return depth_bound <= 32 ? 32 : (depth_bound <= 64 ? 64 : 128);
+}
 
 }  // namespace bvhforge::core

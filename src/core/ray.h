@@ -58,6 +58,18 @@ BVHF_HD float min_ignoring_nan(float maybe_nan, float b) {
 #endif
 }
 
+/// The last step of every box test: the slabs' entry (tn) and exit (tf) distances on each axis
+/// and the ray's interval overlap, with the slack above. On a hit, t_entry is the entry distance.
+BVHF_HD bool slabs_overlap(float tn_x, float tf_x, float tn_y, float tf_y, float tn_z, float tf_z, float tmin,
+                           float tmax, float& t_entry) {
+    float t0 = max_ignoring_nan(tn_z, max_ignoring_nan(tn_y, max_ignoring_nan(tn_x, tmin)));
+    float t1 = min_ignoring_nan(tf_z, min_ignoring_nan(tf_y, min_ignoring_nan(tf_x, tmax)));
+    t0 = t0 - fabs_(t0) * kSlabSlack;
+    t1 = t1 + fabs_(t1) * kSlabSlack;
+    t_entry = t0;
+    return t0 <= t1;
+}
+
 /// Slab test of the box [lo, hi] against the ray on [tmin, tmax]. On a hit, t_entry is the
 /// (conservative) entry distance. A ray lying in a slab's plane (0 * inf = NaN) counts as inside:
 /// the NaN is ignored by the max / min. A ray that never enters a slab gets +inf or -inf there,
@@ -70,12 +82,7 @@ BVHF_HD bool intersect_box(float lo_x, float hi_x, float lo_y, float hi_y, float
     const float tf_y = ((r.neg_y ? lo_y : hi_y) - r.origin.y) * r.inv_dir.y;
     const float tn_z = ((r.neg_z ? hi_z : lo_z) - r.origin.z) * r.inv_dir.z;
     const float tf_z = ((r.neg_z ? lo_z : hi_z) - r.origin.z) * r.inv_dir.z;
-    float t0 = max_ignoring_nan(tn_z, max_ignoring_nan(tn_y, max_ignoring_nan(tn_x, r.tmin)));
-    float t1 = min_ignoring_nan(tf_z, min_ignoring_nan(tf_y, min_ignoring_nan(tf_x, tmax)));
-    t0 = t0 - fabs_(t0) * kSlabSlack;
-    t1 = t1 + fabs_(t1) * kSlabSlack;
-    t_entry = t0;
-    return t0 <= t1;
+    return slabs_overlap(tn_x, tf_x, tn_y, tf_y, tn_z, tf_z, r.tmin, tmax, t_entry);
 }
 
 BVHF_HD bool intersect_box(const Aabb& b, const RayData& r, float tmax, float& t_entry) {

@@ -11,12 +11,22 @@
 
 namespace bvhforge {
 
+/// The compressed 8-wide BVH of a tree (core/cwbvh.h): nodes[0] is the root; a leaf's triangles
+/// are triangles[tri_base + offset..], a copy of the BVH2's in the wide tree's leaf order.
+struct CwBvh {
+    std::vector<CompressedWideNode> nodes;
+    std::vector<PackedTriangle> triangles;
+    uint32_t depth = 0;  ///< wide levels below the root (the traversal stack holds one group per level)
+    bool empty() const { return nodes.empty(); }
+};
+
 /// A built tree. nodes[0] is the root; leaf slot s holds triangles[s] (original id prim_ids[s]);
 /// trace[k] is the traversal node of inner node k.
 struct Bvh : BvhTree {
     std::vector<PackedTriangle> triangles;
     std::vector<TraceNode> trace;  ///< the layout queries traverse, derived from nodes
     std::vector<Phase> phases;     ///< per-phase times of the build that made it
+    CwBvh wide8;                   ///< made when the build's layout is wide8; queries then trace it
 
     uint32_t num_prims() const { return static_cast<uint32_t>(prim_ids.size()); }
     double build_ms() const;  ///< sum of the phases

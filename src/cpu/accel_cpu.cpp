@@ -95,6 +95,7 @@ public:
         tree_changed();
         bvh_ = cpu::build_tree(mesh_, options);
         options_ = options;
+        make_trace_layout();
         built_ = true;
     }
 
@@ -116,16 +117,20 @@ public:
         timer.end("refit");
         bvh_.phases = phases;
         wide_ = WideBvh{};
+        make_trace_layout();
     }
 
     bool built() const override { return built_; }
     const BuildOptions& options() const override { return options_; }
+    TraceLayout traced_layout() const override { return bvh_.wide8.empty() ? TraceLayout::bvh2 : TraceLayout::wide8; }
     std::vector<Phase> phases() override { return bvh_.phases; }
 
     void upload(const Bvh& tree) override {
+        if (tree.options.layout == TraceLayout::wide8) check_wide8_leaves(tree);
         bvh_ = tree;
         options_ = tree.options;
         tree_changed();
+        make_trace_layout();
         built_ = true;
     }
     Bvh download() override { return bvh_; }
@@ -136,6 +141,7 @@ public:
     std::vector<Phase> collapse_leaves(uint32_t max_leaf_size) override {
         bvh_ = bvhforge::collapse_leaves(bvh_, max_leaf_size);
         tree_changed();
+        make_trace_layout();
         return bvh_.phases;
     }
 
@@ -183,7 +189,9 @@ public:
         return mesh_.vertices.capacity() * sizeof(Vec3) + mesh_.triangles.capacity() * sizeof(TriangleIndices) +
                bvh_.nodes.capacity() * sizeof(BvhNode) + bvh_.prim_ids.capacity() * sizeof(uint32_t) +
                bvh_.triangles.capacity() * sizeof(PackedTriangle) + bvh_.trace.capacity() * sizeof(TraceNode) +
-               id_order_.capacity() * sizeof(PackedTriangle) + parents_.capacity() * sizeof(uint32_t);
+               id_order_.capacity() * sizeof(PackedTriangle) + parents_.capacity() * sizeof(uint32_t) +
+               bvh_.wide8.nodes.capacity() * sizeof(CompressedWideNode) +
+               bvh_.wide8.triangles.capacity() * sizeof(PackedTriangle);
     }
 
     std::vector<unsigned char> copy_to_host(const ArrayView& view) override { return detail::gather_dense(view); }
@@ -206,6 +214,15 @@ private:
         bvh_ = Bvh{};
         tree_changed();
         id_order_.clear();
+    }
+
+    /// The wide8 tree of the current BVH2 when the options ask for that layout, timed as a phase.
+    void make_trace_layout() {
+        bvh_.wide8 = CwBvh{};
+        if (resolved_trace_layout(options_, false, largest_leaf(bvh_)) != TraceLayout::wide8) return;
+        PhaseTimer timer(bvh_.phases);
+        bvh_.wide8 = build_cwbvh(bvh_);
+        timer.end("wide8");
     }
 
     /// The tree was replaced (built, uploaded, collapsed): what was derived from the old one goes,

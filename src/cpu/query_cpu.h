@@ -8,9 +8,21 @@
 #include <vector>
 
 #include "bvhforge/accel.h"
+#include "core/dispatch.h"
 #include "core/tree.h"
 
 namespace bvhforge {
+
+/// The layouts of a host tree that queries trace: its wide8 tree where it has one.
+inline core::TraceTree host_trace_tree(const Bvh& bvh) {
+    core::TraceTree t{bvh.trace.data(), bvh.triangles.data(), bvh.depth_bound};
+    if (!bvh.wide8.empty()) {
+        t.cw = bvh.wide8.nodes.data();
+        t.cw_tris = bvh.wide8.triangles.data();
+        t.cw_depth_bound = bvh.wide8.depth;
+    }
+    return t;
+}
 
 /// Closest hit per ray with t in [tmin, tmax]; equal t resolves to the lowest triangle id, so the
 /// result is independent of the tree. `tris` non-null: brute force over triangles in id order.

@@ -8,14 +8,14 @@
 #include "core/render_pixel.h"
 #include "cpu/id_order.h"
 #include "cpu/parallel.h"
+#include "cpu/query_cpu.h"
 
 namespace bvhforge {
 namespace {
 
-/// Renders every pixel with `query` (closest + occluded), reading hit triangles from `tris`.
+/// Renders every pixel with `query` (closest + occluded), reading hit triangles from its `tris`.
 template <class Query>
-void render_with(const Query& query, const PackedTriangle* tris, const Camera& camera, uint32_t samples,
-                 const FramePointers& out) {
+void render_with(const Query& query, const Camera& camera, uint32_t samples, const FramePointers& out) {
     check_camera(camera);
     std::atomic<bool> overflow{false};
     cpu::parallel_for_dynamic(camera.height, 1, [&](int64_t j) {
@@ -25,7 +25,7 @@ void render_with(const Query& query, const PackedTriangle* tris, const Camera& c
             int32_t face;
             float t, ao;
             core::render_pixel(
-                camera, i, static_cast<uint32_t>(j), samples, tris,
+                camera, i, static_cast<uint32_t>(j), samples, query.tris,
                 [&](const core::RayData& r) { return query.closest(r, status); },
                 [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); }, face, t, ao);
             if (out.face_ids) out.face_ids[p] = face;
@@ -46,14 +46,14 @@ Frame host_frame(const Camera& camera, bool with_ao, FramePointers& out) {
 }  // namespace
 
 void render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options, const FramePointers& out) {
-    core::with_bvh_query(bvh.trace.data(), bvh.triangles.data(), bvh.depth_bound, options.test,
-                         [&](auto query) { render_with(query, bvh.triangles.data(), camera, options.ao_samples, out); });
+    core::with_tree_query(host_trace_tree(bvh), options.test,
+                          [&](auto query) { render_with(query, camera, options.ao_samples, out); });
 }
 
 void render_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const Camera& camera, const RenderOptions& options,
                             const FramePointers& out) {
     core::with_brute_force_query(id_order.data(), static_cast<uint32_t>(id_order.size()), options.test,
-                                 [&](auto query) { render_with(query, id_order.data(), camera, options.ao_samples, out); });
+                                 [&](auto query) { render_with(query, camera, options.ao_samples, out); });
 }
 
 Frame render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options) {

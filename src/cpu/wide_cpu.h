@@ -19,6 +19,18 @@ namespace bvhforge {
 /// with that leaf as its only child.
 WideBvh convert_to_wide(const Bvh& bvh, uint32_t width);
 
+/// The compressed 8-wide BVH of `bvh` (core/cwbvh.h; Ylitie et al. 2017), made level by level, the
+/// same on every run. Throws Error for leaves of more than kWide8MaxLeaf triangles.
+CwBvh build_cwbvh(const Bvh& bvh);
+/// Throws Error naming the largest leaf when one holds more than kWide8MaxLeaf triangles.
+void check_wide8_leaves(const BvhTree& tree);
+/// Every triangle of the mesh in exactly one leaf, holding the mesh's vertices, and inside the
+/// decoded box of every slot on its way from the root; nodes in range, each reached once, no deeper
+/// than recorded. Throws Error naming the first violation.
+void validate_cwbvh(const CwBvh& wide, const Mesh& mesh);
+/// Triangles in the tree's largest leaf.
+uint32_t largest_leaf(const BvhTree& tree);
+
 /// SAH-driven leaf collapsing: bottom-up, a subtree of at most max_leaf_size (1..64) triangles
 /// becomes one leaf where C_t * A * N is no more than C_i * A + the children's costs (PLOC's
 /// adaptive leaf size; Meister and Bittner 2018 in docs/papers.md); the source's leaves stay,

@@ -216,6 +216,9 @@ void CudaBackend::build(const BuildOptions& options) {
     node_count = 2 * size_t(num_triangles_) - 1;
     trace_count = num_triangles_ > 1 ? num_triangles_ - 1 : 1;
     built_options = options;
+    largest_leaf = largest_leaf_bound(options);
+    make_trace_layout();
+    if (cw_valid) events.mark("wide8", stream_);
     built_ = true;
 }
 

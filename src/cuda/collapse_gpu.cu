@@ -148,17 +148,21 @@ std::vector<Phase> CudaBackend::collapse_leaves(uint32_t max_leaf_size) {
     uint32_t last_id = 0, last_kept = 0;
     BVHF_CUDA_CHECK(cudaMemcpyAsync(&last_id, w.new_id.get() + count - 1, sizeof last_id, cudaMemcpyDeviceToHost, st));
     BVHF_CUDA_CHECK(cudaMemcpyAsync(&last_kept, w.kept.get() + count - 1, sizeof last_kept, cudaMemcpyDeviceToHost, st));
-    std::vector<Phase> phases = s.events.read();
-    BVHF_CUDA_CHECK(stream_synchronize(st));
-    const uint32_t kept = last_id + last_kept;
-    // The collapsed tree becomes the resident one (its source's depth bound still holds).
+    // The collapsed tree becomes the resident one (its source's depth bound still holds); the
+    // work after this point is enqueued behind the collapse.
     s.nodes.swap(w.nodes);
     s.triangles.swap(w.triangles);
     s.prim_ids.swap(w.prim_ids);
     s.trace.swap(w.trace);
+    s.tree_changed();
+    s.largest_leaf = std::max(s.largest_leaf, max_leaf_size);
+    s.make_trace_layout();
+    if (s.cw_valid) s.events.mark("wide8", st);
+    std::vector<Phase> phases = s.events.read();
+    BVHF_CUDA_CHECK(stream_synchronize(st));
+    const uint32_t kept = last_id + last_kept;
     s.node_count = kept;
     s.trace_count = kept;
-    s.tree_changed();
     s.host_phases = phases;  // read already: later calls of phases() return them
     return phases;
 }

@@ -6,6 +6,7 @@
 #include "core/ingest.h"
 #include "core/pack.h"
 #include "cuda/cuda_backend.h"
+#include "cpu/wide_cpu.h"
 #include "cuda/launch.h"
 #include "cuda/parallel_for.h"
 
@@ -139,6 +140,7 @@ void CudaBackend::require_tree() const {
 
 void CudaBackend::tree_changed() {
     wide_count = 0;  // a wide tree belongs to the BVH2 it was converted from
+    cw_valid = false;
     refit_parents_valid = false;
     sah_at_build = std::numeric_limits<double>::quiet_NaN();
     sah_at_build_pending = false;
@@ -411,6 +413,7 @@ Bvh CudaBackend::download() {
     BVHF_CUDA_CHECK(stream_synchronize(stream_));
     bvh.options = built_options;
     bvh.depth_bound = depth_bound;
+    bvh.wide8 = download_wide8();
     return bvh;
 }
 
@@ -421,6 +424,7 @@ void CudaBackend::upload(const Bvh& bvh) {
         bvh.trace.empty() || bvh.trace.size() > bvh.nodes.size()) {
         throw Error("upload: the tree holds " + std::to_string(bvh.num_prims()) + " triangles, the geometry " + std::to_string(n));
     }
+    if (bvh.options.layout == TraceLayout::wide8) check_wide8_leaves(bvh);
     built_ = false;
     depth_pending = false;
     tree_changed();
@@ -437,6 +441,8 @@ void CudaBackend::upload(const Bvh& bvh) {
     trace_count = bvh.trace.size();
     built_options = bvh.options;
     depth_bound = bvh.depth_bound;
+    largest_leaf = bvhforge::largest_leaf(bvh);
+    make_trace_layout();
     built_ = true;
 }
 
@@ -449,7 +455,7 @@ size_t CudaBackend::memory_bytes() const {
                    sah_partials.bytes() + face_ids.bytes() + depth.bytes() + ao.bytes() + flags.bytes() + id_order.bytes() +
                    overlap_parent.bytes() + slot_leaf.bytes() + query_boxes.bytes() + pair_keys[0].bytes() +
                    pair_keys[1].bytes() + pair_counter.bytes() + pair_sort_temp.bytes() + wide_nodes.bytes() +
-                   wide_tasks.bytes() + wide_counters.bytes() + collapse.bytes();
+                   wide_tasks.bytes() + wide_counters.bytes() + collapse.bytes() + cw_nodes.bytes() + cw_triangles.bytes();
     for (const auto& b : ray_staging) total += b.bytes();
     for (const auto& b : result_staging) total += b.bytes();
     return total;

@@ -51,6 +51,7 @@ struct HostWords {
     uint32_t flags;            // bit 0: a traversal overflowed its stack
     double sah[2];             // SAH reductions: the current tree, the tree as built
     unsigned long long pairs;  // overlap pair count
+    uint32_t cw_nodes;         // nodes of the wide8 tree, written by its conversion
 };
 
 class CudaBackend final : public Accel::Backend {
@@ -72,6 +73,7 @@ public:
     void refit() override;                             // refit_gpu.cu
     bool built() const override { return built_; }
     const BuildOptions& options() const override { return built_options; }
+    TraceLayout traced_layout() const override { return cw_valid ? TraceLayout::wide8 : TraceLayout::bvh2; }
     std::vector<Phase> phases() override;
     void upload(const Bvh& tree) override;
     Bvh download() override;
@@ -80,6 +82,8 @@ public:
     std::vector<Phase> collapse_leaves(uint32_t max_leaf_size) override;  // collapse_gpu.cu
     WideReport convert_to_wide(uint32_t width) override;                  // wide_gpu.cu
     WideBvh download_wide() override;                                     // wide_gpu.cu
+    /// The wide8 tree (empty when the layout is bvh2); synchronises.
+    CwBvh download_wide8();                                               // cwbvh_gpu.cu
     void closest_hit(const RayBatch& rays, const HitOutputs& out, const QueryOptions& options) override;  // trace.cu
     void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options,
                  const std::optional<ArrayView>& ignore) override;  // trace.cu
@@ -196,6 +200,13 @@ public:
     DeviceBuffer<uint32_t> wide_counters{"wide conversion counters"};
     uint32_t wide_count = 0, wide_width = 0;
 
+    // The wide8 layout (src/cuda/cwbvh_gpu.cu), traced instead of `trace` while cw_valid.
+    DeviceBuffer<CompressedWideNode> cw_nodes{"wide8 nodes"};
+    DeviceBuffer<PackedTriangle> cw_triangles{"wide8 triangles"};
+    bool cw_valid = false;
+    uint32_t largest_leaf = 1;       // a bound on the resident tree's leaf sizes
+    uint32_t cw_blocks_per_sm = 4;   // the conversion kernel's resident blocks (benchmarks vary it)
+
     // Leaf collapsing (src/cuda/collapse_gpu.cu): per-node work arrays and the new tree.
     struct CollapseWork {
         DeviceBuffer<uint32_t> parents{"collapse parents"}, visits{"collapse visits"}, tri_count{"collapse counts"};
@@ -220,6 +231,9 @@ public:
         host_phases.clear();
         events.start(stream_);
     }
+    /// Makes the compressed 8-wide BVH of the current BVH2 when the build's layout resolves to
+    /// wide8 (cwbvh_gpu.cu), enqueued on the stream; else leaves queries on the BVH2.
+    void make_trace_layout();
     /// Marks the tree as replaced (a build, upload or collapse): derived state is stale.
     void tree_changed();
     /// Launches the frame kernel into the given device pointers (samples 0: primary only).

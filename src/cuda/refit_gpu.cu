@@ -88,6 +88,8 @@ void CudaBackend::refit() {
     });
     events.mark("refit", stream_);
     wide_count = 0;
+    make_trace_layout();  // the wide8 tree's quantised boxes come from the refitted ones
+    if (cw_valid) events.mark("wide8", stream_);
 }
 
 double CudaBackend::sah_cost() {

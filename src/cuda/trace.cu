@@ -61,7 +61,14 @@ void with_query(CudaBackend& s, TriangleTest test, bool brute_force, Fn&& fn) {
         return;
     }
     s.require_tree();
-    core::with_bvh_query(s.trace.get(), s.triangles.get(), s.traversal_depth_bound(false), test, fn);
+    core::TraceTree tree{s.trace.get(), s.triangles.get(), s.traversal_depth_bound(false)};
+    if (s.cw_valid) {
+        // The wide tree is never deeper than its BVH2: the BVH2's bound sizes its stack too.
+        tree.cw = s.cw_nodes.get();
+        tree.cw_tris = s.cw_triangles.get();
+        tree.cw_depth_bound = tree.depth_bound;
+    }
+    core::with_tree_query(tree, test, fn);
 }
 
 /// The batch's views on the device (host arrays staged into the backend's buffers).
@@ -119,10 +126,9 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
     const dim3 block(options.tile_width, options.tile_height);
     const dim3 grid(blocks_for(camera.width, block.x), blocks_for(camera.height, block.y));
     with_query(*this, options.test, options.brute_force, [&](auto query) {
-        // Hit triangles are read by slot: the tree's packed triangles, or id order for brute force.
-        const PackedTriangle* tris = options.brute_force ? id_order.get() : triangles.get();
-        launch("frame", grid, block, stream_, frame_kernel<decltype(query)>, query, tris, camera, options.ao_samples, d_face_ids,
-               d_t, d_ao, flags.get());
+        // Hit triangles are read by slot, from the triangles the query traverses.
+        launch("frame", grid, block, stream_, frame_kernel<decltype(query)>, query, query.tris, camera, options.ao_samples,
+               d_face_ids, d_t, d_ao, flags.get());
     });
 }
 

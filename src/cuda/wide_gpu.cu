@@ -1,75 +1,40 @@
-// BVH2 -> BVH4/BVH8 on the GPU in one kernel (H-PLOC paper, section 5; HIPRT's collapse): a
-// work queue of (wide node, BVH2 node) tasks. Each thread takes the next task index, waits until
-// its BVH2 node has been published, makes the wide node with the shared greedy rule
-// (core::wide_node_children, core::make_wide_node), reserves indices for its inner children with
-// one atomic and publishes them as new tasks. Tasks are taken in index order and each is written
-// by a task taken before it, so a waiting thread always waits on a thread that is running.
-// Waiting threads poll only their own task slot (with a growing sleep) and, now and then, a flag
-// that the last task to finish raises; the counters sit on separate cache lines. (A first version
-// polled the shared counters on every turn, and the polls queued in L2 ahead of the working
-// threads' atomics: docs/performance.md, round 6.)
-#include <cooperative_groups.h>
-#include <cuda/atomic>
-
+// BVH2 -> BVH4/BVH8 on the GPU in one kernel over the conversions' work queue (task_queue.cuh):
+// each task makes its wide node with the shared greedy rule (core::wide_node_children,
+// core::make_wide_node) and publishes its inner children as new tasks.
 #include "bvhforge/error.h"
 #include "core/wide.h"
 #include "cpu/wide_cpu.h"
 #include "cuda/cuda_backend.h"
 #include "cuda/launch.h"
+#include "cuda/task_queue.cuh"
 
 namespace bvhforge::cuda {
-namespace {
 
-namespace cg = cooperative_groups;
-
-constexpr uint32_t kNoTask = 0xFFFFFFFFu;
-// One counter per 128-byte line.
-enum Counter : uint32_t { kTaken = 0, kAllocated = 32, kFinished = 64, kDone = 96, kCounterWords = 128 };
-
-using DeviceAtomic = ::cuda::atomic_ref<uint32_t, ::cuda::thread_scope_device>;
-
-__global__ void init_wide_kernel(uint32_t* tasks, uint32_t* counters) {
-    tasks[0] = 0;  // the BVH2 root becomes wide node 0
+__global__ void init_task_queue_kernel(uint32_t* tasks, uint32_t* counters, uint32_t root) {
+    tasks[0] = root;
     counters[kTaken] = 0;
     counters[kAllocated] = 1;
     counters[kFinished] = 0;
     counters[kDone] = 0;
+    for (uint32_t k = kSpare; k < kTaskCounterWords; ++k) counters[k] = 0;
 }
+
+namespace {
 
 __global__ void wide_kernel(const BvhNode* nodes, uint32_t width, uint32_t capacity, WideNode* wide, uint32_t* tasks,
                             uint32_t* counters) {
-    DeviceAtomic taken(counters[kTaken]), allocated(counters[kAllocated]), finished(counters[kFinished]),
-        done(counters[kDone]);
-    for (;;) {
-        // The lanes that arrive together take consecutive tasks with one atomic.
-        const cg::coalesced_group arrived = cg::coalesced_threads();
-        uint32_t base = 0;
-        if (arrived.thread_rank() == 0) base = taken.fetch_add(arrived.size(), ::cuda::memory_order_relaxed);
-        const uint32_t t = arrived.shfl(base, 0) + arrived.thread_rank();
-        if (t >= capacity) return;
-        DeviceAtomic slot(tasks[t]);
-        uint32_t source, sleep_ns = 32;
-        for (uint32_t polls = 0; (source = slot.load(::cuda::memory_order_acquire)) == kNoTask; ++polls) {
-            // Done: every allocated task has finished, so this slot will never be written.
-            if (polls % 8 == 0 && done.load(::cuda::memory_order_relaxed) != 0) return;
-            __nanosleep(sleep_ns);
-            sleep_ns = sleep_ns < 1024 ? 2 * sleep_ns : sleep_ns;
-        }
+    run_task_queue(tasks, counters, capacity, [&](TaskQueue& queue, uint32_t t, uint32_t source) {
         uint32_t chosen[WideNode::kMaxWidth];
         const uint32_t count = core::wide_node_children(nodes, source, width, chosen);
         uint32_t inner = 0;
         for (uint32_t j = 0; j < count; ++j) inner += nodes[chosen[j]].is_leaf() ? 0u : 1u;
-        const uint32_t first = inner ? allocated.fetch_add(inner, ::cuda::memory_order_relaxed) : 0u;
+        const uint32_t first = inner ? queue.allocate(inner) : 0u;
         wide[t] = core::make_wide_node(nodes, chosen, count, first);
         uint32_t next = first;
         for (uint32_t j = 0; j < count; ++j) {
-            if (!nodes[chosen[j]].is_leaf()) DeviceAtomic(tasks[next++]).store(chosen[j], ::cuda::memory_order_release);
+            if (!nodes[chosen[j]].is_leaf()) queue.publish(next++, chosen[j]);
         }
-        // A task allocates its children before it counts itself finished, so when the finished
-        // count reaches the allocated count no task is left running and none will be allocated.
-        const uint32_t now_finished = finished.fetch_add(1u, ::cuda::memory_order_acq_rel) + 1;
-        if (now_finished == allocated.load(::cuda::memory_order_acquire)) done.store(1u, ::cuda::memory_order_release);
-    }
+    });
 }
 
 }  // namespace
@@ -83,10 +48,10 @@ WideReport CudaBackend::convert_to_wide(uint32_t width) {
     const uint32_t capacity = s.num_triangles_ > 1 ? s.num_triangles_ - 1 : 1;
     s.wide_nodes.ensure(capacity);
     s.wide_tasks.ensure(capacity);
-    s.wide_counters.ensure(kCounterWords);
+    s.wide_counters.ensure(kTaskCounterWords);
     BVHF_CUDA_CHECK(cudaMemsetAsync(s.wide_tasks.get(), 0xFF, capacity * sizeof(uint32_t), st));
     s.start_events();
-    launch("init_wide", 1, 1, st, init_wide_kernel, s.wide_tasks.get(), s.wide_counters.get());
+    launch("init_wide", 1, 1, st, init_task_queue_kernel, s.wide_tasks.get(), s.wide_counters.get(), 0u);
     int sms = 0, device = 0;
     BVHF_CUDA_CHECK(cudaGetDevice(&device));
     BVHF_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));

@@ -1,0 +1,474 @@
+// The compressed 8-wide BVH (Ylitie, Karras and Laine 2017, HPG, "Efficient Incoherent Ray
+// Traversal on GPUs Through Compressed Wide BVHs"): the per-node steps of its conversion from a
+// BVH2, shared by the CPU pass (src/cpu/cwbvh_cpu.cpp) and the GPU kernel (src/cuda/cwbvh_gpu.cu),
+// and the one traversal loop both devices run over it.
+//
+//   1 plan     which BVH2 nodes become the wide node's children: the greedy rule of the H-PLOC
+//              paper (section 5), opening the inner child of largest surface area while the
+//              children still fit in 8 slots; then each inner child of at most 3 triangles becomes
+//              a leaf (the paper's leaves hold up to 3), the others wide nodes of their own
+//   2 encode   child boxes quantised to 8 bits on a power-of-two grid (section 3.1), rounded
+//              outwards with a margin that covers the traversal's own rounding (below); children
+//              placed in slots by direction (section 3.2: slot s holds the child nearest for rays
+//              of octant s); the leaves' triangles laid out contiguously from tri_base
+//   3 traverse a stack of node groups (section 3.3): the hit inner children of a node, visited
+//              nearest octant first, and the node's hit triangles intersected at once
+#pragma once
+
+#include <cstdint>
+
+#include "core/layout.h"
+#include "core/math/vec.h"
+#include "core/ray.h"
+#include "core/traverse.h"
+
+namespace bvhforge::core {
+
+inline constexpr uint32_t kCwLeafTriangles = 3;   ///< triangles one leaf slot holds
+inline constexpr uint32_t kCwNodeTriangles = 24;  ///< triangles one wide node's leaves hold
+inline constexpr uint32_t kCwWidth = CompressedWideNode::kWidth;
+
+// ---- 1 plan ------------------------------------------------------------------------------------
+
+/// Triangles under BVH2 node `node` when there are at most `limit` (<= kCwLeafTriangles), else
+/// limit + 1. Every pending subtree holds a triangle, so the walk stops within a few nodes.
+BVHF_HD uint32_t subtree_triangles_up_to(const BvhNode* nodes, uint32_t node, uint32_t limit) {
+    uint32_t stack[kCwLeafTriangles + 1];
+    uint32_t top = 0, count = 0;
+    stack[top++] = node;
+    while (top > 0) {
+        const BvhNode n = nodes[stack[--top]];
+        if (n.is_leaf()) {
+            count += n.leaf_count();
+            if (count > limit) return limit + 1;
+            continue;
+        }
+        if (count + top + 2 > limit) return limit + 1;
+        stack[top++] = n.right();
+        stack[top++] = n.left();
+    }
+    return count;
+}
+
+/// Slots a child takes: one for an inner child, one per 3 triangles of a BVH2 leaf.
+BVHF_HD uint32_t cw_slots(const BvhNode& n) {
+    return n.is_leaf() ? (n.leaf_count() + kCwLeafTriangles - 1) / kCwLeafTriangles : 1u;
+}
+
+/// The children of one wide node, as BVH2 nodes. tris[k] == 0: child k is a wide node of its own;
+/// else it is a leaf of that many triangles (a BVH2 leaf of more than 3 takes several slots).
+struct CwPlan {
+    uint32_t count = 0;
+    uint32_t node[kCwWidth];
+    uint32_t tris[kCwWidth];
+    uint32_t inner = 0;      ///< children that are wide nodes
+    uint32_t triangles = 0;  ///< triangles in the node's leaves (<= 24)
+};
+
+/// Step 1 for the wide node made from BVH2 node `source` (a leaf only for a one-leaf tree, or for
+/// a big leaf that its parent's node had no room for). The BVH2's leaves must hold at most 24
+/// triangles (checked by the callers).
+BVHF_HD CwPlan plan_cw_node(const BvhNode* nodes, uint32_t source) {
+    CwPlan p;
+    float area[kCwWidth];    // surface area of each openable child, -1 for the others
+    uint32_t slots[kCwWidth];
+    bool own_node[kCwWidth];  // a BVH2 leaf that becomes a wide node of its own (1 slot here)
+    uint32_t used = 0;
+    const auto put = [&](uint32_t k, uint32_t node) {
+        p.node[k] = node;
+        const BvhNode& n = nodes[node];
+        area[k] = n.is_leaf() ? -1.0f : surface_area(n.bounds);
+        slots[k] = cw_slots(n);
+        own_node[k] = false;
+        used += slots[k];
+    };
+    if (nodes[source].is_leaf()) {
+        put(0, source);
+        p.count = 1;
+    } else {
+        put(0, nodes[source].left());
+        put(1, nodes[source].right());
+        p.count = 2;
+        // Two big leaves need more than 8 slots: the larger gets a node of its own.
+        while (used > kCwWidth) {
+            const uint32_t k = slots[0] >= slots[1] ? 0u : 1u;
+            used -= slots[k] - 1;
+            slots[k] = 1;
+            own_node[k] = true;
+        }
+    }
+    for (;;) {
+        int best = -1;
+        for (uint32_t k = 0; k < p.count; ++k) {
+            if (area[k] >= 0.0f && (best < 0 || area[k] > area[best])) best = static_cast<int>(k);
+        }
+        if (best < 0) break;
+        const BvhNode opened = nodes[p.node[best]];
+        const uint32_t need = used - 1 + cw_slots(nodes[opened.left()]) + cw_slots(nodes[opened.right()]);
+        if (need > kCwWidth) {
+            area[best] = -1.0f;  // its children would not fit: it stays whole
+            continue;
+        }
+        used -= 1;
+        put(static_cast<uint32_t>(best), opened.left());
+        put(p.count++, opened.right());
+    }
+    for (uint32_t k = 0; k < p.count; ++k) {
+        const BvhNode& n = nodes[p.node[k]];
+        uint32_t t = 0;
+        if (n.is_leaf()) t = own_node[k] ? 0u : n.leaf_count();
+        else if (const uint32_t under = subtree_triangles_up_to(nodes, p.node[k], kCwLeafTriangles); under <= kCwLeafTriangles) t = under;
+        p.tris[k] = t;
+        p.inner += t == 0 ? 1u : 0u;
+        p.triangles += t;
+    }
+    return p;
+}
+
+// ---- 2 encode ----------------------------------------------------------------------------------
+
+/// Relative margin by which quantised boxes grow beyond their children's boxes, on the scale of
+/// the node's grid (255 steps). The traversal computes a plane as fma(scale, q, p - o): the
+/// rounding of p - o errs by up to 2^-24 of |p - o|, of which the part beyond the plane's own
+/// distance is at most the grid's extent. A margin of 2^-19 of that extent covers it 32 times
+/// over, so the box test stays as conservative as the BVH2's (core/ray.h) and no hit is lost.
+inline constexpr double kCwMarginOfExtent = 1.0 / 524288.0;
+
+/// A float scale 2^e, e in [-126, 127].
+BVHF_HD float cw_scale(int e) { return bits_float(static_cast<uint32_t>(e + 127) << 23); }
+
+/// The decoded plane p + scale * q, as the traversal computes it relative to its origin (the
+/// product is exact: a power of two times an integer below 256, never subnormal).
+BVHF_HD float cw_decode(float p, float scale, uint32_t q) { return fadd(p, fmul(scale, static_cast<float>(q))); }
+
+/// The largest float not above v.
+BVHF_HD float float_at_or_below(double v) {
+    float f = static_cast<float>(v);
+    if (static_cast<double>(f) > v) f = nextafterf(f, -bits_float(0x7f800000u));
+    return f;
+}
+
+/// One axis of a node's grid: origin p and exponent e such that p + 2^e * 255 covers [lo, hi]
+/// widened by the margin on both sides.
+struct CwAxis {
+    float p, scale;
+    int e;
+    double margin;
+};
+
+BVHF_HD CwAxis cw_axis(float lo, float hi) {
+    const auto fit = [](float lo_, float hi_, double margin) {
+        CwAxis a;
+        a.margin = margin;
+        a.p = float_at_or_below(static_cast<double>(lo_) - margin);
+        const double top = static_cast<double>(hi_) + margin;
+        const double extent = top - static_cast<double>(a.p);
+        int e = -126;
+        if (extent > 0.0) {
+            int x = 0;
+            frexp(extent / 255.0, &x);  // extent / 255 <= 2^x
+            e = x < -126 ? -126 : x;
+        }
+        while (e < 127 && static_cast<double>(cw_decode(a.p, cw_scale(e), 255)) < top) ++e;
+        a.e = e;
+        a.scale = cw_scale(e);
+        return a;
+    };
+    const double extent = static_cast<double>(hi) - static_cast<double>(lo);
+    const CwAxis first = fit(lo, hi, extent * kCwMarginOfExtent);
+    // The margin is relative to the grid's extent, which rounding may have made larger.
+    return fit(lo, hi, 255.0 * static_cast<double>(first.scale) * kCwMarginOfExtent);
+}
+
+/// The grid steps of [lo, hi] on one axis, rounded outwards (with the margin) so the decoded box
+/// holds it.
+BVHF_HD void cw_quantise(const CwAxis& a, float lo, float hi, uint8_t& q_lo, uint8_t& q_hi) {
+    const double want_lo = static_cast<double>(lo) - a.margin, want_hi = static_cast<double>(hi) + a.margin;
+    const double step = static_cast<double>(a.scale);
+    double lq = floor((want_lo - static_cast<double>(a.p)) / step);
+    double hq = ceil((want_hi - static_cast<double>(a.p)) / step);
+    uint32_t l = lq < 0.0 ? 0u : (lq > 255.0 ? 255u : static_cast<uint32_t>(lq));
+    uint32_t h = hq < 0.0 ? 0u : (hq > 255.0 ? 255u : static_cast<uint32_t>(hq));
+    while (l > 0 && static_cast<double>(cw_decode(a.p, a.scale, l)) > want_lo) --l;
+    while (h < 255 && static_cast<double>(cw_decode(a.p, a.scale, h)) < want_hi) ++h;
+    q_lo = static_cast<uint8_t>(l);
+    q_hi = static_cast<uint8_t>(h);
+}
+
+/// Twice the centre of a box (the slot costs compare offsets, so the factor does not matter).
+BVHF_HD Vec3 box_centre2(const Aabb& b) { return b.lo + b.hi; }
+
+/// Bounds of the triangles in slots src[0..count) of `tris`.
+BVHF_HD Aabb triangles_bounds(const PackedTriangle* tris, const uint32_t* src, uint32_t count) {
+    Aabb b = empty_aabb();
+    for (uint32_t k = 0; k < count; ++k) {
+        const PackedTriangle& t = tris[src[k]];
+        b = grow(grow(grow(b, t.v0), t.v1), t.v2);
+    }
+    return b;
+}
+
+/// What the encoded node needs from its caller: the BVH2 node behind each inner child, in the
+/// order of their wide node indices (child_base + r), and the BVH2 slot behind each of its
+/// triangles (tri_base + j).
+struct CwLinks {
+    uint32_t inner_source[kCwWidth];
+    uint32_t tri_source[kCwNodeTriangles];
+};
+
+/// Step 2: the node for `plan`, its inner children at child_base.., its triangles at tri_base...
+BVHF_HD CompressedWideNode encode_cw_node(const BvhNode* nodes, const PackedTriangle* tris, const CwPlan& plan,
+                                          uint32_t child_base, uint32_t tri_base, CwLinks& links) {
+    // The items that take slots: inner children, and leaves of at most 3 triangles each.
+    struct Item {
+        Aabb box;
+        uint32_t node;   // inner: the BVH2 node
+        uint32_t first;  // leaf: its first triangle in links.tri_source (gathered below)
+        uint32_t tris;   // 0 for an inner child
+    };
+    Item items[kCwWidth];
+    uint32_t count = 0;
+    uint32_t gathered[kCwNodeTriangles];  // BVH2 slots of the leaves' triangles, child by child
+    uint32_t g = 0;
+    for (uint32_t k = 0; k < plan.count; ++k) {
+        const BvhNode& n = nodes[plan.node[k]];
+        if (plan.tris[k] == 0) {
+            items[count++] = Item{n.bounds, plan.node[k], 0, 0};
+            continue;
+        }
+        const uint32_t first = g;
+        if (n.is_leaf()) {
+            for (uint32_t s = 0; s < n.leaf_count(); ++s) gathered[g++] = n.first_slot() + s;
+        } else {
+            // A subtree of at most 3 triangles: its leaves left to right.
+            uint32_t stack[kCwLeafTriangles + 1];
+            uint32_t top = 0;
+            stack[top++] = plan.node[k];
+            while (top > 0) {
+                const BvhNode m = nodes[stack[--top]];
+                if (m.is_leaf()) {
+                    for (uint32_t s = 0; s < m.leaf_count(); ++s) gathered[g++] = m.first_slot() + s;
+                } else {
+                    stack[top++] = m.right();
+                    stack[top++] = m.left();
+                }
+            }
+        }
+        for (uint32_t c = first; c < g; c += kCwLeafTriangles) {
+            const uint32_t in_chunk = g - c < kCwLeafTriangles ? g - c : kCwLeafTriangles;
+            items[count++] = Item{triangles_bounds(tris, gathered + c, in_chunk), 0, c, in_chunk};
+        }
+    }
+
+    // Slots by direction: slot s should hold the child that rays of octant s reach first, the one
+    // whose centre lies farthest against that octant's direction (cost = the centre's offset
+    // projected on it). Greedy: the cheapest (item, slot) pair first.
+    Aabb parent = empty_aabb();
+    for (uint32_t k = 0; k < count; ++k) parent = merge(parent, items[k].box);
+    const Vec3 pc = box_centre2(parent);
+    float cost[kCwWidth][kCwWidth];
+    for (uint32_t k = 0; k < count; ++k) {
+        const Vec3 d = box_centre2(items[k].box) - pc;
+        for (uint32_t s = 0; s < kCwWidth; ++s) {
+            cost[k][s] = fadd(fadd((s & 1u) ? -d.x : d.x, (s & 2u) ? -d.y : d.y), (s & 4u) ? -d.z : d.z);
+        }
+    }
+    int slot_item[kCwWidth];
+    for (uint32_t s = 0; s < kCwWidth; ++s) slot_item[s] = -1;
+    uint32_t placed = 0;  // bit k: item k has a slot
+    for (uint32_t round = 0; round < count; ++round) {
+        int best_k = -1, best_s = -1;
+        for (uint32_t k = 0; k < count; ++k) {
+            if (placed & (1u << k)) continue;
+            for (uint32_t s = 0; s < kCwWidth; ++s) {
+                if (slot_item[s] >= 0) continue;
+                if (best_k < 0 || cost[k][s] < cost[best_k][best_s]) {
+                    best_k = static_cast<int>(k);
+                    best_s = static_cast<int>(s);
+                }
+            }
+        }
+        slot_item[best_s] = best_k;
+        placed |= 1u << best_k;
+    }
+
+    CompressedWideNode w;
+    const CwAxis ax = cw_axis(parent.lo.x, parent.hi.x), ay = cw_axis(parent.lo.y, parent.hi.y),
+                 az = cw_axis(parent.lo.z, parent.hi.z);
+    w.px = ax.p;
+    w.py = ay.p;
+    w.pz = az.p;
+    w.ex = static_cast<uint8_t>(ax.e + 127);
+    w.ey = static_cast<uint8_t>(ay.e + 127);
+    w.ez = static_cast<uint8_t>(az.e + 127);
+    w.imask = 0;
+    w.child_base = child_base;
+    w.tri_base = tri_base;
+    uint32_t inner_rank = 0, tri_offset = 0;
+    for (uint32_t s = 0; s < kCwWidth; ++s) {
+        if (slot_item[s] < 0) {
+            // Empty: meta 0 (never tested); an inverted box besides.
+            w.meta[s] = 0;
+            w.qlo_x[s] = w.qlo_y[s] = w.qlo_z[s] = 255;
+            w.qhi_x[s] = w.qhi_y[s] = w.qhi_z[s] = 0;
+            continue;
+        }
+        const Item& it = items[slot_item[s]];
+        cw_quantise(ax, it.box.lo.x, it.box.hi.x, w.qlo_x[s], w.qhi_x[s]);
+        cw_quantise(ay, it.box.lo.y, it.box.hi.y, w.qlo_y[s], w.qhi_y[s]);
+        cw_quantise(az, it.box.lo.z, it.box.hi.z, w.qlo_z[s], w.qhi_z[s]);
+        if (it.tris == 0) {
+            w.meta[s] = CompressedWideNode::kInnerMeta;
+            w.imask = static_cast<uint8_t>(w.imask | (1u << s));
+            links.inner_source[inner_rank++] = it.node;
+        } else {
+            w.meta[s] = static_cast<uint8_t>((it.tris << 5) | tri_offset);
+            for (uint32_t j = 0; j < it.tris; ++j) links.tri_source[tri_offset++] = gathered[it.first + j];
+        }
+    }
+    return w;
+}
+
+// ---- 3 traverse --------------------------------------------------------------------------------
+
+/// Reads a compressed wide node; the device path uses five 16-byte read-only loads.
+BVHF_HD CompressedWideNode load_cw_node(const CompressedWideNode* nodes, uint32_t index) {
+#if BVHF_DEVICE_PASS
+    const uint4* p = reinterpret_cast<const uint4*>(nodes + index);
+    const uint4 a = __ldg(p), b = __ldg(p + 1), c = __ldg(p + 2), d = __ldg(p + 3), e = __ldg(p + 4);
+    CompressedWideNode n;
+    uint4* out = reinterpret_cast<uint4*>(&n);
+    out[0] = a;
+    out[1] = b;
+    out[2] = c;
+    out[3] = d;
+    out[4] = e;
+    return n;
+#else
+    return nodes[index];
+#endif
+}
+
+/// The ray's octant: bit 0, 1, 2 set where it travels towards -x, -y, -z.
+BVHF_HD uint32_t ray_octant(const RayData& r) {
+    return (r.neg_x ? 1u : 0u) | (r.neg_y ? 2u : 0u) | (r.neg_z ? 4u : 0u);
+}
+
+/// Distance to the decoded plane p + scale * q on one axis, with d = p - origin: fma on the
+/// device, and the same value on the host (the product is exact, so one rounding either way).
+BVHF_HD float cw_plane_t(float scale, uint32_t q, float d, float inv) {
+#if BVHF_DEVICE_PASS
+    return __fmul_rn(__fmaf_rn(scale, static_cast<float>(q), d), inv);
+#else
+    return fmul(fadd(d, fmul(scale, static_cast<float>(q))), inv);
+#endif
+}
+
+/// Tests the ray against the node's 8 child boxes on [tmin, tmax]: child_hits gets bit (s ^
+/// octant) for each hit inner child in slot s, tri_hits the bits (relative to tri_base) of the
+/// hit leaves' triangles.
+BVHF_HD void cw_intersect_children(const CompressedWideNode& n, const RayData& r, float tmax, uint32_t octant,
+                                   uint32_t& child_hits, uint32_t& tri_hits) {
+    const float sx = bits_float(uint32_t(n.ex) << 23), sy = bits_float(uint32_t(n.ey) << 23),
+                sz = bits_float(uint32_t(n.ez) << 23);
+    const float dx = fsub(n.px, r.origin.x), dy = fsub(n.py, r.origin.y), dz = fsub(n.pz, r.origin.z);
+    child_hits = 0;
+    tri_hits = 0;
+    BVHF_UNROLL
+    for (uint32_t s = 0; s < kCwWidth; ++s) {
+        const uint32_t meta = n.meta[s];
+        if (meta == 0) continue;
+        const float lo_x = cw_plane_t(sx, n.qlo_x[s], dx, r.inv_dir.x), hi_x = cw_plane_t(sx, n.qhi_x[s], dx, r.inv_dir.x);
+        const float lo_y = cw_plane_t(sy, n.qlo_y[s], dy, r.inv_dir.y), hi_y = cw_plane_t(sy, n.qhi_y[s], dy, r.inv_dir.y);
+        const float lo_z = cw_plane_t(sz, n.qlo_z[s], dz, r.inv_dir.z), hi_z = cw_plane_t(sz, n.qhi_z[s], dz, r.inv_dir.z);
+        float t_entry;
+        const bool hit = slabs_overlap(r.neg_x ? hi_x : lo_x, r.neg_x ? lo_x : hi_x, r.neg_y ? hi_y : lo_y,
+                                       r.neg_y ? lo_y : hi_y, r.neg_z ? hi_z : lo_z, r.neg_z ? lo_z : hi_z, r.tmin,
+                                       tmax, t_entry);
+        if (!hit) continue;
+        if (meta & CompressedWideNode::kInnerMeta) child_hits |= 1u << (s ^ octant);
+        else tri_hits |= ((1u << (meta >> 5)) - 1u) << (meta & 31u);
+    }
+}
+
+BVHF_HD uint32_t lowest_bit_index(uint32_t x) {
+#if BVHF_DEVICE_PASS
+    return static_cast<uint32_t>(__ffs(static_cast<int>(x)) - 1);
+#else
+    return static_cast<uint32_t>(__builtin_ctz(x));
+#endif
+}
+
+BVHF_HD uint32_t bit_count(uint32_t x) {
+#if BVHF_DEVICE_PASS
+    return static_cast<uint32_t>(__popc(x));
+#else
+    return static_cast<uint32_t>(__builtin_popcount(x));
+#endif
+}
+
+/// The traversal loop. A node group is (first child node, bits 24..31: the hit inner children
+/// not yet visited by octant order key, bits 0..7: the node's imask); the root is the group of
+/// one child at key 0. `leaf(slot, 1, tmax)` is the BVH2 path's leaf callback (core/traverse.h),
+/// called per triangle; it may lower tmax and returns true to stop (any hit). Every push is one
+/// wide level deeper, so `kStackSize` entries suffice for trees that deep.
+template <int kStackSize, class LeafFn>
+BVHF_HD bool traverse_cwbvh(const CompressedWideNode* nodes, const RayData& ray, float& tmax, LeafFn&& leaf,
+                            TraversalStatus& status) {
+    const uint32_t octant = ray_octant(ray);
+    uint32_t stack_base[kStackSize], stack_hits[kStackSize];
+    int sp = 0;
+    uint32_t group_base = 0, group_hits = 1u << 24;
+    for (;;) {
+        while ((group_hits & 0xFF000000u) == 0) {
+            if (sp == 0) return false;
+            --sp;
+            group_base = stack_base[sp];
+            group_hits = stack_hits[sp];
+        }
+        const uint32_t key = lowest_bit_index(group_hits >> 24);
+        group_hits &= ~(1u << (24 + key));
+        const uint32_t slot = key ^ octant;
+        const uint32_t index = group_base + bit_count(group_hits & ((1u << slot) - 1u));
+        if (group_hits & 0xFF000000u) {
+            if (sp == kStackSize) {
+                status.stack_overflow = true;
+                return false;
+            }
+            stack_base[sp] = group_base;
+            stack_hits[sp] = group_hits;
+            ++sp;
+        }
+        const CompressedWideNode n = load_cw_node(nodes, index);
+        uint32_t child_hits, tri_hits;
+        cw_intersect_children(n, ray, tmax, octant, child_hits, tri_hits);
+        group_base = n.child_base;
+        group_hits = (child_hits << 24) | n.imask;
+        while (tri_hits != 0) {
+            const uint32_t j = lowest_bit_index(tri_hits);
+            tri_hits &= tri_hits - 1u;
+            if (leaf(n.tri_base + j, 1u, tmax)) return true;
+        }
+    }
+}
+
+/// Closest hit through the compressed wide BVH.
+template <int kStackSize, TestKind kTest>
+BVHF_HD SlotHit closest_hit_cwbvh(const CompressedWideNode* nodes, const PackedTriangle* tris, const RayData& ray,
+                                  TraversalStatus& status) {
+    ClosestHitLeaf<kTest> leaf{tris, &ray, Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
+    float tmax = ray.tmax;
+    traverse_cwbvh<kStackSize>(nodes, ray, tmax, leaf, status);
+    return SlotHit{leaf.best, leaf.best_slot};
+}
+
+/// Any hit through the compressed wide BVH.
+template <int kStackSize, TestKind kTest>
+BVHF_HD bool any_hit_cwbvh(const CompressedWideNode* nodes, const PackedTriangle* tris, const RayData& ray,
+                           uint32_t ignore, TraversalStatus& status) {
+    AnyHitLeaf<kTest> leaf{tris, &ray, ignore};
+    float tmax = ray.tmax;
+    return traverse_cwbvh<kStackSize>(nodes, ray, tmax, leaf, status);
+}
+
+}  // namespace bvhforge::core
