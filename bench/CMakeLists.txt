@@ -16,3 +16,7 @@ target_include_directories(watertight_proof PRIVATE ${PROJECT_SOURCE_DIR}/src ${
 add_dependencies(watertight_proof bvhf_git_version)
 target_compile_definitions(watertight_proof PRIVATE BVHF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_options(watertight_proof PRIVATE ${BVHF_HOST_FLAGS})
+
+if(BVHF_HAVE_CUDA AND BVHF_OPTIX_INCLUDE)
+  add_subdirectory(peers/optix)
+endif()

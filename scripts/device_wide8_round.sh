@@ -61,9 +61,9 @@ timeout 120 "$cli" bench procedural-10M --device cuda --builder hploc --layout w
   --json "$out/bench-p10m.json" > "$out/bench-p10m.log" 2>&1
 grep -E "phases|layout|^procedural" "$out/bench-p10m.log" | head -5
 
-if [ -x "$build/optix_bench" ]; then
+if [ -x "$build/bench/peers/optix/optix_bench" ]; then
   log "OptiX 9.0 on the same card"
-  timeout 300 "$build/optix_bench" --shared "$BVHF_SHARED_DIR" --json "$out/optix.json" "${scenes[@]}" > "$out/optix.log" 2>&1
+  timeout 300 "$build/bench/peers/optix/optix_bench" --shared "$BVHF_SHARED_DIR" --json "$out/optix.json" "${scenes[@]}" > "$out/optix.log" 2>&1
   echo "optix rc=$?"
   tail -25 "$out/optix.log"
 fi
