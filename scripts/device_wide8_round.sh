@@ -51,7 +51,7 @@ done
 log "standard workload: bvh2 and wide8 layouts, H-PLOC trees, in one run"
 scenes=(sponza bunny sanfrancisco dragon dragon9)
 for layout in bvh2 wide8; do
-  timeout 300 "$cli" bench "${scenes[@]}" --device cuda --builder hploc --layout "$layout" --builds 10 --frames 10 \
+  timeout 300 "$cli" bench "${scenes[@]}" --device cuda --builder hploc --layout "$layout" --builds 10 --frames 10 --quality \
     --json "$out/bench-$layout.json" > "$out/bench-$layout.log" 2>&1
   echo "-- $layout (rc=$?)"
   sed -n '/^scene  /,$p' "$out/bench-$layout.log"

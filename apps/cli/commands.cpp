@@ -410,6 +410,14 @@ int run_bench(Args& args) {
             }
             std::printf("\n        phases (median ms):");
             for (const std::string& name : phase_order) std::printf(" %s %.3f", name.c_str(), median(phase_ms[name]));
+            TraversalStats traversal;
+            if (quality && frames > 0) {
+                traversal = accel.traversal_stats(camera, render_opts, 4);
+                std::printf("\n        traversal (%s, every 4th pixel each way): primary %.1f nodes %.1f triangles per ray,"
+                            " AO %.1f nodes %.1f triangles per ray",
+                            trace_layout_name(accel.trace_layout()), traversal.nodes_per_primary, traversal.triangles_per_primary,
+                            traversal.nodes_per_ao, traversal.triangles_per_ao);
+            }
             std::printf("\n        layout %s, device memory %.1f MB (%.1f bytes per triangle, geometry and workspace included)\n",
                         trace_layout_name(accel.trace_layout()), accel.memory_bytes() / 1e6,
                         double(accel.memory_bytes()) / double(tris));
@@ -435,6 +443,13 @@ int run_bench(Args& args) {
                 json.value("sah_cost_collapsed", row.sah_collapsed).value("collapse_max_leaf", uint64_t(bo.max_leaf_size));
                 json.value("sah_cost_bvh4", row.sah_bvh4).value("sah_cost_bvh8", row.sah_bvh8);
                 json.value("convert_bvh4_ms_median", row.convert4_ms).value("convert_bvh8_ms_median", row.convert8_ms);
+                if (frames > 0) {
+                    json.begin_object("traversal_per_ray");
+                    json.value("nodes_primary", traversal.nodes_per_primary).value("triangles_primary", traversal.triangles_per_primary);
+                    json.value("nodes_ao", traversal.nodes_per_ao).value("triangles_ao", traversal.triangles_per_ao);
+                    json.value("node_bytes", uint64_t(traversal.node_bytes)).value("triangle_bytes", uint64_t(traversal.triangle_bytes));
+                    json.end_object();
+                }
             }
             json.begin_object("leaf_size_histogram");
             for (size_t k = 1; k < stats.leaf_size_histogram.size(); ++k) {

@@ -189,6 +189,10 @@ public:
     /// options.ao_samples ambient-occlusion rays per hit pixel.
     void render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out);
     Frame render(const Camera& camera, const RenderOptions& options = {});
+    /// Nodes fetched and triangles tested per ray for this camera's frame through the traced
+    /// layout, counted on the host over every `stride`-th pixel in each direction (a copy of the
+    /// tree is made there; a benchmark figure).
+    TraversalStats traversal_stats(const Camera& camera, const RenderOptions& options = {}, uint32_t stride = 4);
 
     /// Every pair of primitives whose boxes overlap (bvhforge/overlap.h); synchronises.
     OverlapResult self_overlaps(const OverlapOptions& options = {});

@@ -17,6 +17,15 @@ struct RenderOptions {
     uint32_t tile_width = 16, tile_height = 8;
 };
 
+/// The work of a frame's rays through the traced layout, counted per ray on the host over a
+/// subsample of the pixels (the same rays on every device): node fetches and triangle tests.
+struct TraversalStats {
+    uint64_t primary_rays = 0, ao_rays = 0;
+    double nodes_per_primary = 0, triangles_per_primary = 0;
+    double nodes_per_ao = 0, triangles_per_ao = 0;
+    uint32_t node_bytes = 0, triangle_bytes = 0;  ///< bytes one node or triangle fetch reads
+};
+
 /// One frame on the host: pixel (i, j) at j * width + i, row 0 at the top. face_ids = -1, t = +inf
 /// and ao = 1 for background pixels; ao is empty for a primary-only frame (ao_samples = 0).
 struct Frame {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "accel/backend.h"
+#include "cpu/render_cpu.h"
 #include "cpu/wide_cpu.h"
 #include "bvhforge/error.h"
 #include "core/collapse.h"
@@ -381,6 +382,11 @@ void Accel::validate() {
     const Mesh geometry = backend_->download_geometry();
     validate_bvh(tree, geometry);
     if (!tree.wide8.empty()) validate_cwbvh(tree.wide8, geometry);
+}
+
+TraversalStats Accel::traversal_stats(const Camera& camera, const RenderOptions& options, uint32_t stride) {
+    require_built(*backend_, "traversal_stats");
+    return traversal_stats_cpu(backend_->download(), camera, options, stride);
 }
 
 BvhTree Accel::download_tree() {

@@ -411,10 +411,11 @@ BVHF_HD uint32_t bit_count(uint32_t x) {
 /// not yet visited by octant order key, bits 0..7: the node's imask); the root is the group of
 /// one child at key 0. `leaf(slot, 1, tmax)` is the BVH2 path's leaf callback (core/traverse.h),
 /// called per triangle; it may lower tmax and returns true to stop (any hit). Every push is one
-/// wide level deeper, so `kStackSize` entries suffice for trees that deep.
-template <int kStackSize, class LeafFn>
+/// wide level deeper, so `kStackSize` entries suffice for trees that deep. `visit()` is called
+/// for every node fetched (statistics; the queries pass NoVisit).
+template <int kStackSize, class LeafFn, class VisitFn = NoVisit>
 BVHF_HD bool traverse_cwbvh(const CompressedWideNode* nodes, const RayData& ray, float& tmax, LeafFn&& leaf,
-                            TraversalStatus& status) {
+                            TraversalStatus& status, VisitFn&& visit = {}) {
     const uint32_t octant = ray_octant(ray);
     uint32_t stack_base[kStackSize], stack_hits[kStackSize];
     int sp = 0;
@@ -440,6 +441,7 @@ BVHF_HD bool traverse_cwbvh(const CompressedWideNode* nodes, const RayData& ray,
             ++sp;
         }
         const CompressedWideNode n = load_cw_node(nodes, index);
+        visit();
         uint32_t child_hits, tri_hits;
         cw_intersect_children(n, ray, tmax, octant, child_hits, tri_hits);
         group_base = n.child_base;

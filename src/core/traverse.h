@@ -15,6 +15,11 @@
 
 namespace bvhforge::core {
 
+/// The default node visitor of the traversal loops: nothing (statistics pass a counter).
+struct NoVisit {
+    BVHF_HD void operator()() const {}
+};
+
 /// Outcome flags of one traversal.
 struct TraversalStatus {
     bool stack_overflow = false;
@@ -45,10 +50,11 @@ BVHF_HD PackedTriangle load_packed_triangle(const PackedTriangle* tris, uint32_t
 }
 
 /// `leaf(first_slot, count, tmax)` intersects a leaf's triangles, may lower tmax, and returns
-/// true to stop the traversal (any-hit). Returns true if a leaf stopped it.
-template <int kStackSize, bool kAnyHit, class LeafFn>
+/// true to stop the traversal (any-hit). Returns true if a leaf stopped it. `visit()` is called
+/// for every node fetched.
+template <int kStackSize, bool kAnyHit, class LeafFn, class VisitFn = NoVisit>
 BVHF_HD bool traverse_bvh2(const TraceNode* nodes, const RayData& ray, float& tmax, LeafFn&& leaf,
-                           TraversalStatus& status) {
+                           TraversalStatus& status, VisitFn&& visit = {}) {
     struct Entry {
         uint32_t node;
         float t;
@@ -58,6 +64,7 @@ BVHF_HD bool traverse_bvh2(const TraceNode* nodes, const RayData& ray, float& tm
     uint32_t node = 0;
     for (;;) {
         const TraceNode n = load_trace_node(nodes, node);
+        visit();
         float t_left, t_right;
         bool hit_left = intersect_box(n.l_lo_x, n.l_hi_x, n.l_lo_y, n.l_hi_y, n.l_lo_z, n.l_hi_z, ray, tmax, t_left);
         bool hit_right = intersect_box(n.r_lo_x, n.r_hi_x, n.r_lo_y, n.r_hi_y, n.r_lo_z, n.r_hi_z, ray, tmax, t_right);

@@ -37,6 +37,35 @@ void render_with(const Query& query, const Camera& camera, uint32_t samples, con
     if (overflow) throw Error("render: traversal stack overflow (tree deeper than its bound)");
 }
 
+/// Closest and any hit through one layout with every node fetch and triangle test counted.
+struct Counts {
+    uint64_t nodes = 0, triangles = 0;
+};
+
+template <class Traverse>
+struct CountingQuery {
+    const PackedTriangle* tris;
+    Traverse traverse;  // (ray, tmax&, leaf, status, visit) -> bool
+    Counts* closest_counts;
+    Counts* any_counts;
+
+    core::SlotHit closest(const core::RayData& r, core::TraversalStatus& st) const {
+        core::ClosestHitLeaf<core::TestKind::watertight> leaf{tris, &r, Hit{r.tmax, 0.0f, 0.0f, kNoHit}, 0};
+        float tmax = r.tmax;
+        Counts& c = *closest_counts;
+        traverse(r, tmax, [&](uint32_t first, uint32_t count, float& t) { c.triangles += count; return leaf(first, count, t); },
+                 st, [&] { ++c.nodes; }, false);
+        return core::SlotHit{leaf.best, leaf.best_slot};
+    }
+    bool occluded(const core::RayData& r, uint32_t ignore, core::TraversalStatus& st) const {
+        core::AnyHitLeaf<core::TestKind::watertight> leaf{tris, &r, ignore};
+        float tmax = r.tmax;
+        Counts& c = *any_counts;
+        return traverse(r, tmax, [&](uint32_t first, uint32_t count, float& t) { c.triangles += count; return leaf(first, count, t); },
+                        st, [&] { ++c.nodes; }, true);
+    }
+};
+
 Frame host_frame(const Camera& camera, bool with_ao, FramePointers& out) {
     Frame f = make_frame(camera, with_ao);
     out = FramePointers{f.face_ids.data(), f.t.data(), with_ao ? f.ao.data() : nullptr};
@@ -54,6 +83,55 @@ void render_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const C
                             const FramePointers& out) {
     core::with_brute_force_query(id_order.data(), static_cast<uint32_t>(id_order.size()), options.test,
                                  [&](auto query) { render_with(query, camera, options.ao_samples, out); });
+}
+
+TraversalStats traversal_stats_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options, uint32_t stride) {
+    check_camera(camera);
+    if (stride == 0) throw Error("traversal_stats: stride must be at least 1");
+    Counts primary, ao;
+    uint64_t primary_rays = 0, ao_rays = 0;
+    const auto run = [&](auto query, const PackedTriangle* tris) {
+        core::TraversalStatus status;
+        for (uint32_t j = 0; j < camera.height; j += stride) {
+            for (uint32_t i = 0; i < camera.width; i += stride) {
+                int32_t face;
+                float t, occlusion;
+                core::render_pixel(
+                    camera, i, j, options.ao_samples, tris, [&](const core::RayData& r) { return query.closest(r, status); },
+                    [&](const core::RayData& r, uint32_t ignore) {
+                        ++ao_rays;
+                        return query.occluded(r, ignore, status);
+                    },
+                    face, t, occlusion);
+                ++primary_rays;
+            }
+        }
+        if (status.stack_overflow) throw Error("traversal_stats: traversal stack overflow");
+    };
+    TraversalStats out;
+    out.triangle_bytes = sizeof(PackedTriangle);
+    if (!bvh.wide8.empty()) {
+        out.node_bytes = sizeof(CompressedWideNode);
+        const auto traverse = [&](const core::RayData& r, float& tmax, auto&& leaf, core::TraversalStatus& st, auto&& visit,
+                                  bool) { return core::traverse_cwbvh<128>(bvh.wide8.nodes.data(), r, tmax, leaf, st, visit); };
+        run(CountingQuery<decltype(traverse)>{bvh.wide8.triangles.data(), traverse, &primary, &ao}, bvh.wide8.triangles.data());
+    } else {
+        out.node_bytes = sizeof(TraceNode);
+        const auto traverse = [&](const core::RayData& r, float& tmax, auto&& leaf, core::TraversalStatus& st, auto&& visit,
+                                  bool any) {
+            return any ? core::traverse_bvh2<128, true>(bvh.trace.data(), r, tmax, leaf, st, visit)
+                       : core::traverse_bvh2<128, false>(bvh.trace.data(), r, tmax, leaf, st, visit);
+        };
+        run(CountingQuery<decltype(traverse)>{bvh.triangles.data(), traverse, &primary, &ao}, bvh.triangles.data());
+    }
+    out.primary_rays = primary_rays;
+    out.ao_rays = ao_rays;
+    const auto per = [](uint64_t total, uint64_t rays) { return rays ? double(total) / double(rays) : 0.0; };
+    out.nodes_per_primary = per(primary.nodes, primary_rays);
+    out.triangles_per_primary = per(primary.triangles, primary_rays);
+    out.nodes_per_ao = per(ao.nodes, ao_rays);
+    out.triangles_per_ao = per(ao.triangles, ao_rays);
+    return out;
 }
 
 Frame render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options) {

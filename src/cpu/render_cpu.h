@@ -24,6 +24,10 @@ void render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& optio
 void render_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const Camera& camera,
                             const RenderOptions& options, const FramePointers& out);
 
+/// Counts the traversal work of the frame's pixels (i, j) with i and j multiples of `stride`,
+/// through the tree's traced layout (wide8 where the tree has it).
+TraversalStats traversal_stats_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options, uint32_t stride);
+
 /// Host frames (tests of the CPU layer).
 Frame render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options = {});
 Frame render_primary_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options = {});
