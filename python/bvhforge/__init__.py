@@ -87,7 +87,7 @@ class Frame(NamedTuple):
 
 
 _BUILD_DEFAULTS = dict(builder="hploc", morton_bits=30, morton_layout="auto", sah_bins=32, max_leaf_size=8,
-                       hploc_kernel="standard")
+                       hploc_kernel="standard", layout="auto")
 
 
 class Accel:
@@ -110,6 +110,10 @@ class Accel:
         current stream of the vertices' framework.
     morton_bits, morton_layout, sah_bins, max_leaf_size, hploc_kernel:
         builder settings (see the C++ bvhforge::BuildOptions).
+    layout:
+        what rays traverse: "auto" (the default: "wide8" on a GPU, "bvh2" on the CPU), "bvh2" (the
+        binary tree) or "wide8" (the compressed 8-wide BVH of Ylitie et al. 2017). Hits are the
+        same either way; ``Accel.layout`` says which one is traced.
 
     The build waits for its input check (so bad input raises here), not for the build itself.
     """
@@ -331,6 +335,11 @@ class Accel:
     @property
     def built(self) -> bool:
         return self._core.built
+
+    @property
+    def layout(self) -> str:
+        """The layout rays traverse: "bvh2" or "wide8"."""
+        return self._core.layout
 
     def __repr__(self) -> str:
         return f"bvhforge.Accel({self.num_triangles} triangles on {self.device}, builder {self._core.builder})"

@@ -57,6 +57,19 @@ def test_every_builder_answers_alike(device, grid, builder):
     assert same_hits(bvhforge.Accel(v, f, device=device, builder=builder).closest_hit(o, d), brute(v, f, o, d))
 
 
+@pytest.mark.parametrize("layout", ["bvh2", "wide8"])
+def test_both_layouts_answer_as_brute_force(device, grid, layout):
+    v, f = grid
+    o, d = random_rays(2000, 4)
+    accel = bvhforge.Accel(v, f, device=device, layout=layout)
+    assert accel.layout == layout
+    hits = accel.closest_hit(o, d)
+    assert same_hits(hits, brute(v, f, o, d))
+    oracle = bvhforge.Accel(v, f, device="cpu").any_hit(o, d, ignore=hits.prim, brute_force=True)
+    assert np.array_equal(np.asarray(accel.any_hit(o, d, ignore=hits.prim)), np.asarray(oracle))
+    assert bvhforge.Accel(v, f, device=device).layout == ("wide8" if device.startswith("cuda") else "bvh2")
+
+
 def test_element_types_and_strides_give_the_same_tree_and_hits(device, grid):
     v, f = grid
     o, d = random_rays(1000, 3)
