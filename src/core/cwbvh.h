@@ -17,6 +17,7 @@
 
 #include <cstdint>
 
+#include "core/collapse.h"
 #include "core/layout.h"
 #include "core/math/vec.h"
 #include "core/ray.h"
@@ -231,29 +232,13 @@ BVHF_HD CompressedWideNode encode_cw_node(const BvhNode* nodes, const PackedTria
     uint32_t gathered[kCwNodeTriangles];  // BVH2 slots of the leaves' triangles, child by child
     uint32_t g = 0;
     for (uint32_t k = 0; k < plan.count; ++k) {
-        const BvhNode& n = nodes[plan.node[k]];
         if (plan.tris[k] == 0) {
-            items[count++] = Item{n.bounds, plan.node[k], 0, 0};
+            items[count++] = Item{nodes[plan.node[k]].bounds, plan.node[k], 0, 0};
             continue;
         }
+        // A BVH2 leaf, or a subtree of at most 3 triangles: its triangles left to right.
         const uint32_t first = g;
-        if (n.is_leaf()) {
-            for (uint32_t s = 0; s < n.leaf_count(); ++s) gathered[g++] = n.first_slot() + s;
-        } else {
-            // A subtree of at most 3 triangles: its leaves left to right.
-            uint32_t stack[kCwLeafTriangles + 1];
-            uint32_t top = 0;
-            stack[top++] = plan.node[k];
-            while (top > 0) {
-                const BvhNode m = nodes[stack[--top]];
-                if (m.is_leaf()) {
-                    for (uint32_t s = 0; s < m.leaf_count(); ++s) gathered[g++] = m.first_slot() + s;
-                } else {
-                    stack[top++] = m.right();
-                    stack[top++] = m.left();
-                }
-            }
-        }
+        collapse_for_each_slot(nodes, plan.node[k], [&](uint32_t, uint32_t slot) { gathered[g++] = slot; });
         for (uint32_t c = first; c < g; c += kCwLeafTriangles) {
             const uint32_t in_chunk = g - c < kCwLeafTriangles ? g - c : kCwLeafTriangles;
             items[count++] = Item{triangles_bounds(tris, gathered + c, in_chunk), 0, c, in_chunk};
