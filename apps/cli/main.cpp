@@ -36,7 +36,7 @@ common options:
   --hploc-kernel K           GPU H-PLOC kernel variant for comparisons: standard (default),
                              shared-counter, key64, block256
   --layout auto|bvh2|wide8   what rays traverse: the binary tree, or the compressed 8-wide
-                             BVH made from it (auto: wide8 on the GPU, bvh2 on the CPU)
+                             BVH made from it (auto: bvh2 until wide8 is measured on GPUs)
   --frame-tile WxH           GPU pixels per thread block of the frame kernel (default 16x8)
   --test watertight|moller-trumbore   triangle test (default watertight)
   --ao-samples N             AO rays per hit pixel (default 8, as the course)

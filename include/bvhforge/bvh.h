@@ -40,7 +40,8 @@ enum class HplocKernel {
 
 /// The layout ray queries traverse, made from the BVH2 at the end of each build.
 enum class TraceLayout {
-    automatic,  ///< wide8 on the GPU, bvh2 on the CPU (the faster on each: docs/performance.md)
+    automatic,  ///< bvh2 for now: wide8 becomes the GPU's default once measured faster there
+                ///< (docs/performance.md, issue 12)
     bvh2,       ///< the binary tree, one 64-byte node per inner node (Aila and Laine 2009)
     wide8,      ///< the compressed 8-wide BVH (Ylitie, Karras and Laine 2017): 80-byte nodes with
                 ///< 8-bit child boxes, leaves of up to 3 triangles; needs leaves of at most 24
@@ -90,7 +91,9 @@ struct BuildOptions {
 /// explicit wide8 stays wide8 (the conversion then refuses such leaves with an Error).
 inline TraceLayout resolved_trace_layout(const BuildOptions& o, bool gpu, uint32_t largest_leaf) {
     if (o.layout != TraceLayout::automatic) return o.layout;
-    return gpu && largest_leaf <= kWide8MaxLeaf ? TraceLayout::wide8 : TraceLayout::bvh2;
+    (void)gpu;  // wide8 on the GPU, once its GPU round has shown it faster (issue 12)
+    (void)largest_leaf;
+    return TraceLayout::bvh2;
 }
 
 /// The largest leaf a build with these options can make (LBVH and H-PLOC: one triangle).

@@ -111,7 +111,7 @@ class Accel:
     morton_bits, morton_layout, sah_bins, max_leaf_size, hploc_kernel:
         builder settings (see the C++ bvhforge::BuildOptions).
     layout:
-        what rays traverse: "auto" (the default: "wide8" on a GPU, "bvh2" on the CPU), "bvh2" (the
+        what rays traverse: "auto" (the default, "bvh2" for now), "bvh2" (the
         binary tree) or "wide8" (the compressed 8-wide BVH of Ylitie et al. 2017). Hits are the
         same either way; ``Accel.layout`` says which one is traced.
 

@@ -186,7 +186,7 @@ TEST_P(Wide8On, LeavesBeyondTwentyFourAreRefusedOrTracedAsBvh2) {
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("at most 24"), std::string::npos) << e.what();
     }
-    // The automatic layout takes such a tree as bvh2, on every device.
+    // The automatic layout takes such a tree as bvh2, on every device (as it does every tree for now).
     accel.build(mesh, big);
     expect_queries_equal_brute_force(accel, mesh, rays, "automatic, leaves of 32");
     // An explicit wide8 tree refuses a collapse beyond 24 and keeps answering as before.

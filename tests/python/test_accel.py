@@ -67,7 +67,7 @@ def test_both_layouts_answer_as_brute_force(device, grid, layout):
     assert same_hits(hits, brute(v, f, o, d))
     oracle = bvhforge.Accel(v, f, device="cpu").any_hit(o, d, ignore=hits.prim, brute_force=True)
     assert np.array_equal(np.asarray(accel.any_hit(o, d, ignore=hits.prim)), np.asarray(oracle))
-    assert bvhforge.Accel(v, f, device=device).layout == ("wide8" if device.startswith("cuda") else "bvh2")
+    assert bvhforge.Accel(v, f, device=device).layout == "bvh2"  # the default until wide8 is measured on GPUs
 
 
 def test_element_types_and_strides_give_the_same_tree_and_hits(device, grid):
