@@ -54,6 +54,10 @@ TraceLayout parse_trace_layout(const std::string& name);  ///< throws Error for 
 /// The largest BVH2 leaf the wide8 layout takes (8 slots of 3 triangles).
 inline constexpr uint32_t kWide8MaxLeaf = 24;
 
+/// The message of every refusal of a leaf too large for wide8; `found` says what was asked for or
+/// found ("max_leaf_size is 30").
+std::string wide8_leaf_message(const std::string& found);
+
 /// High bit of BvhNode::b marks a leaf.
 inline constexpr uint32_t kLeafFlag = 0x80000000u;
 

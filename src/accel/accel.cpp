@@ -93,9 +93,7 @@ void check_build_options(const BuildOptions& o, const Device& device) {
         throw Error("max_leaf_size must be 1..64, got " + std::to_string(o.max_leaf_size));
     }
     if (o.layout == TraceLayout::wide8 && largest_leaf_bound(o) > kWide8MaxLeaf) {
-        throw Error("the wide8 layout takes leaves of at most " + std::to_string(kWide8MaxLeaf) +
-                    " triangles, and max_leaf_size is " + std::to_string(o.max_leaf_size) +
-                    " (lower it, or use the bvh2 layout)");
+        throw Error(wide8_leaf_message("max_leaf_size is " + std::to_string(o.max_leaf_size)));
     }
     if (o.hploc_kernel != HplocKernel::standard && (o.builder != Builder::hploc || device.is_cpu())) {
         throw Error(std::string("hploc_kernel ") + hploc_kernel_name(o.hploc_kernel) +
@@ -403,8 +401,7 @@ std::vector<Phase> Accel::collapse_leaves(uint32_t max_leaf_size) {
     require_built(*backend_, "collapse_leaves");
     core::check_collapse_leaf_size(max_leaf_size);
     if (backend_->options().layout == TraceLayout::wide8 && max_leaf_size > kWide8MaxLeaf) {
-        throw Error("collapse_leaves: the wide8 layout takes leaves of at most " + std::to_string(kWide8MaxLeaf) +
-                    " triangles, asked for " + std::to_string(max_leaf_size) + " (use the bvh2 layout)");
+        throw Error("collapse_leaves: " + wide8_leaf_message("asked for " + std::to_string(max_leaf_size)));
     }
     return backend_->collapse_leaves(max_leaf_size);
 }

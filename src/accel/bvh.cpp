@@ -55,6 +55,11 @@ TraceLayout parse_trace_layout(const std::string& name) {
     throw Error("unknown trace layout '" + name + "' (expected auto, bvh2 or wide8)");
 }
 
+std::string wide8_leaf_message(const std::string& found) {
+    return "the wide8 layout takes leaves of at most " + std::to_string(kWide8MaxLeaf) + " triangles; " + found +
+           " (use smaller leaves, or the bvh2 layout)";
+}
+
 HplocKernel parse_hploc_kernel(const std::string& name) {
     for (HplocKernel k : {HplocKernel::standard, HplocKernel::shared_counter, HplocKernel::key64, HplocKernel::block256}) {
         if (name == hploc_kernel_name(k)) return k;

@@ -439,23 +439,4 @@ BVHF_HD bool traverse_cwbvh(const CompressedWideNode* nodes, const RayData& ray,
     }
 }
 
-/// Closest hit through the compressed wide BVH.
-template <int kStackSize, TestKind kTest>
-BVHF_HD SlotHit closest_hit_cwbvh(const CompressedWideNode* nodes, const PackedTriangle* tris, const RayData& ray,
-                                  TraversalStatus& status) {
-    ClosestHitLeaf<kTest> leaf{tris, &ray, Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
-    float tmax = ray.tmax;
-    traverse_cwbvh<kStackSize>(nodes, ray, tmax, leaf, status);
-    return SlotHit{leaf.best, leaf.best_slot};
-}
-
-/// Any hit through the compressed wide BVH.
-template <int kStackSize, TestKind kTest>
-BVHF_HD bool any_hit_cwbvh(const CompressedWideNode* nodes, const PackedTriangle* tris, const RayData& ray,
-                           uint32_t ignore, TraversalStatus& status) {
-    AnyHitLeaf<kTest> leaf{tris, &ray, ignore};
-    float tmax = ray.tmax;
-    return traverse_cwbvh<kStackSize>(nodes, ray, tmax, leaf, status);
-}
-
 }  // namespace bvhforge::core

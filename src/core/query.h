@@ -13,10 +13,14 @@ struct BvhQuery {
     const TraceNode* nodes;
     const PackedTriangle* tris;
     BVHF_HD SlotHit closest(const RayData& r, TraversalStatus& st) const {
-        return closest_hit_bvh2<kStack, kTest>(nodes, tris, r, st);
+        return closest_hit_of<kTest>(tris, r, [&](float& tmax, auto& leaf) {
+            return traverse_bvh2<kStack, false>(nodes, r, tmax, leaf, st);
+        });
     }
     BVHF_HD bool occluded(const RayData& r, uint32_t ignore, TraversalStatus& st) const {
-        return any_hit_bvh2<kStack, kTest>(nodes, tris, r, ignore, st);
+        return any_hit_of<kTest>(tris, r, ignore, [&](float& tmax, auto& leaf) {
+            return traverse_bvh2<kStack, true>(nodes, r, tmax, leaf, st);
+        });
     }
 };
 
@@ -25,10 +29,14 @@ struct CwbvhQuery {
     const CompressedWideNode* nodes;
     const PackedTriangle* tris;  ///< the wide tree's triangles (slots of its leaves)
     BVHF_HD SlotHit closest(const RayData& r, TraversalStatus& st) const {
-        return closest_hit_cwbvh<kStack, kTest>(nodes, tris, r, st);
+        return closest_hit_of<kTest>(tris, r, [&](float& tmax, auto& leaf) {
+            return traverse_cwbvh<kStack>(nodes, r, tmax, leaf, st);
+        });
     }
     BVHF_HD bool occluded(const RayData& r, uint32_t ignore, TraversalStatus& st) const {
-        return any_hit_cwbvh<kStack, kTest>(nodes, tris, r, ignore, st);
+        return any_hit_of<kTest>(tris, r, ignore, [&](float& tmax, auto& leaf) {
+            return traverse_cwbvh<kStack>(nodes, r, tmax, leaf, st);
+        });
     }
 };
 
@@ -37,10 +45,10 @@ struct BruteForceQuery {
     const PackedTriangle* tris;  ///< in id order (tris[i].id == i)
     uint32_t count;
     BVHF_HD SlotHit closest(const RayData& r, TraversalStatus&) const {
-        return closest_hit_brute_force<kTest>(tris, count, r);
+        return closest_hit_of<kTest>(tris, r, [&](float& tmax, auto& leaf) { return leaf(0, count, tmax); });
     }
     BVHF_HD bool occluded(const RayData& r, uint32_t ignore, TraversalStatus&) const {
-        return any_hit_brute_force<kTest>(tris, count, r, ignore);
+        return any_hit_of<kTest>(tris, r, ignore, [&](float& tmax, auto& leaf) { return leaf(0, count, tmax); });
     }
 };
 

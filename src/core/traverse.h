@@ -175,40 +175,23 @@ struct SlotHit {
     uint32_t slot;
 };
 
-/// Closest hit through a BVH2: the query both backends run per ray.
-template <int kStackSize, TestKind kTest>
-BVHF_HD SlotHit closest_hit_bvh2(const TraceNode* nodes, const PackedTriangle* tris, const RayData& ray,
-                                 TraversalStatus& status) {
+/// The closest hit of a traversal loop bound to its tree: `traverse(tmax, leaf)` calls the leaf
+/// callback (ClosestHitLeaf) for the triangles it reaches. Every query of core/query.h (BVH2,
+/// compressed wide, brute force) is this with its own loop.
+template <TestKind kTest, class TraverseFn>
+BVHF_HD SlotHit closest_hit_of(const PackedTriangle* tris, const RayData& ray, TraverseFn&& traverse) {
     ClosestHitLeaf<kTest> leaf{tris, &ray, Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
     float tmax = ray.tmax;
-    traverse_bvh2<kStackSize, false>(nodes, ray, tmax, leaf, status);
+    traverse(tmax, leaf);
     return SlotHit{leaf.best, leaf.best_slot};
 }
 
-/// Any hit through a BVH2.
-template <int kStackSize, TestKind kTest>
-BVHF_HD bool any_hit_bvh2(const TraceNode* nodes, const PackedTriangle* tris, const RayData& ray,
-                          uint32_t ignore, TraversalStatus& status) {
+/// Whether a traversal loop bound to its tree finds any hit (AnyHitLeaf; `ignore` is skipped).
+template <TestKind kTest, class TraverseFn>
+BVHF_HD bool any_hit_of(const PackedTriangle* tris, const RayData& ray, uint32_t ignore, TraverseFn&& traverse) {
     AnyHitLeaf<kTest> leaf{tris, &ray, ignore};
     float tmax = ray.tmax;
-    return traverse_bvh2<kStackSize, true>(nodes, ray, tmax, leaf, status);
-}
-
-/// Brute force over all triangles in id order: the oracle. tris[i].id must be i.
-template <TestKind kTest>
-BVHF_HD SlotHit closest_hit_brute_force(const PackedTriangle* tris, uint32_t count, const RayData& ray) {
-    ClosestHitLeaf<kTest> leaf{tris, &ray, Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
-    float tmax = ray.tmax;
-    leaf(0, count, tmax);
-    return SlotHit{leaf.best, leaf.best_slot};
-}
-
-template <TestKind kTest>
-BVHF_HD bool any_hit_brute_force(const PackedTriangle* tris, uint32_t count, const RayData& ray,
-                                 uint32_t ignore) {
-    AnyHitLeaf<kTest> leaf{tris, &ray, ignore};
-    float tmax = ray.tmax;
-    return leaf(0, count, tmax);
+    return traverse(tmax, leaf);
 }
 
 }  // namespace bvhforge::core

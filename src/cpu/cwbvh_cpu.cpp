@@ -24,9 +24,7 @@ uint32_t largest_leaf(const BvhTree& tree) {
 void check_wide8_leaves(const BvhTree& tree) {
     const uint32_t largest = largest_leaf(tree);
     if (largest > kWide8MaxLeaf) {
-        throw Error("the wide8 layout takes leaves of at most " + std::to_string(kWide8MaxLeaf) +
-                    " triangles; this tree has one of " + std::to_string(largest) +
-                    " (build with max_leaf_size <= 24, or use the bvh2 layout)");
+        throw Error(wide8_leaf_message("this tree has one of " + std::to_string(largest)));
     }
 }
 

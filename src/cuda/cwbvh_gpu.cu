@@ -42,8 +42,7 @@ void CudaBackend::make_trace_layout() {
     cw_valid = false;
     if (resolved_trace_layout(built_options, true, largest_leaf) != TraceLayout::wide8) return;
     if (largest_leaf > kWide8MaxLeaf) {
-        throw Error("the wide8 layout takes leaves of at most " + std::to_string(kWide8MaxLeaf) +
-                    " triangles; this tree may have leaves of " + std::to_string(largest_leaf) + " (use the bvh2 layout)");
+        throw Error(wide8_leaf_message("this tree may have leaves of " + std::to_string(largest_leaf)));
     }
     const cudaStream_t st = stream_;
     const uint32_t n = num_triangles_;
