@@ -379,7 +379,7 @@ void Accel::validate() {
     const Bvh tree = backend_->download();
     const Mesh geometry = backend_->download_geometry();
     validate_bvh(tree, geometry);
-    if (!tree.wide8.empty()) validate_cwbvh(tree.wide8, geometry);
+    if (!tree.wide8.empty()) validate_cwbvh(tree.wide8, geometry, largest_leaf(tree));
 }
 
 TraversalStats Accel::traversal_stats(const Camera& camera, const RenderOptions& options, uint32_t stride) {

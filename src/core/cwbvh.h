@@ -126,6 +126,17 @@ BVHF_HD CwPlan plan_cw_node(const BvhNode* nodes, uint32_t source) {
     return p;
 }
 
+/// A bound on the wide nodes made from a BVH2 of n triangles whose leaves hold at most
+/// `largest_leaf`. With leaves of at most 3, opening an inner child always costs one more slot, so
+/// plan_cw_node leaves a node either full (8 children) or terminal (no inner child; then, unless
+/// it is the root, at least 2 children and 4 triangles, all its own). Counting children, 8F + 2T
+/// <= (N - 1) + W with N = F + T nodes, W <= n leaves and T <= n / 4, gives N <= (2.5 n - 1) / 7.
+/// Bigger leaves may take several slots each; then the bound is one node per BVH2 inner node.
+BVHF_HD uint32_t cw_node_capacity(uint32_t n, uint32_t largest_leaf) {
+    if (largest_leaf > kCwLeafTriangles) return n > 1 ? n - 1 : 1u;
+    return static_cast<uint32_t>((5ull * n + 27) / 14);
+}
+
 // ---- 2 encode ----------------------------------------------------------------------------------
 
 /// Relative margin by which quantised boxes grow beyond their children's boxes, on the scale of

@@ -93,9 +93,14 @@ Aabb intersection(const Aabb& a, const Aabb& b) {
 
 }  // namespace
 
-void validate_cwbvh(const CwBvh& wide, const Mesh& mesh) {
+void validate_cwbvh(const CwBvh& wide, const Mesh& mesh, uint32_t largest_leaf) {
     const size_t n = mesh.triangles.size();
     if (wide.nodes.empty()) invalid("no nodes");
+    // The GPU allocates this many nodes; a tree beyond it would have overrun them.
+    const uint32_t capacity = core::cw_node_capacity(static_cast<uint32_t>(n), largest_leaf);
+    if (wide.nodes.size() > capacity) {
+        invalid(std::to_string(wide.nodes.size()) + " nodes, more than the bound of " + std::to_string(capacity));
+    }
     if (wide.triangles.size() != n) invalid(std::to_string(wide.triangles.size()) + " triangles for a mesh of " + std::to_string(n));
     std::vector<uint8_t> node_seen(wide.nodes.size(), 0), slot_seen(n, 0), id_seen(n, 0);
     struct Visit {

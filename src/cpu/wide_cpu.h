@@ -27,7 +27,7 @@ void check_wide8_leaves(const BvhTree& tree);
 /// Every triangle of the mesh in exactly one leaf, holding the mesh's vertices, and inside the
 /// decoded box of every slot on its way from the root; nodes in range, each reached once, no deeper
 /// than recorded. Throws Error naming the first violation.
-void validate_cwbvh(const CwBvh& wide, const Mesh& mesh);
+void validate_cwbvh(const CwBvh& wide, const Mesh& mesh, uint32_t largest_leaf);
 /// Triangles in the tree's largest leaf.
 uint32_t largest_leaf(const BvhTree& tree);
 

@@ -46,8 +46,7 @@ void CudaBackend::make_trace_layout() {
     }
     const cudaStream_t st = stream_;
     const uint32_t n = num_triangles_;
-    // At most one wide node per BVH2 inner node (one for a one-leaf tree).
-    const uint32_t capacity = n > 1 ? n - 1 : 1;
+    const uint32_t capacity = core::cw_node_capacity(n, largest_leaf);
     cw_nodes.ensure(capacity);
     cw_triangles.ensure(n);
     wide_tasks.ensure(capacity);

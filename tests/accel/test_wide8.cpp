@@ -5,8 +5,10 @@
 // layout, traced as bvh2. And the encoding's one promise: a quantised box holds its child.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <random>
 
@@ -15,6 +17,8 @@
 #include "bvhforge/tools/camera_io.h"
 #include "bvhforge/tools/scene.h"
 #include "core/cwbvh.h"
+#include "core/tree.h"
+#include "cpu/wide_cpu.h"
 #include "support/synthetic.h"
 #include "support/test_support.h"
 
@@ -231,4 +235,83 @@ TEST(Wide8Encoding, QuantisedBoxesHoldTheirChildrenAtEveryScale) {
                 << "trial " << trial << ": the grid is coarser than needed";
         }
     }
+}
+
+namespace {
+
+/// A BVH2 over n random triangles shaped by `split(lo, hi)` (the first slot of the right child),
+/// with leaves of up to `leaf` triangles: balanced, left-deep chains and random trees.
+template <class Split>
+Bvh shaped_bvh2(uint32_t n, uint32_t leaf, std::mt19937& rng, Split split) {
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    Bvh bvh;
+    bvh.triangles.resize(n);
+    for (uint32_t i = 0; i < n; ++i) {
+        const Vec3 c{u(rng), u(rng), u(rng)};
+        bvh.triangles[i] = PackedTriangle{c, i, c + Vec3{0.01f, 0, 0}, 0, c + Vec3{0, 0.01f, 0}, 0};
+        bvh.prim_ids.push_back(i);
+    }
+    const auto box_of = [&](uint32_t lo, uint32_t hi) {
+        Aabb b = core::empty_aabb();
+        for (uint32_t i = lo; i < hi; ++i) {
+            for (const Vec3& v : {bvh.triangles[i].v0, bvh.triangles[i].v1, bvh.triangles[i].v2}) b = core::grow(b, v);
+        }
+        return b;
+    };
+    bvh.nodes.resize(1);
+    const std::function<void(uint32_t, uint32_t, uint32_t)> make = [&](uint32_t node, uint32_t lo, uint32_t hi) {
+        bvh.nodes[node].bounds = box_of(lo, hi);
+        if (hi - lo <= leaf) {
+            bvh.nodes[node].a = lo;
+            bvh.nodes[node].b = kLeafFlag | (hi - lo);
+            return;
+        }
+        const uint32_t mid = split(lo, hi);
+        const uint32_t left = static_cast<uint32_t>(bvh.nodes.size());
+        bvh.nodes.resize(left + 2);
+        bvh.nodes[node].a = left;
+        bvh.nodes[node].b = left + 1;
+        make(left, lo, mid);
+        make(left + 1, mid, hi);
+    };
+    make(0, 0, n);
+    return bvh;
+}
+
+}  // namespace
+
+/// The GPU allocates core::cw_node_capacity nodes for the wide tree: no tree shape may need more
+/// (balanced trees, left- and right-deep chains, random splits; leaves of 1 to 3 triangles, and
+/// bigger leaves against their looser bound). Each tree also validates.
+TEST(Wide8Encoding, NodeCountStaysWithinTheGpuBound) {
+    std::mt19937 rng(5);
+    double worst = 0.0;
+    for (uint32_t n : {1u, 2u, 3u, 4u, 5u, 9u, 17u, 64u, 100u, 1000u, 4099u}) {
+        for (uint32_t leaf : {1u, 2u, 3u, 8u, 24u}) {
+            for (int shape = 0; shape < 5; ++shape) {
+                const auto split = [&](uint32_t lo, uint32_t hi) -> uint32_t {
+                    switch (shape) {
+                        case 0: return lo + (hi - lo) / 2;                        // balanced
+                        case 1: return lo + 1;                                    // left leaf, right chain
+                        case 2: return hi - 1;                                    // left chain, right leaf
+                        case 3: return lo + std::min<uint32_t>(4, (hi - lo) / 2); // chain of 4-triangle subtrees
+                        default: return lo + 1 + static_cast<uint32_t>(rng() % (hi - lo - 1));
+                    }
+                };
+                const Bvh bvh = shaped_bvh2(n, leaf, rng, split);
+                const CwBvh wide = build_cwbvh(bvh);
+                const uint32_t capacity = core::cw_node_capacity(n, leaf);
+                ASSERT_LE(wide.nodes.size(), capacity) << "n " << n << " leaf " << leaf << " shape " << shape;
+                if (leaf <= core::kCwLeafTriangles && n >= 64) worst = std::max(worst, double(wide.nodes.size()) / capacity);
+                Mesh mesh;
+                for (const PackedTriangle& t : bvh.triangles) {
+                    const uint32_t v = static_cast<uint32_t>(mesh.vertices.size());
+                    mesh.vertices.insert(mesh.vertices.end(), {t.v0, t.v1, t.v2});
+                    mesh.triangles.push_back(TriangleIndices{v, v + 1, v + 2});
+                }
+                ASSERT_NO_THROW(validate_cwbvh(wide, mesh, leaf)) << "n " << n << " leaf " << leaf << " shape " << shape;
+            }
+        }
+    }
+    RecordProperty("worst_fill_of_the_bound", std::to_string(worst));
 }
