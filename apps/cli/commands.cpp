@@ -418,9 +418,10 @@ int run_bench(Args& args) {
                             trace_layout_name(accel.trace_layout()), traversal.nodes_per_primary, traversal.triangles_per_primary,
                             traversal.nodes_per_ao, traversal.triangles_per_ao);
             }
-            std::printf("\n        layout %s, device memory %.1f MB (%.1f bytes per triangle, geometry and workspace included)\n",
+            std::printf("\n        layout %s, device memory %.1f MB (%.1f bytes per triangle, geometry and workspace included;"
+                        " traced nodes and triangles %.1f)\n",
                         trace_layout_name(accel.trace_layout()), accel.memory_bytes() / 1e6,
-                        double(accel.memory_bytes()) / double(tris));
+                        double(accel.memory_bytes()) / double(tris), double(accel.trace_bytes()) / double(tris));
             std::fflush(stdout);
 
             json.begin_object();
@@ -429,6 +430,7 @@ int run_bench(Args& args) {
             json.value("morton_bits", uint64_t(static_cast<int>(bo.morton)));
             json.value("layout", trace_layout_name(accel.trace_layout()));
             json.value("device_bytes", uint64_t(accel.memory_bytes()));
+            json.value("trace_bytes", uint64_t(accel.trace_bytes()));
             json.value("morton_layout", bo.builder == Builder::sah                           ? "none"
                                         : resolved_morton_layout(bo) == MortonLayout::cubic ? "cubic"
                                                                                              : "course");

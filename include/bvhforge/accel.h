@@ -228,6 +228,9 @@ public:
     double time_ms(const std::function<void()>& work);
     /// Bytes of memory the Accel holds (device memory on a GPU).
     size_t memory_bytes() const;
+    /// Of those, the bytes ray queries read: the traced layout's nodes and triangles, as allocated
+    /// (what an OptiX compacted acceleration structure holds).
+    size_t trace_bytes() const;
 
     class Backend;  ///< the device's implementation (src/accel/backend.h)
     /// The implementation (an incomplete type outside the library; the library's tests use it).

@@ -330,7 +330,13 @@ class Accel:
 
     @property
     def memory_bytes(self) -> int:
+        """Bytes of memory the Accel holds (device memory on a GPU)."""
         return self._core.memory_bytes
+
+    @property
+    def trace_bytes(self) -> int:
+        """Of memory_bytes, what ray queries read: the traced layout's nodes and triangles."""
+        return self._core.trace_bytes
 
     @property
     def built(self) -> bool:

@@ -243,6 +243,7 @@ NB_MODULE(_core, m) {
         .def_prop_ro("num_triangles", [](const PyAccel& a) { return a.accel.num_triangles(); })
         .def_prop_ro("num_vertices", [](const PyAccel& a) { return a.accel.num_vertices(); })
         .def_prop_ro("memory_bytes", [](const PyAccel& a) { return a.accel.memory_bytes(); })
+        .def_prop_ro("trace_bytes", [](const PyAccel& a) { return a.accel.trace_bytes(); })
         .def_prop_ro("builder", [](const PyAccel& a) { return std::string(builder_name(a.accel.build_options().builder)); })
         .def_prop_ro("layout", [](const PyAccel& a) { return std::string(trace_layout_name(a.accel.trace_layout())); })
         .def(

@@ -415,6 +415,7 @@ WideReport Accel::convert_to_wide(uint32_t width) {
 void Accel::synchronize() { backend_->synchronize(); }
 double Accel::time_ms(const std::function<void()>& work) { return backend_->time_ms(work); }
 size_t Accel::memory_bytes() const { return backend_->memory_bytes(); }
+size_t Accel::trace_bytes() const { return backend_->trace_bytes(); }
 
 const char* triangle_test_name(TriangleTest test) {
     return test == TriangleTest::watertight ? "watertight" : "moller-trumbore";

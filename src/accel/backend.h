@@ -72,6 +72,7 @@ public:
     virtual void synchronize() = 0;
     virtual double time_ms(const std::function<void()>& work) = 0;
     virtual size_t memory_bytes() const = 0;
+    virtual size_t trace_bytes() const = 0;
     /// Copies `view` (in this backend's memory) to dense host rows of the same element type.
     virtual std::vector<unsigned char> copy_to_host(const ArrayView& view) = 0;
 };

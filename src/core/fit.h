@@ -29,6 +29,7 @@ BVHF_HD void link_children(const BvhNode* nodes, uint32_t k, uint32_t* parents) 
 ///   BvhNode load(const BvhNode& n)      - reads a node whose box another thread may have written
 ///   void store(BvhNode& n, Aabb box)    - writes a box other threads will read
 ///   void store_trace(TraceNode& t, const TraceNode& v) - writes a trace node (read after the kernel)
+/// A null `trace` writes no trace nodes (trees traced in the wide8 layout: they are made on demand).
 template <class Sync>
 BVHF_HD void fit_climb_from_leaf(uint32_t leaf_node, BvhNode* nodes, TraceNode* trace, const uint32_t* parents,
                                  uint32_t* visits, Sync& sync) {
@@ -39,7 +40,7 @@ BVHF_HD void fit_climb_from_leaf(uint32_t leaf_node, BvhNode* nodes, TraceNode* 
         const BvhNode left = sync.load(nodes[n.left()]);
         const BvhNode right = sync.load(nodes[n.right()]);
         sync.store(nodes[node], merge(left.bounds, right.bounds));
-        sync.store_trace(trace[node], make_trace_node(left, n.left(), right, n.right()));
+        if (trace) sync.store_trace(trace[node], make_trace_node(left, n.left(), right, n.right()));
         node = parents[node];
     }
 }

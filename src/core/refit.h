@@ -42,7 +42,7 @@ BVHF_HD void refit_from_node(uint32_t k, uint32_t node_count, BvhNode* nodes, Tr
     if ((nodes[k].b & kLeafFlag) == 0) return;
     refit_leaf(k, nodes, tris, vertices, indices, sync);
     if (node_count == 1) {
-        sync.store_trace(trace[0], make_single_leaf_trace(sync.load(nodes[0])));
+        if (trace) sync.store_trace(trace[0], make_single_leaf_trace(sync.load(nodes[0])));
         return;
     }
     fit_climb_from_leaf(k, nodes, trace, parents, visits, sync);

@@ -194,6 +194,13 @@ public:
                bvh_.wide8.triangles.capacity() * sizeof(PackedTriangle);
     }
 
+    size_t trace_bytes() const override {
+        if (!bvh_.wide8.empty()) {
+            return bvh_.wide8.nodes.capacity() * sizeof(CompressedWideNode) + bvh_.wide8.triangles.capacity() * sizeof(PackedTriangle);
+        }
+        return bvh_.trace.capacity() * sizeof(TraceNode) + bvh_.triangles.capacity() * sizeof(PackedTriangle);
+    }
+
     std::vector<unsigned char> copy_to_host(const ArrayView& view) override { return detail::gather_dense(view); }
 
 private:

@@ -107,7 +107,12 @@ void build_gpu_tree(CudaBackend& s, DeviceBuffer<Code> (&codes)[2], const BuildO
     const cudaStream_t st = s.stream_;
     const uint32_t grid = blocks_for(n, kBlock);
     s.nodes.ensure(2 * size_t(n) - 1);
-    s.trace.ensure(n > 1 ? n - 1 : 1);
+    // A tree traced in the wide8 layout gets no BVH2 trace nodes (64 bytes per triangle, written
+    // and never read); CudaBackend::ensure_trace makes them when overlaps or a download ask.
+    const bool wide8 = resolved_trace_layout(options, true, largest_leaf_bound(options)) == TraceLayout::wide8;
+    if (wide8) s.trace.release();
+    TraceNode* trace = wide8 ? nullptr : s.trace.ensure(n > 1 ? n - 1 : 1);
+    s.trace_current = !wide8;
     s.triangles.ensure(n);
     s.id_order.ensure(n);
     s.prim_ids.ensure(n);
@@ -154,11 +159,10 @@ void build_gpu_tree(CudaBackend& s, DeviceBuffer<Code> (&codes)[2], const BuildO
         s.events.mark("leaves", st);
         if (n > 1) {
             // The free node ids live in the sort's spare id buffer.
-            hploc_build(st, options.hploc_kernel, sorted_codes, codes64, n, s.nodes.get(), s.trace.get(), s.parents.get(),
+            hploc_build(st, options.hploc_kernel, sorted_codes, codes64, n, s.nodes.get(), trace, s.parents.get(),
                         s.hploc_clusters.get(), values.Alternate(), s.hploc_state.get());
-        } else {
-            launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()),
-                   s.trace.get());
+        } else if (trace) {
+            launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()), trace);
         }
         s.events.mark("hploc", st);
     } else {
@@ -169,10 +173,9 @@ void build_gpu_tree(CudaBackend& s, DeviceBuffer<Code> (&codes)[2], const BuildO
         if (n > 1) BVHF_CUDA_CHECK(cudaMemsetAsync(s.visits.get(), 0, (n - 1) * sizeof(uint32_t), st));
         s.events.mark("leaves", st);
         if (n > 1) {
-            lbvh_fit(st, s.nodes.get(), s.trace.get(), static_cast<const uint32_t*>(s.parents.get()), s.visits.get(), n);
-        } else {
-            launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()),
-                   s.trace.get());
+            lbvh_fit(st, s.nodes.get(), trace, static_cast<const uint32_t*>(s.parents.get()), s.visits.get(), n);
+        } else if (trace) {
+            launch("single_leaf_trace", 1, 1, st, single_leaf_trace_kernel, static_cast<const BvhNode*>(s.nodes.get()), trace);
         }
         s.events.mark("fit", st);
     }

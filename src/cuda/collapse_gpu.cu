@@ -154,6 +154,7 @@ std::vector<Phase> CudaBackend::collapse_leaves(uint32_t max_leaf_size) {
     s.triangles.swap(w.triangles);
     s.prim_ids.swap(w.prim_ids);
     s.trace.swap(w.trace);
+    s.trace_current = true;
     s.tree_changed();
     s.largest_leaf = std::max(s.largest_leaf, max_leaf_size);
     s.make_trace_layout();

@@ -5,6 +5,7 @@
 
 #include "core/ingest.h"
 #include "core/pack.h"
+#include "core/trace_layout.h"
 #include "cuda/cuda_backend.h"
 #include "cpu/wide_cpu.h"
 #include "cuda/launch.h"
@@ -394,12 +395,27 @@ void CudaBackend::ensure_id_order() {
     id_order_valid = true;
 }
 
+void CudaBackend::ensure_trace() {
+    if (trace_current) return;
+    const uint32_t count = static_cast<uint32_t>(trace_count), total = static_cast<uint32_t>(node_count);
+    TraceNode* out = trace.ensure(count);
+    const BvhNode* d_nodes = nodes.get();
+    // The rule of every builder's own trace nodes (cpu::build_trace_layout): leaves' entries zero.
+    parallel_for("trace_nodes", count, stream_, [=] __device__(uint64_t k) {
+        const BvhNode n = d_nodes[k];
+        if (total == 1) out[0] = core::make_single_leaf_trace(n);
+        else out[k] = n.is_leaf() ? TraceNode{} : core::make_trace_node(d_nodes[n.left()], n.left(), d_nodes[n.right()], n.right());
+    });
+    trace_current = true;
+}
+
 // ---- trees in and out ----------------------------------------------------------------------------
 
 Bvh CudaBackend::download() {
     DeviceGuard guard(device_id);
     require_tree();
     traversal_depth_bound(true);
+    ensure_trace();
     Bvh bvh;
     const uint32_t n = num_triangles_;
     bvh.nodes.resize(node_count);
@@ -439,6 +455,7 @@ void CudaBackend::upload(const Bvh& bvh) {
     BVHF_CUDA_CHECK(stream_synchronize(stream_));  // the host arrays may go once this returns
     node_count = bvh.nodes.size();
     trace_count = bvh.trace.size();
+    trace_current = true;
     built_options = bvh.options;
     depth_bound = bvh.depth_bound;
     largest_leaf = bvhforge::largest_leaf(bvh);

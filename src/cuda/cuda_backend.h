@@ -93,6 +93,9 @@ public:
     void synchronize() override;
     double time_ms(const std::function<void()>& work) override;
     size_t memory_bytes() const override;
+    size_t trace_bytes() const override {
+        return cw_valid ? cw_nodes.bytes() + cw_triangles.bytes() : trace.bytes() + triangles.bytes();
+    }
     std::vector<unsigned char> copy_to_host(const ArrayView& view) override;
 
     // ---- shared by the backend's files -------------------------------------------------------
@@ -106,6 +109,9 @@ public:
     void check_flags(const char* what);
     /// Triangles packed in id order for brute force (rebuilt after the vertices change).
     void ensure_id_order();
+    /// The BVH2 trace nodes of the resident tree, made from its nodes where the build wrote none
+    /// (wide8 trees: only overlaps, downloads and a BVH2 trace read them).
+    void ensure_trace();
     /// `view` readable on this device: the caller's own array when it is in device memory, else a
     /// dense copy uploaded into `staging` (enqueued on the stream).
     ArrayView device_input(const ArrayView& view, DeviceBuffer<unsigned char>& staging);
@@ -141,6 +147,7 @@ public:
     DeviceBuffer<uint32_t> prim_ids{"primitive ids"};
     DeviceBuffer<TraceNode> trace{"trace nodes"};
     size_t node_count = 0, trace_count = 0;
+    bool trace_current = false;       // `trace` holds the resident tree's trace nodes
     BuildOptions built_options{};
     uint32_t depth_bound = 0;
     bool depth_pending = false;       // H-PLOC: the root height's copy to host->root_height not read yet
@@ -200,7 +207,8 @@ public:
     DeviceBuffer<uint32_t> wide_counters{"wide conversion counters"};
     uint32_t wide_count = 0, wide_width = 0;
 
-    // The wide8 layout (src/cuda/cwbvh_gpu.cu), traced instead of `trace` while cw_valid.
+    // The wide8 layout (src/cuda/cwbvh_gpu.cu), traced instead of `trace` while cw_valid (which
+    // then is released: ensure_trace makes it again where needed).
     DeviceBuffer<CompressedWideNode> cw_nodes{"wide8 nodes"};
     DeviceBuffer<PackedTriangle> cw_triangles{"wide8 triangles"};
     bool cw_valid = false;

@@ -62,6 +62,9 @@ void CudaBackend::make_trace_layout() {
     BVHF_CUDA_CHECK(cudaMemcpyAsync(&host->cw_nodes, wide_counters.get() + kAllocated, sizeof(uint32_t),
                                     cudaMemcpyDeviceToHost, st));
     cw_valid = true;
+    // Tracing reads the wide tree alone now: the BVH2's trace nodes go (issue 12, item 4).
+    if (trace.bytes() != 0) trace.release();
+    trace_current = false;
 }
 
 CwBvh CudaBackend::download_wide8() {

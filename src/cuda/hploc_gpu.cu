@@ -182,7 +182,7 @@ __device__ void hploc_merge_warp(uint32_t L, uint32_t R, uint32_t split, uint32_
         if (merging) {
             const Aabb merged = core::merge(box, other);
             nodes[id] = BvhNode{merged, c, partner};
-            trace[id] = core::make_trace_node(cluster_as_child(box, c, n), c, cluster_as_child(other, partner, n), partner);
+            if (trace) trace[id] = core::make_trace_node(cluster_as_child(box, c, n), c, cluster_as_child(other, partner, n), partner);
             height = max(height, partner_height) + 1;
             if (id == 0) state[1] = height;  // the root's height bounds the traversal stack
             c = id;

@@ -158,6 +158,7 @@ OverlapResult collect_pairs(CudaBackend& s, const OverlapOptions& options, uint6
 void require_overlap_tree(CudaBackend& s) {
     s.require_tree();
     check_overlap_depth(s.traversal_depth_bound(true));
+    s.ensure_trace();
 }
 
 /// Calls f(std::integral_constant<int, stack>) with the smaller stack where the depth allows.

@@ -76,7 +76,7 @@ void CudaBackend::refit() {
     uint32_t* d_visits = refit_visits.ensure(count);
     BVHF_CUDA_CHECK(cudaMemsetAsync(d_visits, 0, count * sizeof(uint32_t), stream_));
     start_events();
-    TraceNode* d_trace = trace.get();
+    TraceNode* d_trace = trace_current ? trace.get() : nullptr;
     PackedTriangle* d_tris = triangles.get();
     const Vec3* d_vertices = vertices.get();
     const TriangleIndices* d_indices = indices.get();

@@ -61,6 +61,7 @@ void with_query(CudaBackend& s, TriangleTest test, bool brute_force, Fn&& fn) {
         return;
     }
     s.require_tree();
+    if (!s.cw_valid) s.ensure_trace();
     core::TraceTree tree{s.trace.get(), s.triangles.get(), s.traversal_depth_bound(false)};
     if (s.cw_valid) {
         // The wide tree is never deeper than its BVH2: the BVH2's bound sizes its stack too.

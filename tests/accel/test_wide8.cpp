@@ -199,6 +199,43 @@ TEST_P(Wide8On, LeavesBeyondTwentyFourAreRefusedOrTracedAsBvh2) {
     expect_queries_equal_brute_force(accel, mesh, rays, "after the refused collapse");
 }
 
+/// A wide8 tree keeps no BVH2 trace nodes on a GPU (tracing reads the wide tree alone), and what
+/// still reads them works: overlaps equal a bvh2 tree's, the downloaded tree validates (its trace
+/// nodes made on demand), and a refit after them keeps every query right.
+TEST_P(Wide8On, HoldsNoBvh2TraceNodesYetAnswersOverlapsAndDownloads) {
+    const Mesh mesh = bvhf_test::random_soup(20000, 9, 0.02f);
+    const uint64_t n = mesh.triangles.size();
+    BuildOptions o;
+    o.builder = Builder::hploc;
+    Accel wide(GetParam()), narrow(GetParam());
+    wide.build(mesh, wide8(o));
+    o.layout = TraceLayout::bvh2;
+    narrow.build(mesh, o);
+    ASSERT_EQ(wide.trace_layout(), TraceLayout::wide8);
+    ASSERT_EQ(narrow.trace_layout(), TraceLayout::bvh2);
+    EXPECT_LE(wide.trace_bytes(), core::cw_node_capacity(uint32_t(n), 1) * sizeof(CompressedWideNode) + n * sizeof(PackedTriangle));
+    EXPECT_GE(narrow.trace_bytes(), (n - 1) * sizeof(TraceNode) + n * sizeof(PackedTriangle));
+    if (GetParam().is_cuda()) {
+        // Beside what it traces, the wide8 Accel holds the BVH2's triangles (refit and overlaps
+        // read them) and the conversion's task list, but not the BVH2's 64-byte trace nodes.
+        const uint64_t wide_rest = wide.memory_bytes() - wide.trace_bytes();
+        const uint64_t narrow_rest = narrow.memory_bytes() - narrow.trace_bytes();
+        EXPECT_LE(wide_rest, narrow_rest + n * sizeof(PackedTriangle) + n * sizeof(uint32_t) + 4096)
+            << "the wide8 tree holds trace nodes it does not read";
+    }
+    OverlapOptions overlap;
+    overlap.margin = 0.001f;
+    const OverlapResult got = wide.self_overlaps(overlap), expected = narrow.self_overlaps(overlap);
+    EXPECT_GT(expected.pairs.size(), 0u);
+    EXPECT_TRUE(got.pairs == expected.pairs) << got.pairs.size() << " pairs against " << expected.pairs.size();
+    ASSERT_NO_THROW(wide.validate());
+    Mesh moved = mesh;
+    for (Vec3& v : moved.vertices) v = Vec3{v.x * 0.9f + 0.05f, v.y, v.z * 1.1f};
+    wide.refit(host_view(&moved.vertices[0].x, moved.vertices.size(), 3));
+    ASSERT_NO_THROW(wide.validate());
+    expect_queries_equal_brute_force(wide, moved, cube_rays(2000, 8), "after overlaps and a refit");
+}
+
 /// Boxes inside a parent at scales from 1e-30 to 1e12 and offsets up to 1e6: every quantised box
 /// holds its child widened by the margin, every grid step is in range, and the grid is no
 /// coarser than it must be (255 steps of 2^e are below twice the parent's extent plus rounding).
