@@ -90,6 +90,21 @@ BVHF_HD Vec3 ao_direction(const AoFrame& f, float u1, float u2) {
                 fadd(fadd(fmul(f.t.z, lx), fmul(f.b.z, ly)), fmul(f.n.z, z))};
 }
 
+/// The AO of a pixel whose `hits` of `samples` rays were occluded.
+BVHF_HD float ao_from_hits(uint32_t hits, uint32_t samples) {
+    return fsub(1.0f, fdiv(static_cast<float>(hits), static_cast<float>(samples)));
+}
+
+/// Direction of sample `s` alone, for passes that trace a pixel's AO rays apart: the LCG from
+/// `seed` (ao_seed) advanced past the 2 s draws of the samples before it.
+BVHF_HD Vec3 ao_sample_direction(const AoFrame& f, uint32_t seed, uint32_t s) {
+    uint32_t rng = seed;
+    for (uint32_t k = 0; k < 2 * s; ++k) lcg_next(rng);
+    const float u1 = lcg_next(rng);
+    const float u2 = lcg_next(rng);
+    return ao_direction(f, u1, u2);
+}
+
 /// AO of one pixel given its primary hit, with `AnyHit(origin, dir, ignore_id) -> bool` the
 /// occlusion query of the backend. Background pixels (prim == kNoHit) get 1.
 template <class AnyHit>
@@ -104,7 +119,7 @@ BVHF_HD float ambient_occlusion(uint32_t pixel_index, Vec3 origin, Vec3 dir, con
         const float u2 = lcg_next(rng);
         if (any_hit(f.origin, ao_direction(f, u1, u2), hit.prim)) ++hits;
     }
-    return fsub(1.0f, fdiv(static_cast<float>(hits), static_cast<float>(samples)));
+    return ao_from_hits(hits, samples);
 }
 
 }  // namespace bvhforge::core

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <vector>
 #include <limits>
 #include <random>
 
@@ -9,6 +11,7 @@
 #include "core/intersect/moller_trumbore.h"
 #include "core/intersect/watertight.h"
 #include "core/ray.h"
+#include "core/render_pixel.h"
 
 using namespace bvhforge;
 using namespace bvhforge::core;
@@ -166,6 +169,44 @@ TEST(Ao, SamplesAreUnitAndInTheHemisphere) {
             EXPECT_NEAR(length(d), 1.0f, 1e-5f);
             EXPECT_GE(dot(d, f.n), -1e-6f);
         }
+    }
+}
+
+/// A pixel's AO rays traced apart (ao_sample_occluded, the GPU's separate AO pass) are the rays
+/// render_pixel traces in turn, bit for bit, and give its AO.
+TEST(Ao, RaysTracedApartAreThePixelsOwn) {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    Camera cam;
+    cam.width = 64, cam.height = 48;
+    cam.fx = cam.fy = 50.0f, cam.cx = 32.0f, cam.cy = 24.0f;
+    cam.centre = Vec3{0.1f, 0.2f, -3.0f};
+    const float rot[9] = {1, 0, 0, 0, -1, 0, 0, 0, -1};
+    std::memcpy(cam.rot, rot, sizeof rot);
+    for (int k = 0; k < 500; ++k) {
+        PackedTriangle tri{};
+        tri.v0 = Vec3{u(rng), u(rng), u(rng)}, tri.v1 = Vec3{u(rng), u(rng), u(rng)}, tri.v2 = Vec3{u(rng), u(rng), u(rng)};
+        tri.id = 7;
+        const uint32_t i = uint32_t(k * 7) % cam.width, j = uint32_t(k * 13) % cam.height;
+        const Hit hit{2.5f + 0.001f * k, 0.25f, 0.25f, 7};
+        std::vector<RayData> inline_rays, apart_rays;
+        const auto occluded_by = [&](std::vector<RayData>& log) {
+            return [&log](const RayData& r, uint32_t ignore) {
+                EXPECT_EQ(ignore, 7u);
+                log.push_back(r);
+                return (log.size() * 2654435761u >> 7) % 3 == 0;  // some rays occluded, some not
+            };
+        };
+        int32_t face;
+        float t, ao;
+        render_pixel(cam, i, j, 8, &tri, [&](const RayData&) { return SlotHit{hit, 0}; }, occluded_by(inline_rays), face, t, ao);
+        uint32_t hits = 0;
+        for (uint32_t s = 0; s < 8; ++s) hits += ao_sample_occluded(cam, i, j, hit, tri, s, occluded_by(apart_rays));
+        ASSERT_EQ(inline_rays.size(), 8u);
+        ASSERT_EQ(apart_rays.size(), 8u);
+        EXPECT_EQ(std::memcmp(inline_rays.data(), apart_rays.data(), 8 * sizeof(RayData)), 0) << "pixel " << i << "," << j;
+        EXPECT_EQ(float_bits(ao), float_bits(ao_from_hits(hits, 8)));
+        EXPECT_EQ(face, 7);
     }
 }
 
