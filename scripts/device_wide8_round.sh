@@ -3,7 +3,8 @@
 # stage skipped once the time budget (BVHF_ROUND_S seconds, default 540) would be overrun:
 #   1 build (sm_90; the OptiX peer too where .carry/optix/include holds the OptiX 9.0 headers)
 #   2 the wide8 and CUDA tests of test_accel
-#   3 the standard workload with the bvh2 and wide8 layouts (H-PLOC trees) in one run
+#   3 the standard workload with the bvh2 and wide8 layouts (H-PLOC trees) in one run, and the
+#     frame schedules through wide8 on Sponza, San Francisco and dragon9
 #   4 OptiX 9.0 on the same card and scenes
 #   5 compute-sanitizer memcheck, racecheck and synccheck over the wide8 conversion and traversal
 #   6 test_cuda, and a wide8 build of procedural-10M
@@ -65,6 +66,16 @@ if has 3 150; then
   done
 fi
 
+if has 3 100; then
+  log "frame schedules (item 3) through wide8: persistent threads, separate AO pass"
+  for schedule in persistent separate-ao; do
+    timeout 120 "$cli" bench sponza sanfrancisco dragon9 --device cuda --builder hploc --layout wide8 --builds 2 --frames 10 \
+      --frame-schedule "$schedule" --json "$out/bench-wide8-$schedule.json" > "$out/bench-wide8-$schedule.log" 2>&1
+    echo "-- wide8 $schedule (rc=$?)" | say
+    sed -n '/^scene  /,/^$/p' "$out/bench-wide8-$schedule.log" | cut -c1-200 | say
+  done
+fi
+
 if has 4 120 && [ -x "$build/bench/peers/optix/optix_bench" ]; then
   log "OptiX 9.0 on the same card"
   timeout 200 "$build/bench/peers/optix/optix_bench" --shared "$BVHF_SHARED_DIR" --json "$out/optix.json" "${scenes[@]}" > "$out/optix.log" 2>&1
@@ -74,11 +85,13 @@ fi
 
 if has 5 60; then
   log "compute-sanitizer: wide8 conversion and traversal"
-  san=(render bunny --device cuda --layout wide8 --width 160 --height 90 --out /tmp/bvhf-sanitize)
-  for tool in memcheck racecheck synccheck; do
-    has 5 25 || break
-    timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${san[@]}" > "$out/sanitize-$tool.log" 2>&1
-    echo "$tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool.log" | tail -1)" | say
+  for schedule in fused persistent separate-ao; do
+    san=(render bunny --device cuda --layout wide8 --frame-schedule "$schedule" --width 160 --height 90 --out /tmp/bvhf-sanitize)
+    for tool in memcheck racecheck synccheck; do
+      has 5 25 || break 2
+      timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${san[@]}" > "$out/sanitize-$tool-$schedule.log" 2>&1
+      echo "$schedule $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool-$schedule.log" | tail -1)" | say
+    done
   done
 fi
 

@@ -100,6 +100,7 @@ RenderOptions render_options_from(Args& args) {
         o.tile_width = w;
         o.tile_height = h;
     }
+    o.schedule = parse_option("--frame-schedule", args.option_or("--frame-schedule", "fused"), parse_frame_schedule);
     return o;
 }
 
@@ -279,14 +280,16 @@ int run_bench(Args& args) {
     const std::string hardware = device_description(accel.device());
     std::printf("bvhforge %s (%s), %s, device %s: %s\n", BVHF_VERSION, BVHF_GIT_COMMIT, today().c_str(),
                 device_kind(accel), hardware.c_str());
-    std::printf("median of %u builds and %u frames after one warm-up each; frame metric = W*H*%u AO rays / frame time\n",
-                builds, frames, render_opts.ao_samples);
+    std::printf("median of %u builds and %u frames after one warm-up each; frame metric = W*H*%u AO rays / frame time;"
+                " frame schedule %s\n",
+                builds, frames, render_opts.ao_samples, frame_schedule_name(render_opts.schedule));
 
     JsonWriter json;
     json.begin_object();
     json.value("tool", "bvhforge bench").value("version", BVHF_VERSION).value("commit", BVHF_GIT_COMMIT);
     json.value("date", today()).value("device", device_kind(accel)).value("hardware", hardware);
     json.value("triangle_test", triangle_test_name(render_opts.test)).value("ao_samples", uint64_t(render_opts.ao_samples));
+    json.value("frame_schedule", frame_schedule_name(render_opts.schedule));
     json.value("builds", uint64_t(builds)).value("frames", uint64_t(frames));
     json.begin_array("results");
 

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "bvhforge/camera.h"
@@ -9,12 +10,25 @@
 
 namespace bvhforge {
 
+/// How a GPU schedules a frame's rays: a benchmark knob (issue 12, item 3). Every schedule gives
+/// the same frame bit for bit; the CPU ignores it.
+enum class FrameSchedule {
+    fused,        ///< one thread per pixel traces its primary ray, then its AO rays
+    persistent,   ///< fused, with resident warps taking 8x4-pixel tiles from a counter until none
+                  ///< are left (Aila and Laine 2009, "persistent threads")
+    separate_ao,  ///< primary rays first; then one thread per AO ray of the hit pixels only
+                  ///< (compacted, a pixel's 8 rays in neighbouring lanes)
+};
+const char* frame_schedule_name(FrameSchedule schedule);  ///< "fused", "persistent", "separate-ao"
+FrameSchedule parse_frame_schedule(const std::string& name);  ///< throws Error for an unknown name
+
 struct RenderOptions {
     TriangleTest test = TriangleTest::watertight;
     uint32_t ao_samples = 8;   ///< AO rays per hit pixel (the course uses 8; 0: primary rays only)
     bool brute_force = false;  ///< every ray against every triangle, no tree: the oracle (slow)
     /// GPU: pixels per thread block (a benchmark knob; tile_width * tile_height <= 1024).
     uint32_t tile_width = 16, tile_height = 8;
+    FrameSchedule schedule = FrameSchedule::fused;  ///< GPU only (a benchmark knob, above)
 };
 
 /// The work of a frame's rays through the traced layout, counted per ray on the host over a

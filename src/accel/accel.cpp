@@ -421,6 +421,22 @@ const char* triangle_test_name(TriangleTest test) {
     return test == TriangleTest::watertight ? "watertight" : "moller-trumbore";
 }
 
+const char* frame_schedule_name(FrameSchedule schedule) {
+    switch (schedule) {
+        case FrameSchedule::fused: return "fused";
+        case FrameSchedule::persistent: return "persistent";
+        case FrameSchedule::separate_ao: return "separate-ao";
+    }
+    return "?";
+}
+
+FrameSchedule parse_frame_schedule(const std::string& name) {
+    for (FrameSchedule s : {FrameSchedule::fused, FrameSchedule::persistent, FrameSchedule::separate_ao}) {
+        if (name == frame_schedule_name(s)) return s;
+    }
+    throw Error("unknown frame schedule '" + name + "' (expected fused, persistent or separate-ao)");
+}
+
 TriangleTest parse_triangle_test(const std::string& name) {
     if (name == "watertight") return TriangleTest::watertight;
     if (name == "moller-trumbore" || name == "mt") return TriangleTest::moller_trumbore;

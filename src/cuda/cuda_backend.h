@@ -178,6 +178,11 @@ public:
 
     // Query workspace.
     DeviceBuffer<int32_t> face_ids{"face-id framebuffer"};
+    // The frame schedules' work (trace.cu): a tile counter or the pending AO pixels' count, the
+    // pending pixels and their occluded-ray counts.
+    DeviceBuffer<uint32_t> frame_work{"frame work counter"};
+    DeviceBuffer<unsigned char> ao_pending{"pending AO pixels"};
+    DeviceBuffer<uint32_t> ao_occluded{"occluded AO rays"};
     DeviceBuffer<float> depth{"hit-distance framebuffer"};
     DeviceBuffer<float> ao{"AO framebuffer"};
     DeviceBuffer<uint32_t> flags{"status flags"};

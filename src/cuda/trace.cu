@@ -1,7 +1,12 @@
-// GPU queries: the frame kernel (primary closest hit + AO per pixel, core::render_pixel) and the
-// ray-batch kernels (core::closest_hit_of_ray, core::any_hit_of_ray over the caller's views), each
-// instantiated for the tree's stack size and the triangle test (core::with_bvh_query). Nothing here
-// synchronises unless a result must go to host memory.
+// GPU queries: the frame kernels (primary closest hit + AO per pixel, core::render_pixel, in one of
+// three schedules: RenderOptions::schedule) and the ray-batch kernels (core::closest_hit_of_ray,
+// core::any_hit_of_ray over the caller's views), each instantiated for the tree's stack size and
+// the triangle test (core::with_tree_query). Nothing here synchronises unless a result must go to
+// host memory.
+#include <cooperative_groups.h>
+
+#include <algorithm>
+
 #include "core/dispatch.h"
 #include "core/ray_batch.h"
 #include "core/render_pixel.h"
@@ -13,23 +18,136 @@ namespace {
 
 constexpr uint32_t kRayBlock = 128;
 
+/// A frame's outputs in device memory (each may be null: not wanted).
+struct FrameTargets {
+    int32_t* face_ids;
+    float* depth;
+    float* ao;
+};
+
+/// One pixel of the fused schedules: its primary ray, then its AO rays.
 template <class Query>
-__global__ void frame_kernel(Query query, const PackedTriangle* tris, Camera camera, uint32_t samples, int32_t* face_ids,
-                             float* depth, float* ao, uint32_t* flags) {
-    const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
-    const uint32_t j = blockIdx.y * blockDim.y + threadIdx.y;
-    if (i >= camera.width || j >= camera.height) return;
-    core::TraversalStatus status;
+__device__ void frame_pixel(const Query& query, const PackedTriangle* tris, const Camera& camera, uint32_t samples,
+                            uint32_t i, uint32_t j, const FrameTargets& out, core::TraversalStatus& status) {
     const size_t p = size_t(j) * camera.width + i;
     int32_t face;
     float t, occlusion;
     core::render_pixel(
         camera, i, j, samples, tris, [&](const core::RayData& r) { return query.closest(r, status); },
         [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); }, face, t, occlusion);
-    if (face_ids) face_ids[p] = face;
-    if (depth) depth[p] = t;
-    if (ao) ao[p] = occlusion;
+    if (out.face_ids) out.face_ids[p] = face;
+    if (out.depth) out.depth[p] = t;
+    if (out.ao) out.ao[p] = occlusion;
+}
+
+template <class Query>
+__global__ void frame_kernel(Query query, const PackedTriangle* tris, Camera camera, uint32_t samples, FrameTargets out,
+                             uint32_t* flags) {
+    const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
+    const uint32_t j = blockIdx.y * blockDim.y + threadIdx.y;
+    if (i >= camera.width || j >= camera.height) return;
+    core::TraversalStatus status;
+    frame_pixel(query, tris, camera, samples, i, j, out, status);
     if (status.stack_overflow) atomicOr(flags, 1u);
+}
+
+// ---- persistent threads (Aila and Laine 2009): warps take 8x4 tiles until none are left ----------
+
+constexpr uint32_t kTileW = 8, kTileH = 4;
+
+/// Pixel q of the frame in 8x4 tiles, the tiles row by row (a warp's 32 pixels are one tile).
+__device__ bool tile_pixel(uint32_t q, const Camera& camera, uint32_t& i, uint32_t& j) {
+    const uint32_t tiles_x = (camera.width + kTileW - 1) / kTileW;
+    const uint32_t tile = q / 32, k = q % 32;
+    i = (tile % tiles_x) * kTileW + k % kTileW;
+    j = (tile / tiles_x) * kTileH + k / kTileW;
+    return i < camera.width && j < camera.height;
+}
+
+template <class Query>
+__global__ void __launch_bounds__(kRayBlock) persistent_frame_kernel(Query query, const PackedTriangle* tris, Camera camera,
+                                                                     uint32_t samples, FrameTargets out, uint32_t* next,
+                                                                     uint32_t total, uint32_t* flags) {
+    core::TraversalStatus status;
+    const uint32_t lane = threadIdx.x & 31u;
+    for (;;) {
+        uint32_t base = 0;
+        if (lane == 0) base = atomicAdd(next, 32u);
+        base = __shfl_sync(0xFFFFFFFFu, base, 0);
+        if (base >= total) break;
+        uint32_t i, j;
+        if (tile_pixel(base + lane, camera, i, j)) frame_pixel(query, tris, camera, samples, i, j, out, status);
+        __syncwarp();
+    }
+    if (status.stack_overflow) atomicOr(flags, 1u);
+}
+
+// ---- separate AO pass: primary rays, then one thread per AO ray of the hit pixels ----------------
+
+/// A hit pixel waiting for its AO rays.
+struct AoPixel {
+    uint32_t pixel, slot, prim;
+    float t;
+};
+
+/// Primary rays; every hit pixel is appended to `pending` (warp by warp, so a warp's neighbouring
+/// pixels stay together) with its occlusion count zeroed; background pixels get AO 1 at once.
+template <class Query>
+__global__ void primary_pass_kernel(Query query, Camera camera, bool with_ao, FrameTargets out, AoPixel* pending,
+                                    uint32_t* occluded_count, uint32_t* pending_count, uint32_t* flags) {
+    namespace cg = cooperative_groups;
+    const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
+    const uint32_t j = blockIdx.y * blockDim.y + threadIdx.y;
+    if (i >= camera.width || j >= camera.height) return;
+    core::TraversalStatus status;
+    const core::SlotHit h = core::primary_hit(camera, i, j, [&](const core::RayData& r) { return query.closest(r, status); });
+    const uint32_t p = j * camera.width + i;
+    int32_t face;
+    float t;
+    core::primary_outputs(h.hit, face, t);
+    if (out.face_ids) out.face_ids[p] = face;
+    if (out.depth) out.depth[p] = t;
+    if (status.stack_overflow) atomicOr(flags, 1u);
+    if (!with_ao) return;
+    if (h.hit.prim == kNoHit) {
+        if (out.ao) out.ao[p] = 1.0f;
+        return;
+    }
+    const cg::coalesced_group hit = cg::coalesced_threads();
+    uint32_t base = 0;
+    if (hit.thread_rank() == 0) base = atomicAdd(pending_count, hit.size());
+    const uint32_t k = hit.shfl(base, 0) + hit.thread_rank();
+    pending[k] = AoPixel{p, h.slot, h.hit.prim, h.hit.t};
+    occluded_count[k] = 0;
+}
+
+/// AO ray r is sample r % samples of pending pixel r / samples; the threads of the grid stride
+/// over all of them.
+template <class Query>
+__global__ void __launch_bounds__(kRayBlock) ao_pass_kernel(Query query, const PackedTriangle* tris, Camera camera,
+                                                            uint32_t samples, const AoPixel* pending,
+                                                            const uint32_t* pending_count, uint32_t* occluded_count,
+                                                            uint32_t* flags) {
+    core::TraversalStatus status;
+    const uint64_t rays = uint64_t(*pending_count) * samples;
+    for (uint64_t r = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x; r < rays; r += uint64_t(gridDim.x) * kRayBlock) {
+        const uint32_t k = static_cast<uint32_t>(r / samples), s = static_cast<uint32_t>(r % samples);
+        const AoPixel a = pending[k];
+        const Hit hit{a.t, 0.0f, 0.0f, a.prim};
+        const bool occluded = core::ao_sample_occluded(
+            camera, a.pixel % camera.width, a.pixel / camera.width, hit, tris[a.slot], s,
+            [&](const core::RayData& ray, uint32_t ignore) { return query.occluded(ray, ignore, status); });
+        if (occluded) atomicAdd(&occluded_count[k], 1u);
+    }
+    if (status.stack_overflow) atomicOr(flags, 1u);
+}
+
+__global__ void ao_finish_kernel(const AoPixel* pending, const uint32_t* pending_count, const uint32_t* occluded_count,
+                                 uint32_t samples, float* ao) {
+    const uint32_t count = *pending_count;
+    for (uint32_t k = blockIdx.x * blockDim.x + threadIdx.x; k < count; k += gridDim.x * blockDim.x) {
+        ao[pending[k].pixel] = core::ao_from_hits(occluded_count[k], samples);
+    }
 }
 
 template <class Query>
@@ -126,10 +244,55 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
                                float* d_ao) {
     const dim3 block(options.tile_width, options.tile_height);
     const dim3 grid(blocks_for(camera.width, block.x), blocks_for(camera.height, block.y));
+    const FrameTargets out{d_face_ids, d_t, d_ao};
+    const uint32_t samples = options.ao_samples;
+    const size_t pixels = size_t(camera.width) * camera.height;
+    int sms = 0;
+    BVHF_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device_id));
+    // The resident blocks of a kernel on this card: the grid of a kernel that strides over its work.
+    const auto resident_grid = [&](auto kernel) {
+        int per_sm = 0;
+        BVHF_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_sm, kernel, kRayBlock, 0));
+        return static_cast<uint32_t>(std::max(per_sm, 1) * sms);
+    };
     with_query(*this, options.test, options.brute_force, [&](auto query) {
+        using Query = decltype(query);
         // Hit triangles are read by slot, from the triangles the query traverses.
-        launch("frame", grid, block, stream_, frame_kernel<decltype(query)>, query, query.tris, camera, options.ao_samples,
-               d_face_ids, d_t, d_ao, flags.get());
+        switch (options.schedule) {
+            case FrameSchedule::fused:
+                launch("frame", grid, block, stream_, frame_kernel<Query>, query, query.tris, camera, samples, out, flags.get());
+                break;
+            case FrameSchedule::persistent: {
+                uint32_t* next = frame_work.ensure(1);
+                BVHF_CUDA_CHECK(cudaMemsetAsync(next, 0, sizeof(uint32_t), stream_));
+                // The counter ends at most one fetch per warp beyond the tiles: far below 2^32 for
+                // frames below 2^31 pixels.
+                const uint64_t total = uint64_t(blocks_for(camera.width, kTileW)) * blocks_for(camera.height, kTileH) * 32;
+                if (total >= (1ull << 31)) throw Error("render: the persistent schedule takes frames below 2^31 pixels");
+                launch("frame_persistent", resident_grid(persistent_frame_kernel<Query>), kRayBlock, stream_,
+                       persistent_frame_kernel<Query>, query, query.tris, camera, samples, out, next, static_cast<uint32_t>(total),
+                       flags.get());
+                break;
+            }
+            case FrameSchedule::separate_ao: {
+                AoPixel* pending = reinterpret_cast<AoPixel*>(ao_pending.ensure(pixels * sizeof(AoPixel)));
+                uint32_t* counts = ao_occluded.ensure(pixels);
+                uint32_t* pending_count = frame_work.ensure(1);
+                BVHF_CUDA_CHECK(cudaMemsetAsync(pending_count, 0, sizeof(uint32_t), stream_));
+                launch("frame_primary", grid, block, stream_, primary_pass_kernel<Query>, query, camera, samples > 0, out,
+                       pending, counts, pending_count, flags.get());
+                if (samples == 0) break;
+                launch("frame_ao", resident_grid(ao_pass_kernel<Query>), kRayBlock, stream_, ao_pass_kernel<Query>, query,
+                       query.tris, camera, samples, static_cast<const AoPixel*>(pending),
+                       static_cast<const uint32_t*>(pending_count), counts, flags.get());
+                if (d_ao) {
+                    launch("frame_ao_finish", static_cast<uint32_t>(sms) * 4, 256, stream_, ao_finish_kernel,
+                           static_cast<const AoPixel*>(pending), static_cast<const uint32_t*>(pending_count),
+                           static_cast<const uint32_t*>(counts), samples, d_ao);
+                }
+                break;
+            }
+        }
     });
 }
 

@@ -159,6 +159,43 @@ TEST_P(Wide8On, FramesEqualBruteForceAndBvh2OnRealMeshes) {
     }
 }
 
+/// Every frame schedule of a GPU (RenderOptions::schedule) gives the fused schedule's frame bit for
+/// bit, through both layouts, at a size that is no multiple of the tiles, with 8, 3 and no AO
+/// samples; and a frame with no outputs (what benchmarks time) runs through each.
+TEST_P(Wide8On, EveryFrameScheduleGivesTheSameFrame) {
+    const WorkloadScene* ws = find_workload_scene("sponza");
+    BVHF_SHARED_OR_SKIP(path, ws->mesh);
+    BVHF_SHARED_OR_SKIP(camera_path, ws->camera);
+    const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
+    Camera camera = load_meshlab_camera(camera_path);
+    const float k = float(camera.width) / 173.0f;
+    camera.width = 173;
+    camera.height = 61;
+    camera.fx /= k, camera.fy /= k, camera.cx /= k, camera.cy = 30.5f;
+    for (TraceLayout layout : {TraceLayout::bvh2, TraceLayout::wide8}) {
+        BuildOptions o;
+        o.layout = layout;
+        Accel accel(GetParam());
+        accel.build(s.mesh, o);
+        for (uint32_t samples : {8u, 3u, 0u}) {
+            RenderOptions fused;
+            fused.ao_samples = samples;
+            const Frame expected = accel.render(camera, fused);
+            for (FrameSchedule schedule : {FrameSchedule::persistent, FrameSchedule::separate_ao}) {
+                RenderOptions ro = fused;
+                ro.schedule = schedule;
+                const std::string what = std::string(trace_layout_name(layout)) + " / " + frame_schedule_name(schedule) +
+                                         " / " + std::to_string(samples) + " samples";
+                const Frame got = accel.render(camera, ro);
+                EXPECT_EQ(got.ao.size(), expected.ao.size()) << what;
+                EXPECT_EQ(bvhf_test::count_frame_differences(got, expected, samples > 0), 0u) << what;
+                ASSERT_NO_THROW(accel.render(camera, ro, FrameOutputs{})) << what;
+                ASSERT_NO_THROW(accel.synchronize()) << what;
+            }
+        }
+    }
+}
+
 TEST_P(Wide8On, RefitAndCollapsedLeavesKeepTheWideTreeRight) {
     Mesh mesh = bvhf_test::random_soup(5000, 8, 0.05f);
     const std::vector<Ray> rays = cube_rays(2000, 9);

@@ -1,5 +1,6 @@
 #include "support/test_support.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
@@ -42,6 +43,11 @@ void write_file(const std::string& path, const std::string& bytes) {
 }
 
 size_t count_frame_differences(const bvhforge::Frame& a, const bvhforge::Frame& b, bool ao) {
+    // Frames of different sizes differ everywhere.
+    if (a.face_ids.size() != b.face_ids.size() || a.t.size() != a.face_ids.size() || b.t.size() != b.face_ids.size() ||
+        (ao && (a.ao.size() != a.face_ids.size() || b.ao.size() != b.face_ids.size()))) {
+        return std::max(a.face_ids.size(), b.face_ids.size()) + 1;
+    }
     size_t d = 0;
     for (size_t p = 0; p < a.face_ids.size(); ++p) {
         d += a.face_ids[p] != b.face_ids[p] || std::memcmp(&a.t[p], &b.t[p], sizeof(float)) != 0 ||
