@@ -68,8 +68,8 @@ fi
 
 if has 3 100; then
   log "frame schedules (item 3) through wide8: persistent threads, separate AO pass"
-  for schedule in persistent separate-ao; do
-    timeout 120 "$cli" bench sponza sanfrancisco dragon9 --device cuda --builder hploc --layout wide8 --builds 2 --frames 10 \
+  for schedule in persistent separate-ao sorted-ao; do
+    timeout 100 "$cli" bench sponza sanfrancisco dragon9 --device cuda --builder hploc --layout wide8 --builds 2 --frames 10 \
       --frame-schedule "$schedule" --json "$out/bench-wide8-$schedule.json" > "$out/bench-wide8-$schedule.log" 2>&1
     echo "-- wide8 $schedule (rc=$?)" | say
     sed -n '/^scene  /,/^$/p' "$out/bench-wide8-$schedule.log" | cut -c1-200 | say
@@ -85,13 +85,15 @@ fi
 
 if has 5 60; then
   log "compute-sanitizer: wide8 conversion and traversal"
-  for schedule in fused persistent separate-ao; do
+  # memcheck over every schedule; racecheck and synccheck where shared memory, warp shuffles or
+  # CUB's sort come in.
+  for run in memcheck:fused memcheck:persistent memcheck:separate-ao memcheck:sorted-ao racecheck:fused racecheck:sorted-ao \
+             synccheck:persistent synccheck:sorted-ao; do
+    tool=${run%%:*} schedule=${run#*:}
+    has 5 25 || break
     san=(render bunny --device cuda --layout wide8 --frame-schedule "$schedule" --width 160 --height 90 --out /tmp/bvhf-sanitize)
-    for tool in memcheck racecheck synccheck; do
-      has 5 25 || break 2
-      timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${san[@]}" > "$out/sanitize-$tool-$schedule.log" 2>&1
-      echo "$schedule $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool-$schedule.log" | tail -1)" | say
-    done
+    timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" "${san[@]}" > "$out/sanitize-$tool-$schedule.log" 2>&1
+    echo "$schedule $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool-$schedule.log" | tail -1)" | say
   done
 fi
 

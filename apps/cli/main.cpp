@@ -38,7 +38,7 @@ common options:
   --layout auto|bvh2|wide8   what rays traverse: the binary tree, or the compressed 8-wide
                              BVH made from it (auto: bvh2 until wide8 is measured on GPUs)
   --frame-tile WxH           GPU pixels per thread block of the frame kernel (default 16x8)
-  --frame-schedule S         GPU frame schedule: fused (default), persistent, separate-ao
+  --frame-schedule S         GPU frame schedule: fused (default), persistent, separate-ao, sorted-ao
   --test watertight|moller-trumbore   triangle test (default watertight)
   --ao-samples N             AO rays per hit pixel (default 8, as the course)
   --camera FILE              MeshLab camera file (ViewState XML)

@@ -18,8 +18,11 @@ enum class FrameSchedule {
                   ///< are left (Aila and Laine 2009, "persistent threads")
     separate_ao,  ///< primary rays first; then one thread per AO ray of the hit pixels only
                   ///< (compacted, a pixel's 8 rays in neighbouring lanes)
+    sorted_ao,    ///< separate_ao with the hit pixels sorted (CUB radix sort, timed with the
+                  ///< frame) by a key of their hit point's Morton code and normal's octant
 };
-const char* frame_schedule_name(FrameSchedule schedule);  ///< "fused", "persistent", "separate-ao"
+/// "fused", "persistent", "separate-ao", "sorted-ao".
+const char* frame_schedule_name(FrameSchedule schedule);
 FrameSchedule parse_frame_schedule(const std::string& name);  ///< throws Error for an unknown name
 
 struct RenderOptions {

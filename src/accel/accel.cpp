@@ -426,15 +426,16 @@ const char* frame_schedule_name(FrameSchedule schedule) {
         case FrameSchedule::fused: return "fused";
         case FrameSchedule::persistent: return "persistent";
         case FrameSchedule::separate_ao: return "separate-ao";
+        case FrameSchedule::sorted_ao: return "sorted-ao";
     }
     return "?";
 }
 
 FrameSchedule parse_frame_schedule(const std::string& name) {
-    for (FrameSchedule s : {FrameSchedule::fused, FrameSchedule::persistent, FrameSchedule::separate_ao}) {
+    for (FrameSchedule s : {FrameSchedule::fused, FrameSchedule::persistent, FrameSchedule::separate_ao, FrameSchedule::sorted_ao}) {
         if (name == frame_schedule_name(s)) return s;
     }
-    throw Error("unknown frame schedule '" + name + "' (expected fused, persistent or separate-ao)");
+    throw Error("unknown frame schedule '" + name + "' (expected fused, persistent, separate-ao or sorted-ao)");
 }
 
 TriangleTest parse_triangle_test(const std::string& name) {

@@ -183,6 +183,9 @@ public:
     DeviceBuffer<uint32_t> frame_work{"frame work counter"};
     DeviceBuffer<unsigned char> ao_pending{"pending AO pixels"};
     DeviceBuffer<uint32_t> ao_occluded{"occluded AO rays"};
+    DeviceBuffer<uint32_t> ao_keys[2]{DeviceBuffer<uint32_t>{"AO sort keys"}, DeviceBuffer<uint32_t>{"AO sort keys"}};
+    DeviceBuffer<uint32_t> ao_order[2]{DeviceBuffer<uint32_t>{"AO pixel order"}, DeviceBuffer<uint32_t>{"AO pixel order"}};
+    DeviceBuffer<unsigned char> ao_sort_temp{"AO sort workspace"};
     DeviceBuffer<float> depth{"hit-distance framebuffer"};
     DeviceBuffer<float> ao{"AO framebuffer"};
     DeviceBuffer<uint32_t> flags{"status flags"};

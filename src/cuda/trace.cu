@@ -7,7 +7,10 @@
 
 #include <algorithm>
 
+#include <cub/device/device_radix_sort.cuh>
+
 #include "core/dispatch.h"
+#include "core/morton.h"
 #include "core/ray_batch.h"
 #include "core/render_pixel.h"
 #include "cuda/cuda_backend.h"
@@ -90,11 +93,24 @@ struct AoPixel {
     float t;
 };
 
+/// The sort key of a hit pixel (sorted_ao): the Morton code of its hit point in the scene's cube,
+/// its last 3 bits replaced by the octant of the AO frame's normal. Below 2^30.
+__device__ uint32_t ao_sort_key(const Camera& camera, uint32_t i, uint32_t j, const Hit& hit, const PackedTriangle& tri,
+                                const Aabb& scene) {
+    const Vec3 dir = core::primary_ray_direction(camera, i, j);
+    const core::AoFrame f = core::ao_frame(camera.centre, dir, hit.t, tri.v0, tri.v1, tri.v2);
+    const Vec3 u = core::to_unit_cube(core::morton_frame(scene, true), f.origin);
+    const uint32_t octant = (f.n.x < 0.0f ? 4u : 0u) | (f.n.y < 0.0f ? 2u : 0u) | (f.n.z < 0.0f ? 1u : 0u);
+    return (core::morton3d_30(u.x, u.y, u.z) & ~7u) | octant;
+}
+
 /// Primary rays; every hit pixel is appended to `pending` (warp by warp, so a warp's neighbouring
 /// pixels stay together) with its occlusion count zeroed; background pixels get AO 1 at once.
+/// With `keys`, each pending pixel's sort key and index go beside it.
 template <class Query>
 __global__ void primary_pass_kernel(Query query, Camera camera, bool with_ao, FrameTargets out, AoPixel* pending,
-                                    uint32_t* occluded_count, uint32_t* pending_count, uint32_t* flags) {
+                                    uint32_t* occluded_count, uint32_t* pending_count, const PackedTriangle* tris,
+                                    const BvhNode* root, uint32_t* keys, uint32_t* order, uint32_t* flags) {
     namespace cg = cooperative_groups;
     const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
     const uint32_t j = blockIdx.y * blockDim.y + threadIdx.y;
@@ -119,19 +135,24 @@ __global__ void primary_pass_kernel(Query query, Camera camera, bool with_ao, Fr
     const uint32_t k = hit.shfl(base, 0) + hit.thread_rank();
     pending[k] = AoPixel{p, h.slot, h.hit.prim, h.hit.t};
     occluded_count[k] = 0;
+    if (keys) {
+        keys[k] = ao_sort_key(camera, i, j, h.hit, tris[h.slot], root->bounds);
+        order[k] = k;
+    }
 }
 
-/// AO ray r is sample r % samples of pending pixel r / samples; the threads of the grid stride
-/// over all of them.
+/// AO ray r is sample r % samples of pending pixel r / samples (of pixel order[r / samples] when
+/// sorted); the threads of the grid stride over all of them.
 template <class Query>
 __global__ void __launch_bounds__(kRayBlock) ao_pass_kernel(Query query, const PackedTriangle* tris, Camera camera,
                                                             uint32_t samples, const AoPixel* pending,
-                                                            const uint32_t* pending_count, uint32_t* occluded_count,
-                                                            uint32_t* flags) {
+                                                            const uint32_t* pending_count, const uint32_t* order,
+                                                            uint32_t* occluded_count, uint32_t* flags) {
     core::TraversalStatus status;
     const uint64_t rays = uint64_t(*pending_count) * samples;
     for (uint64_t r = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x; r < rays; r += uint64_t(gridDim.x) * kRayBlock) {
-        const uint32_t k = static_cast<uint32_t>(r / samples), s = static_cast<uint32_t>(r % samples);
+        const uint32_t q = static_cast<uint32_t>(r / samples), s = static_cast<uint32_t>(r % samples);
+        const uint32_t k = order ? order[q] : q;
         const AoPixel a = pending[k];
         const Hit hit{a.t, 0.0f, 0.0f, a.prim};
         const bool occluded = core::ao_sample_occluded(
@@ -247,6 +268,10 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
     const FrameTargets out{d_face_ids, d_t, d_ao};
     const uint32_t samples = options.ao_samples;
     const size_t pixels = size_t(camera.width) * camera.height;
+    // Counters and CUB's item counts are 32-bit.
+    if (options.schedule != FrameSchedule::fused && pixels >= (1ull << 30)) {
+        throw Error(std::string("render: the ") + frame_schedule_name(options.schedule) + " schedule takes frames below 2^30 pixels");
+    }
     int sms = 0;
     BVHF_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device_id));
     // The resident blocks of a kernel on this card: the grid of a kernel that strides over its work.
@@ -265,26 +290,45 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
             case FrameSchedule::persistent: {
                 uint32_t* next = frame_work.ensure(1);
                 BVHF_CUDA_CHECK(cudaMemsetAsync(next, 0, sizeof(uint32_t), stream_));
-                // The counter ends at most one fetch per warp beyond the tiles: far below 2^32 for
-                // frames below 2^31 pixels.
+                // Below 2^32 with the fetches beyond it (one per warp), for frames below 2^30 pixels.
                 const uint64_t total = uint64_t(blocks_for(camera.width, kTileW)) * blocks_for(camera.height, kTileH) * 32;
-                if (total >= (1ull << 31)) throw Error("render: the persistent schedule takes frames below 2^31 pixels");
                 launch("frame_persistent", resident_grid(persistent_frame_kernel<Query>), kRayBlock, stream_,
                        persistent_frame_kernel<Query>, query, query.tris, camera, samples, out, next, static_cast<uint32_t>(total),
                        flags.get());
                 break;
             }
-            case FrameSchedule::separate_ao: {
+            case FrameSchedule::separate_ao:
+            case FrameSchedule::sorted_ao: {
+                const bool sorted = options.schedule == FrameSchedule::sorted_ao && samples > 0;
                 AoPixel* pending = reinterpret_cast<AoPixel*>(ao_pending.ensure(pixels * sizeof(AoPixel)));
                 uint32_t* counts = ao_occluded.ensure(pixels);
                 uint32_t* pending_count = frame_work.ensure(1);
                 BVHF_CUDA_CHECK(cudaMemsetAsync(pending_count, 0, sizeof(uint32_t), stream_));
+                uint32_t *keys = nullptr, *order = nullptr;
+                if (sorted) {
+                    keys = ao_keys[0].ensure(pixels);
+                    order = ao_order[0].ensure(pixels);
+                    ao_keys[1].ensure(pixels);
+                    ao_order[1].ensure(pixels);
+                    // Slots past the pending pixels sort last: above every key (< 2^30) in bits 0..30.
+                    BVHF_CUDA_CHECK(cudaMemsetAsync(keys, 0xFF, pixels * sizeof(uint32_t), stream_));
+                }
                 launch("frame_primary", grid, block, stream_, primary_pass_kernel<Query>, query, camera, samples > 0, out,
-                       pending, counts, pending_count, flags.get());
+                       pending, counts, pending_count, query.tris, static_cast<const BvhNode*>(nodes.get()), keys, order,
+                       flags.get());
                 if (samples == 0) break;
+                if (sorted) {
+                    cub::DoubleBuffer<uint32_t> k(ao_keys[0].get(), ao_keys[1].get()), v(ao_order[0].get(), ao_order[1].get());
+                    const int n = static_cast<int>(pixels);
+                    size_t temp = 0;
+                    BVHF_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(nullptr, temp, k, v, n, 0, 31, stream_));
+                    BVHF_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(ao_sort_temp.ensure(temp), temp, k, v, n, 0, 31, stream_));
+                    record_launch("ao_sort (CUB)", stream_);
+                    order = v.Current();
+                }
                 launch("frame_ao", resident_grid(ao_pass_kernel<Query>), kRayBlock, stream_, ao_pass_kernel<Query>, query,
                        query.tris, camera, samples, static_cast<const AoPixel*>(pending),
-                       static_cast<const uint32_t*>(pending_count), counts, flags.get());
+                       static_cast<const uint32_t*>(pending_count), static_cast<const uint32_t*>(order), counts, flags.get());
                 if (d_ao) {
                     launch("frame_ao_finish", static_cast<uint32_t>(sms) * 4, 256, stream_, ao_finish_kernel,
                            static_cast<const AoPixel*>(pending), static_cast<const uint32_t*>(pending_count),

@@ -181,7 +181,7 @@ TEST_P(Wide8On, EveryFrameScheduleGivesTheSameFrame) {
             RenderOptions fused;
             fused.ao_samples = samples;
             const Frame expected = accel.render(camera, fused);
-            for (FrameSchedule schedule : {FrameSchedule::persistent, FrameSchedule::separate_ao}) {
+            for (FrameSchedule schedule : {FrameSchedule::persistent, FrameSchedule::separate_ao, FrameSchedule::sorted_ao}) {
                 RenderOptions ro = fused;
                 ro.schedule = schedule;
                 const std::string what = std::string(trace_layout_name(layout)) + " / " + frame_schedule_name(schedule) +
