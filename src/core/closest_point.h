@@ -1,0 +1,188 @@
+// The closest point on a mesh to a query point (issue 13): the exact point-triangle step (Ericson,
+// "Real-Time Collision Detection", 2005, section 5.1.5, by Voronoi regions) and the traversal that
+// prunes subtrees by the distance to their boxes, nearest child first. Both devices run this, with
+// every rounding explicit (core/math/fp.h), so they return the same bits; ties go to the lowest
+// triangle id, as the brute force over triangles in id order has them.
+#pragma once
+
+#include <cstdint>
+
+#include "core/layout.h"
+#include "core/math/vec.h"
+#include "core/traverse.h"
+
+namespace bvhforge::core {
+
+/// The closest point of a triangle: point = a + u (b - a) + v (c - a), dist2 its squared distance.
+struct PointOnTriangle {
+    Vec3 point;
+    float u, v;
+    float dist2;
+};
+
+BVHF_HD float distance2(Vec3 p, Vec3 q) {
+    const Vec3 d = p - q;
+    return dot(d, d);
+}
+
+/// The closest point of segment [a, b] to p: t in [0, 1] along it.
+BVHF_HD float closest_on_segment(Vec3 p, Vec3 a, Vec3 b) {
+    const Vec3 ab = b - a;
+    const float len2 = dot(ab, ab);
+    if (!(len2 > 0.0f)) return 0.0f;
+    const float t = fdiv(dot(p - a, ab), len2);
+    return fmin_nn(fmax_nn(t, 0.0f), 1.0f);
+}
+
+/// The point of triangle (a, b, c) closest to p. Degenerate and nearly degenerate triangles
+/// (the sine of their widest angle below about 1e-4: collinear or coincident vertices), whose
+/// Voronoi regions rounding blurs, take the nearest point of their three edges.
+BVHF_HD PointOnTriangle closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
+    const auto at = [&](float u, float v) {
+        PointOnTriangle r;
+        r.u = u;
+        r.v = v;
+        r.point = a + (b - a) * u + (c - a) * v;
+        r.dist2 = distance2(p, r.point);
+        return r;
+    };
+    const auto nearest_edge = [&] {
+        const float tab = closest_on_segment(p, a, b), tac = closest_on_segment(p, a, c), tbc = closest_on_segment(p, b, c);
+        PointOnTriangle best = at(tab, 0.0f);
+        const PointOnTriangle on_ac = at(0.0f, tac);
+        if (on_ac.dist2 < best.dist2) best = on_ac;
+        const PointOnTriangle on_bc = at(fsub(1.0f, tbc), tbc);
+        if (on_bc.dist2 < best.dist2) best = on_bc;
+        return best;
+    };
+    // The region tests multiply four lengths (d1 * d4): in a frame scaled by a power of two (so
+    // exactly) to lengths near 1, they neither overflow at kMaxCoordinate nor underflow.
+    Vec3 ab = b - a, ac = c - a, ap = p - a;
+    const float m = fmax_nn(fmax_nn(fmax_nn(fmax_nn(fabs_(ab.x), fabs_(ab.y)), fmax_nn(fabs_(ab.z), fabs_(ac.x))),
+                                    fmax_nn(fmax_nn(fabs_(ac.y), fabs_(ac.z)), fmax_nn(fabs_(ap.x), fabs_(ap.y)))),
+                            fabs_(ap.z));
+    if (!(m > 0.0f)) return nearest_edge();  // p on a point-like triangle's vertex, or NaN
+    const int exponent = static_cast<int>((float_bits(m) >> 23) & 0xFFu);
+    const float scale = bits_float(static_cast<uint32_t>(exponent < 253 ? 254 - exponent : 1) << 23);
+    ab = ab * scale, ac = ac * scale, ap = ap * scale;
+    const Vec3 normal = cross(ab, ac);
+    const float area2 = dot(normal, normal), ab2 = dot(ab, ab), ac2 = dot(ac, ac);
+    if (!(area2 > fmul(1e-8f, fmul(ab2, ac2)))) return nearest_edge();
+    const float d1 = dot(ab, ap), d2 = dot(ac, ap);
+    if (d1 <= 0.0f && d2 <= 0.0f) return at(0.0f, 0.0f);  // vertex a
+    const Vec3 bp = ap - ab;
+    const float d3 = dot(ab, bp), d4 = dot(ac, bp);
+    if (d3 >= 0.0f && d4 <= d3) return at(1.0f, 0.0f);  // vertex b
+    const float vc = fsub(fmul(d1, d4), fmul(d3, d2));
+    // Each edge's denominator is its squared length: a zero-length edge leaves its region to the
+    // degenerate case below.
+    if (vc <= 0.0f && d1 >= 0.0f && d3 <= 0.0f && fsub(d1, d3) > 0.0f) return at(fdiv(d1, fsub(d1, d3)), 0.0f);  // edge ab
+    const Vec3 cp = ap - ac;
+    const float d5 = dot(ab, cp), d6 = dot(ac, cp);
+    if (d6 >= 0.0f && d5 <= d6) return at(0.0f, 1.0f);  // vertex c
+    const float vb = fsub(fmul(d5, d2), fmul(d1, d6));
+    if (vb <= 0.0f && d2 >= 0.0f && d6 <= 0.0f && fsub(d2, d6) > 0.0f) return at(0.0f, fdiv(d2, fsub(d2, d6)));  // edge ac
+    const float va = fsub(fmul(d3, d6), fmul(d5, d4));
+    const float e43 = fsub(d4, d3), e56 = fsub(d5, d6);
+    if (va <= 0.0f && e43 >= 0.0f && e56 >= 0.0f && fadd(e43, e56) > 0.0f) {  // edge bc
+        const float w = fdiv(e43, fadd(e43, e56));
+        return at(fsub(1.0f, w), w);
+    }
+    const float sum = fadd(fadd(va, vb), vc);
+    if (sum > 0.0f) {  // inside the face
+        const float inv = fdiv(1.0f, sum);
+        const PointOnTriangle face = at(fmul(vb, inv), fmul(vc, inv));
+        if (face.dist2 == face.dist2) return face;
+    }
+    return nearest_edge();
+}
+
+/// Squared distance from p to a box (0 inside it).
+BVHF_HD float box_distance2(Vec3 p, float lo_x, float hi_x, float lo_y, float hi_y, float lo_z, float hi_z) {
+    const float dx = fmax_nn(fmax_nn(fsub(lo_x, p.x), fsub(p.x, hi_x)), 0.0f);
+    const float dy = fmax_nn(fmax_nn(fsub(lo_y, p.y), fsub(p.y, hi_y)), 0.0f);
+    const float dz = fmax_nn(fmax_nn(fsub(lo_z, p.z), fsub(p.z, hi_z)), 0.0f);
+    return fadd(fadd(fmul(dx, dx), fmul(dy, dy)), fmul(dz, dz));
+}
+
+/// The answer of one closest-point query: prim == kNoHit when no triangle lies within the radius.
+struct ClosestPoint {
+    Vec3 point;
+    float u, v;
+    float dist2;
+    uint32_t prim;
+};
+
+/// The leaf step: triangles [first, first + count) of `tris` against the best so far. A triangle
+/// replaces it when nearer, or as near with a lower id.
+BVHF_HD void closest_point_leaf(const PackedTriangle* tris, uint32_t first, uint32_t count, Vec3 p, ClosestPoint& best) {
+    for (uint32_t k = 0; k < count; ++k) {
+        const PackedTriangle t = load_packed_triangle(tris, first + k);
+        const PointOnTriangle q = closest_point_on_triangle(p, t.v0, t.v1, t.v2);
+        if (q.dist2 < best.dist2 || (q.dist2 == best.dist2 && t.id < best.prim)) {
+            best = ClosestPoint{q.point, q.u, q.v, q.dist2, t.id};
+        }
+    }
+}
+
+/// An empty answer bounded by the radius: triangles farther than max_dist2 are never taken.
+BVHF_HD ClosestPoint no_closest_point(float max_dist2) {
+    return ClosestPoint{{0.0f, 0.0f, 0.0f}, 0.0f, 0.0f, max_dist2, kNoHit};
+}
+
+/// The closest point over a BVH2: children whose box is no farther than the best so far are
+/// visited, leaves at once, the nearer inner child first and the farther pushed with its distance
+/// (skipped when popped beyond the best). Boxes as near as the best are still visited, so a tie
+/// resolves to the lowest id as in the brute force.
+template <int kStackSize>
+BVHF_HD ClosestPoint closest_point_bvh2(const TraceNode* nodes, const PackedTriangle* tris, Vec3 p, float max_dist2,
+                                        TraversalStatus& status) {
+    struct Entry {
+        uint32_t node;
+        float d2;
+    };
+    Entry stack[kStackSize];
+    int sp = 0;
+    ClosestPoint best = no_closest_point(max_dist2);
+    uint32_t node = 0;
+    for (;;) {
+        const TraceNode n = load_trace_node(nodes, node);
+        const float dl = box_distance2(p, n.l_lo_x, n.l_hi_x, n.l_lo_y, n.l_hi_y, n.l_lo_z, n.l_hi_z);
+        const float dr = box_distance2(p, n.r_lo_x, n.r_hi_x, n.r_lo_y, n.r_hi_y, n.r_lo_z, n.r_hi_z);
+        const bool left_leaf = (n.left & kLeafFlag) != 0, right_leaf = (n.right & kLeafFlag) != 0;
+        if (left_leaf && dl <= best.dist2) closest_point_leaf(tris, n.left & ~kLeafFlag, n.left_count, p, best);
+        if (right_leaf && dr <= best.dist2) closest_point_leaf(tris, n.right & ~kLeafFlag, n.right_count, p, best);
+        const bool go_left = !left_leaf && dl <= best.dist2, go_right = !right_leaf && dr <= best.dist2;
+        if (go_left && go_right) {
+            if (sp == kStackSize) {
+                status.stack_overflow = true;
+                return best;
+            }
+            const bool right_first = dr < dl;
+            stack[sp++] = Entry{right_first ? n.left : n.right, right_first ? dl : dr};
+            node = right_first ? n.right : n.left;
+            continue;
+        }
+        if (go_left || go_right) {
+            node = go_left ? n.left : n.right;
+            continue;
+        }
+        for (;;) {
+            if (sp == 0) return best;
+            const Entry e = stack[--sp];
+            if (e.d2 <= best.dist2) {
+                node = e.node;
+                break;
+            }
+        }
+    }
+}
+
+/// The oracle: every triangle in id order (tris[i].id == i).
+BVHF_HD ClosestPoint closest_point_brute_force(const PackedTriangle* tris, uint32_t count, Vec3 p, float max_dist2) {
+    ClosestPoint best = no_closest_point(max_dist2);
+    closest_point_leaf(tris, 0, count, p, best);
+    return best;
+}
+
+}  // namespace bvhforge::core
