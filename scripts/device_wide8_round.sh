@@ -37,8 +37,9 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | 
 optix=()
 [ -f "$root/.carry/optix/include/optix.h" ] && optix=(-DBVHF_OPTIX_INCLUDE="$root/.carry/optix/include")
 "$root/scripts/device_configure.sh" "$build" "$out/configure.log" "${optix[@]}" || finish 1
-targets=(bvhforge test_accel test_cuda)
-[ ${#optix[@]} -gt 0 ] && targets+=(optix_bench)
+targets=(bvhforge test_accel)
+[[ "$stages" == *6* ]] && targets+=(test_cuda)
+[ ${#optix[@]} -gt 0 ] && [[ "$stages" == *4* ]] && targets+=(optix_bench)
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}" > "$out/build.log" 2>&1 ||
   { grep -E "error" "$out/build.log" | head -30 | say; finish 1; }
 log "built"
@@ -55,11 +56,12 @@ if has 2 60; then
   grep -E "Failure|FAILED  \]|Expected|Which is|differing" "$out/test_accel.log" | head -20 | say
 fi
 
-scenes=(sponza bunny sanfrancisco dragon dragon9)
+read -r -a scenes <<< "${BVHF_SCENES:-sponza bunny sanfrancisco dragon dragon9}"
+quality="${BVHF_QUALITY---quality}"
 if has 3 150; then
   log "standard workload: bvh2 and wide8 layouts, H-PLOC trees, in one run"
   for layout in bvh2 wide8; do
-    timeout 200 "$cli" bench "${scenes[@]}" --device cuda --builder hploc --layout "$layout" --builds 10 --frames 10 --quality \
+    timeout 200 "$cli" bench "${scenes[@]}" --device cuda --builder hploc --layout "$layout" --builds 10 --frames 10 $quality \
       --json "$out/bench-$layout.json" > "$out/bench-$layout.log" 2>&1
     echo "-- $layout (rc=$?)" | say
     grep -vE '^(scene  +[a-z0-9-]+:|build  +)' "$out/bench-$layout.log" | cut -c1-300 | say

@@ -84,6 +84,28 @@ struct QueryOptions {
     bool brute_force = false;  ///< every ray against every triangle, no tree: the oracle (slow)
 };
 
+/// Where closest-point answers go, one element per query point, each field optional: distance
+/// (float32 or float64), prim (int32, int64 or uint32: the triangle id), u and v (float32 or
+/// float64: the barycentric weights of the triangle's second and third vertex at the closest
+/// point), point (N, 3) of float32 or float64. A point with no triangle within max_distance (or
+/// a NaN, infinite or out-of-range point) gets distance = +inf, prim = -1, u = v = 0, point = NaN.
+struct PointOutputs {
+    std::optional<MutableArrayView> distance, prim, u, v, point;
+};
+
+/// How a closest-point query runs.
+struct PointQueryOptions {
+    float max_distance = std::numeric_limits<float>::infinity();  ///< triangles farther are not taken (>= 0)
+    bool brute_force = false;  ///< every point against every triangle, no tree: the oracle (slow)
+};
+
+/// One closest-point answer of the convenience call (prim == kNoHit: none within max_distance).
+struct PointHit {
+    Vec3 point;
+    float distance = 0, u = 0, v = 0;
+    uint32_t prim = kNoHit;
+};
+
 /// The frame's outputs, each optional: face_ids (int32, H x W, -1 for background), t (float32,
 /// the primary hit's distance, +inf for background), ao (float32, 1 for background); dense
 /// row-major arrays with pixel (i, j) at j * W + i, row 0 at the top.
@@ -184,6 +206,13 @@ public:
     void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options = {},
                  const std::optional<ArrayView>& ignore = std::nullopt);
     std::vector<uint8_t> any_hit(std::span<const Ray> rays, const QueryOptions& options = {});
+
+    /// The nearest point of the mesh to each query point (N, 3) of float32 or float64, by exact
+    /// point-triangle distance (Ericson 2005, 5.1.5); equal distances resolve to the lower triangle
+    /// id, so answers do not depend on the tree or device.
+    void closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options = {});
+    /// Convenience: host points in, host answers out.
+    std::vector<PointHit> closest_point(std::span<const Vec3> points, const PointQueryOptions& options = {});
 
     /// The course's frame (docs/conventions.md): a primary closest-hit ray per pixel centre, then
     /// options.ao_samples ambient-occlusion rays per hit pixel.

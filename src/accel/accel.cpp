@@ -297,6 +297,38 @@ std::vector<uint8_t> Accel::any_hit(std::span<const Ray> rays, const QueryOption
     return occluded;
 }
 
+void Accel::closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options) {
+    if (!options.brute_force) require_built(*backend_, "closest_point");
+    else if (backend_->num_triangles() == 0) throw Error("closest_point: no geometry (call build first)");
+    if (!(options.max_distance >= 0.0f)) {
+        throw Error("closest_point: max_distance must be >= 0, got " + std::to_string(options.max_distance));
+    }
+    check_array(points, {"points", kReal, 3}, ~0ull, device_);
+    const uint64_t n = points.rows;
+    check_optional(out.distance, {"distance", kReal, 1}, n, device_);
+    check_optional(out.u, {"u", kReal, 1}, n, device_);
+    check_optional(out.v, {"v", kReal, 1}, n, device_);
+    check_optional(out.prim, {"prim", kIndex, 1}, n, device_);
+    check_optional(out.point, {"point", kReal, 3}, n, device_);
+    if (n == 0) return;
+    backend_->closest_point(points, out, options);
+}
+
+std::vector<PointHit> Accel::closest_point(std::span<const Vec3> points, const PointQueryOptions& options) {
+    std::vector<PointHit> hits(points.size());
+    if (points.empty()) return hits;
+    PointHit* h = hits.data();
+    const uint64_t n = hits.size();
+    PointOutputs out;
+    out.point = field_view(&h->point.x, n, 3, sizeof(PointHit), MemoryKind::host, 0);
+    out.distance = field_view(&h->distance, n, 1, sizeof(PointHit), MemoryKind::host, 0);
+    out.u = field_view(&h->u, n, 1, sizeof(PointHit), MemoryKind::host, 0);
+    out.v = field_view(&h->v, n, 1, sizeof(PointHit), MemoryKind::host, 0);
+    out.prim = field_view(&h->prim, n, 1, sizeof(PointHit), MemoryKind::host, 0);
+    closest_point(ArrayView(host_view(&points[0].x, n, 3)), out, options);
+    return hits;
+}
+
 void Accel::render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) {
     require_queryable(*backend_, "render", options.brute_force);
     check_camera(camera);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bvhforge/accel.h"
+#include "core/closest_point.h"
 #include "core/ray_batch.h"
 #include "core/tree.h"
 
@@ -62,6 +63,8 @@ public:
 
     // Queries over well-formed views (RayBatch and HitOutputs checked by the front).
     virtual void closest_hit(const RayBatch& rays, const HitOutputs& out, const QueryOptions& options) = 0;
+    /// Views checked by the front (Accel::closest_point), max_distance >= 0.
+    virtual void closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options) = 0;
     virtual void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options,
                          const std::optional<ArrayView>& ignore) = 0;
     virtual void render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) = 0;
@@ -129,6 +132,7 @@ core::StridedOut strided(const MutableArrayView& view);
 core::StridedOut strided(const std::optional<MutableArrayView>& view);
 core::RaySource ray_source(const RayBatch& rays);
 core::HitSink hit_sink(const HitOutputs& out);
+core::PointSink point_sink(const PointOutputs& out);
 
 /// The rows of a host view gathered densely (row-major), whatever its strides.
 std::vector<unsigned char> gather_dense(const ArrayView& view);

@@ -55,6 +55,10 @@ core::HitSink hit_sink(const HitOutputs& out) {
     return core::HitSink{strided(out.t), strided(out.prim), strided(out.u), strided(out.v)};
 }
 
+core::PointSink point_sink(const PointOutputs& out) {
+    return core::PointSink{strided(out.distance), strided(out.prim), strided(out.u), strided(out.v), strided(out.point)};
+}
+
 std::vector<unsigned char> gather_dense(const ArrayView& view) {
     const size_t e = scalar_size(view.type);
     std::vector<unsigned char> out(view.rows * view.cols * e);

@@ -7,8 +7,10 @@
 
 #include <cstdint>
 
+#include "core/ingest.h"
 #include "core/layout.h"
 #include "core/math/vec.h"
+#include "core/strided.h"
 #include "core/traverse.h"
 
 namespace bvhforge::core {
@@ -97,11 +99,19 @@ BVHF_HD PointOnTriangle closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c
     return nearest_edge();
 }
 
-/// Squared distance from p to a box (0 inside it).
+/// Relative slack of the boxes' distances. A triangle's computed distance may fall short of its
+/// true one by a few rounding steps of its coordinates' magnitude (the closest point is rounded),
+/// so a box is measured as grown by 2^-17 of the magnitudes on each axis: never farther than the
+/// computed distance of a triangle inside it, so pruning loses no triangle that wins or ties.
+inline constexpr float kBoxDistanceSlack = 1.0f / 131072.0f;
+
+/// A lower bound on the squared distance from p to a box (0 inside it), for pruning.
 BVHF_HD float box_distance2(Vec3 p, float lo_x, float hi_x, float lo_y, float hi_y, float lo_z, float hi_z) {
-    const float dx = fmax_nn(fmax_nn(fsub(lo_x, p.x), fsub(p.x, hi_x)), 0.0f);
-    const float dy = fmax_nn(fmax_nn(fsub(lo_y, p.y), fsub(p.y, hi_y)), 0.0f);
-    const float dz = fmax_nn(fmax_nn(fsub(lo_z, p.z), fsub(p.z, hi_z)), 0.0f);
+    const auto axis = [](float c, float lo, float hi) {
+        const float slack = fmul(kBoxDistanceSlack, fadd(fadd(fabs_(c), fabs_(lo)), fabs_(hi)));
+        return fmax_nn(fmax_nn(fsub(fsub(lo, slack), c), fsub(fsub(c, hi), slack)), 0.0f);
+    };
+    const float dx = axis(p.x, lo_x, hi_x), dy = axis(p.y, lo_y, hi_y), dz = axis(p.z, lo_z, hi_z);
     return fadd(fadd(fmul(dx, dx), fmul(dy, dy)), fmul(dz, dz));
 }
 
@@ -183,6 +193,37 @@ BVHF_HD ClosestPoint closest_point_brute_force(const PackedTriangle* tris, uint3
     ClosestPoint best = no_closest_point(max_dist2);
     closest_point_leaf(tris, 0, count, p, best);
     return best;
+}
+
+// ---- one point of a caller's batch in, one answer out (Accel::closest_point) -------------------
+
+/// Where closest-point answers go; absent fields are skipped.
+struct PointSink {
+    StridedOut distance, prim, u, v, point;
+};
+
+/// Writes one answer; none within the radius is distance = +inf, prim = kNoHit (-1 in signed
+/// types), u = v = 0, point = NaN.
+BVHF_HD void store_closest_point(const PointSink& s, uint64_t i, const ClosestPoint& c) {
+    const bool found = c.prim != kNoHit;
+    if (s.distance.present()) store_real(s.distance, i, found ? fsqrt(c.dist2) : bits_float(0x7f800000u));
+    if (s.prim.present()) store_id(s.prim, i, c.prim);
+    if (s.u.present()) store_real(s.u, i, found ? c.u : 0.0f);
+    if (s.v.present()) store_real(s.v, i, found ? c.v : 0.0f);
+    if (s.point.present()) {
+        const float nan = bits_float(0x7fc00000u);
+        store_real(s.point, i, found ? c.point.x : nan, 0);
+        store_real(s.point, i, found ? c.point.y : nan, 1);
+        store_real(s.point, i, found ? c.point.z : nan, 2);
+    }
+}
+
+/// The answer for point i of the batch: `query(p)` runs for points within +-kMaxCoordinate; any
+/// other point (NaN, infinite, too far) has no closest point.
+template <class Query>
+BVHF_HD void closest_point_of_point(const Strided& points, const PointSink& out, uint64_t i, float max_dist2, Query&& query) {
+    const Vec3 p = load_vec3(points, i);
+    store_closest_point(out, i, point_in_range(p) ? query(p) : no_closest_point(max_dist2));
 }
 
 }  // namespace bvhforge::core

@@ -63,8 +63,8 @@ BVHF_HD int64_t load_integer(const Strided& a, uint64_t r, uint32_t c = 0) {
     }
 }
 
-BVHF_HD void store_real(const StridedOut& a, uint64_t r, float v) {
-    char* p = a.at(r, 0);
+BVHF_HD void store_real(const StridedOut& a, uint64_t r, float v, uint32_t c = 0) {
+    char* p = a.at(r, c);
     if (a.type == ScalarType::float64) *reinterpret_cast<double*>(p) = static_cast<double>(v);
     else *reinterpret_cast<float*>(p) = v;
 }

@@ -160,6 +160,10 @@ public:
         else closest_hit_cpu(bvh_, rays, out, o.test);
     }
 
+    void closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& o) override {
+        closest_point_cpu(bvh_, o.brute_force ? &id_order() : nullptr, points, out, o);
+    }
+
     void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& o,
                  const std::optional<ArrayView>& ignore) override {
         if (o.brute_force) any_hit_brute_force_cpu(id_order(), rays, occluded, o.test, ignore);

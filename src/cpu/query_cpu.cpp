@@ -51,6 +51,23 @@ void any_hit_cpu(const Bvh& bvh, const RayBatch& rays, const MutableArrayView& o
     });
 }
 
+void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order, const ArrayView& points,
+                       const PointOutputs& out, const PointQueryOptions& options) {
+    const core::Strided src = detail::strided(points);
+    const core::PointSink sink = detail::point_sink(out);
+    const float max_dist2 = core::fmul(options.max_distance, options.max_distance);
+    std::atomic<bool> overflow{false};
+    cpu::parallel_for_dynamic(static_cast<int64_t>(points.rows), 256, [&](int64_t i) {
+        core::TraversalStatus status;
+        core::closest_point_of_point(src, sink, static_cast<uint64_t>(i), max_dist2, [&](Vec3 p) {
+            if (id_order) return core::closest_point_brute_force(id_order->data(), static_cast<uint32_t>(id_order->size()), p, max_dist2);
+            return core::closest_point_bvh2<128>(bvh.trace.data(), bvh.triangles.data(), p, max_dist2, status);
+        });
+        if (status.stack_overflow) overflow = true;
+    });
+    if (overflow) throw Error("closest_point: traversal stack overflow (tree deeper than its bound)");
+}
+
 void closest_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const RayBatch& rays, const HitOutputs& out,
                                  TriangleTest test) {
     const core::RaySource src = detail::ray_source(rays);

@@ -37,6 +37,11 @@ void closest_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, co
 void any_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const RayBatch& rays,
                              const MutableArrayView& occluded, TriangleTest test, const std::optional<ArrayView>& ignore);
 
+/// The closest point of the mesh to each point, through the BVH2 (or, with `id_order`, brute
+/// force over the triangles in id order).
+void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order, const ArrayView& points,
+                       const PointOutputs& out, const PointQueryOptions& options);
+
 /// Host arrays of Ray and Hit (tests and tools of the CPU layer).
 void closest_hit_cpu(const Bvh& bvh, std::span<const Ray> rays, std::span<Hit> hits,
                      TriangleTest test = TriangleTest::watertight);

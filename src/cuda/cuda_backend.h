@@ -85,6 +85,7 @@ public:
     /// The wide8 tree (empty when the layout is bvh2); synchronises.
     CwBvh download_wide8();                                               // cwbvh_gpu.cu
     void closest_hit(const RayBatch& rays, const HitOutputs& out, const QueryOptions& options) override;  // trace.cu
+    void closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options) override;
     void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options,
                  const std::optional<ArrayView>& ignore) override;  // trace.cu
     void render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) override;  // trace.cu
@@ -195,9 +196,10 @@ public:
         DeviceBuffer<unsigned char>{"ray staging"}, DeviceBuffer<unsigned char>{"ray staging"},
         DeviceBuffer<unsigned char>{"ray staging"}, DeviceBuffer<unsigned char>{"ray staging"},
         DeviceBuffer<unsigned char>{"ray staging"}};
-    DeviceBuffer<unsigned char> result_staging[4]{
+    DeviceBuffer<unsigned char> result_staging[5]{
         DeviceBuffer<unsigned char>{"result staging"}, DeviceBuffer<unsigned char>{"result staging"},
-        DeviceBuffer<unsigned char>{"result staging"}, DeviceBuffer<unsigned char>{"result staging"}};
+        DeviceBuffer<unsigned char>{"result staging"}, DeviceBuffer<unsigned char>{"result staging"},
+        DeviceBuffer<unsigned char>{"result staging"}};
     cudaEvent_t time_start = nullptr, time_end = nullptr;
 
     // Overlap queries (src/cuda/overlap_gpu.cu): topology, pair keys and their sort.

@@ -9,6 +9,7 @@
 
 #include <cub/device/device_radix_sort.cuh>
 
+#include "core/closest_point.h"
 #include "core/dispatch.h"
 #include "core/morton.h"
 #include "core/ray_batch.h"
@@ -191,6 +192,21 @@ __global__ void __launch_bounds__(kRayBlock) any_kernel(Query query, core::RaySo
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
 
+template <int kStack>
+__global__ void __launch_bounds__(kRayBlock) closest_point_kernel(const TraceNode* nodes, const PackedTriangle* tris,
+                                                                  const PackedTriangle* id_order, uint32_t triangles,
+                                                                  core::Strided points, uint64_t count, float max_dist2,
+                                                                  core::PointSink out, uint32_t* flags) {
+    const uint64_t k = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x;
+    if (k >= count) return;
+    core::TraversalStatus status;
+    core::closest_point_of_point(points, out, k, max_dist2, [&](Vec3 p) {
+        if (id_order) return core::closest_point_brute_force(id_order, triangles, p, max_dist2);
+        return core::closest_point_bvh2<kStack>(nodes, tris, p, max_dist2, status);
+    });
+    if (status.stack_overflow) atomicOr(flags, 1u);
+}
+
 /// Calls fn(query) with the query for this tree (or brute force) and test.
 template <class Fn>
 void with_query(CudaBackend& s, TriangleTest test, bool brute_force, Fn&& fn) {
@@ -239,6 +255,40 @@ void CudaBackend::closest_hit(const RayBatch& rays, const HitOutputs& out, const
                count, sink, flags.get());
     });
     for (int f = 0; f < 4; ++f) {
+        if (out.*fields[f]) finish_output(*(out.*fields[f]), *(dout.*fields[f]));
+    }
+}
+
+void CudaBackend::closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options) {
+    DeviceGuard guard(device_id);
+    const ArrayView dpoints = device_input(points, ray_staging[0]);
+    PointOutputs dout;
+    std::optional<MutableArrayView> PointOutputs::*fields[5] = {&PointOutputs::distance, &PointOutputs::prim, &PointOutputs::u,
+                                                                &PointOutputs::v, &PointOutputs::point};
+    for (int f = 0; f < 5; ++f) {
+        if (out.*fields[f]) dout.*fields[f] = device_output(*(out.*fields[f]), result_staging[f]);
+    }
+    const uint64_t count = points.rows;
+    const float max_dist2 = core::fmul(options.max_distance, options.max_distance);
+    const PackedTriangle* id_tris = nullptr;
+    uint32_t depth = 0;
+    if (options.brute_force) {
+        ensure_id_order();
+        id_tris = id_order.get();
+    } else {
+        require_tree();
+        ensure_trace();  // a wide8 tree's BVH2 trace nodes, made once
+        depth = traversal_depth_bound(false);
+    }
+    const auto run = [&](auto stack) {
+        constexpr int kStack = decltype(stack)::value;
+        launch("closest_point", blocks_for(count, kRayBlock), kRayBlock, stream_, closest_point_kernel<kStack>,
+               static_cast<const TraceNode*>(trace.get()), static_cast<const PackedTriangle*>(triangles.get()), id_tris,
+               num_triangles(), detail::strided(dpoints), count, max_dist2, detail::point_sink(dout), flags.get());
+    };
+    if (core::stack_size_for(depth) == 64) run(std::integral_constant<int, 64>{});
+    else run(std::integral_constant<int, 128>{});
+    for (int f = 0; f < 5; ++f) {
         if (out.*fields[f]) finish_output(*(out.*fields[f]), *(dout.*fields[f]));
     }
 }

@@ -3,6 +3,7 @@
 // edges and faces, near and far.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -110,9 +111,28 @@ TEST(ClosestPoint, EqualsAnExactSearchOnEveryKindOfTriangle) {
     }
 }
 
-TEST(ClosestPoint, BoxDistanceIsZeroInsideAndExactOutside) {
+/// Box distances are lower bounds within 1e-4 of the exact ones, 0 inside and on the box, and
+/// never above the computed distance of a triangle inside the box (what pruning relies on): here
+/// triangles in a box's face planes, at coordinates up to 1e6, and points near them.
+TEST(ClosestPoint, BoxDistanceIsALowerBoundOfEveryTriangleInside) {
     EXPECT_EQ(box_distance2(Vec3{0.5f, 0.5f, 0.5f}, 0, 1, 0, 1, 0, 1), 0.0f);
     EXPECT_EQ(box_distance2(Vec3{1, 1, 1}, 0, 1, 0, 1, 0, 1), 0.0f);
-    EXPECT_EQ(box_distance2(Vec3{3, 0.5f, 0.5f}, 0, 1, 0, 1, 0, 1), 4.0f);
-    EXPECT_EQ(box_distance2(Vec3{-1, -1, 2}, 0, 1, 0, 1, 0, 1), 3.0f);
+    EXPECT_LE(box_distance2(Vec3{3, 0.5f, 0.5f}, 0, 1, 0, 1, 0, 1), 4.0f);
+    EXPECT_GE(box_distance2(Vec3{3, 0.5f, 0.5f}, 0, 1, 0, 1, 0, 1), 4.0f * (1 - 1e-4f));
+    EXPECT_LE(box_distance2(Vec3{-1, -1, 2}, 0, 1, 0, 1, 0, 1), 3.0f);
+    EXPECT_GE(box_distance2(Vec3{-1, -1, 2}, 0, 1, 0, 1, 0, 1), 3.0f * (1 - 1e-4f));
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (int k = 0; k < 100000; ++k) {
+        const float world = std::pow(10.0f, float(k % 7) - 1.0f), offset = k % 2 ? 0.0f : 3.7f * world;
+        // A triangle in the plane y = lo.y of its box, a point just above or below that plane.
+        const Vec3 a{offset + world * u(rng), offset, offset + world * u(rng)};
+        const Vec3 b{offset + world * u(rng), offset, offset + world * u(rng)};
+        const Vec3 c{offset + world * u(rng), offset, offset + world * u(rng)};
+        const Aabb box{{std::min({a.x, b.x, c.x}), offset, std::min({a.z, b.z, c.z})},
+                       {std::max({a.x, b.x, c.x}), offset + world * u(rng), std::max({a.z, b.z, c.z})}};
+        const Vec3 p{offset + world * u(rng), offset - world * 1e-4f * u(rng), offset + world * u(rng)};
+        const float d2 = closest_point_on_triangle(p, a, b, c).dist2;
+        ASSERT_LE(box_distance2(p, box.lo.x, box.hi.x, box.lo.y, box.hi.y, box.lo.z, box.hi.z), d2) << k;
+    }
 }

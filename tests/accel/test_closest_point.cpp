@@ -1,0 +1,175 @@
+// Accel::closest_point on every device present, against the CPU's brute force bit for bit: points
+// uniform around the mesh, near its surface, exactly on its vertices and edges, far away, and
+// invalid ones; every builder and both layouts (a wide8 tree on a GPU keeps no BVH2 trace nodes:
+// they are made for the query); a radius; arrays in float64 and strided.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+
+#include "bvhforge/accel.h"
+#include "bvhforge/error.h"
+#include "bvhforge/tools/scene.h"
+#include "support/synthetic.h"
+#include "support/test_support.h"
+
+using namespace bvhforge;
+using bvhf_test::device_name;
+using bvhf_test::devices_under_test;
+
+namespace {
+
+/// Query points for a mesh: uniform in its box grown by half, jittered around vertices, on
+/// vertices and edge midpoints exactly, far away, and a few invalid (NaN, infinite, too far).
+std::vector<Vec3> query_points(const Mesh& mesh, uint32_t n, uint32_t seed) {
+    std::mt19937 rng(seed);
+    Aabb box{mesh.vertices[0], mesh.vertices[0]};
+    for (const Vec3& v : mesh.vertices) box = Aabb{{std::min(box.lo.x, v.x), std::min(box.lo.y, v.y), std::min(box.lo.z, v.z)},
+                                                   {std::max(box.hi.x, v.x), std::max(box.hi.y, v.y), std::max(box.hi.z, v.z)}};
+    const Vec3 e{box.hi.x - box.lo.x, box.hi.y - box.lo.y, box.hi.z - box.lo.z};
+    std::uniform_real_distribution<float> u(-0.5f, 1.5f), jitter(-0.01f, 0.01f);
+    std::uniform_int_distribution<size_t> vertex(0, mesh.vertices.size() - 1), tri(0, mesh.triangles.size() - 1);
+    std::vector<Vec3> pts;
+    for (uint32_t k = 0; k < n; ++k) {
+        switch (k % 6) {
+            case 0:
+            case 1: pts.push_back({box.lo.x + e.x * u(rng), box.lo.y + e.y * u(rng), box.lo.z + e.z * u(rng)}); break;
+            case 2: {
+                const Vec3 v = mesh.vertices[vertex(rng)];
+                pts.push_back({v.x + e.x * jitter(rng), v.y + e.y * jitter(rng), v.z + e.z * jitter(rng)});
+                break;
+            }
+            case 3: pts.push_back(mesh.vertices[vertex(rng)]); break;
+            case 4: {
+                const TriangleIndices t = mesh.triangles[tri(rng)];
+                const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1];
+                pts.push_back({(a.x + b.x) * 0.5f, (a.y + b.y) * 0.5f, (a.z + b.z) * 0.5f});
+                break;
+            }
+            default: pts.push_back({box.lo.x + e.x * 40.0f * u(rng), box.hi.y + e.y * 100.0f, box.lo.z - e.z * 7.0f * u(rng)});
+        }
+    }
+    const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+    pts.push_back({nan, 0, 0});
+    pts.push_back({0, inf, 0});
+    pts.push_back({0, 0, 2e12f});  // beyond kMaxCoordinate
+    return pts;
+}
+
+void expect_equal_answers(const std::vector<PointHit>& got, const std::vector<PointHit>& expected, const std::string& what) {
+    ASSERT_EQ(got.size(), expected.size()) << what;
+    size_t differ = 0, first = got.size();
+    for (size_t k = 0; k < got.size(); ++k) {
+        if (std::memcmp(&got[k], &expected[k], sizeof(PointHit)) != 0) {
+            if (differ++ == 0) first = k;
+        }
+    }
+    EXPECT_EQ(differ, 0u) << what << ": answers differing from brute force, the first at point " << first << " (prim "
+                          << (first < got.size() ? got[first].prim : 0) << " against "
+                          << (first < got.size() ? expected[first].prim : 0) << ")";
+}
+
+class ClosestPointOn : public testing::TestWithParam<Device> {};
+
+}  // namespace
+
+INSTANTIATE_TEST_SUITE_P(Devices, ClosestPointOn, testing::ValuesIn(devices_under_test()), device_name);
+
+TEST_P(ClosestPointOn, EqualsBruteForceForEveryBuilderAndLayout) {
+    std::vector<bvhf_test::NamedMesh> meshes;
+    meshes.push_back({"soup 6000", bvhf_test::random_soup(6000, 3, 0.04f)});
+    meshes.push_back({"clustered 3000", bvhf_test::clustered_soup(3000, 4)});
+    meshes.push_back({"duplicates and degenerates", bvhf_test::duplicated_and_degenerate(800, 5)});
+    meshes.push_back({"identical x40", bvhf_test::identical_triangles(40)});
+    meshes.push_back({"one triangle", bvhf_test::random_soup(1, 2, 0.3f)});
+    for (const auto& m : meshes) {
+        const std::vector<Vec3> pts = query_points(m.mesh, 3000, 11);
+        Accel oracle(Device::cpu());
+        oracle.build(m.mesh);
+        PointQueryOptions brute;
+        brute.brute_force = true;
+        const std::vector<PointHit> expected = oracle.closest_point(pts, brute);
+        size_t found = 0;
+        for (const PointHit& h : expected) found += h.prim != kNoHit;
+        EXPECT_EQ(found, pts.size() - 3) << m.name << ": every valid point has a closest point";
+        for (BuildOptions o : bvhf_test::every_cpu_builder()) {
+            for (TraceLayout layout : {TraceLayout::bvh2, TraceLayout::wide8}) {
+                o.layout = layout;
+                Accel accel(GetParam());
+                accel.build(m.mesh, o);
+                const std::string what = m.name + " / " + builder_name(o.builder) + " / leaf " + std::to_string(o.max_leaf_size) +
+                                         " / " + trace_layout_name(layout);
+                expect_equal_answers(accel.closest_point(pts), expected, what);
+            }
+        }
+        // The device's own brute force too.
+        Accel accel(GetParam());
+        accel.build(m.mesh);
+        expect_equal_answers(accel.closest_point(pts, brute), expected, m.name + " / brute force on the device");
+    }
+}
+
+TEST_P(ClosestPointOn, RealMeshesAndARadius) {
+    for (const char* name : {"bunny", "sponza"}) {
+        const WorkloadScene* ws = find_workload_scene(name);
+        BVHF_SHARED_OR_SKIP(path, ws->mesh);
+        const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
+        const std::vector<Vec3> pts = query_points(s.mesh, 1200, 5);  // the CPU brute force is the cost
+        Accel oracle(Device::cpu());
+        oracle.build(s.mesh);
+        Accel accel(GetParam());
+        accel.build(s.mesh);
+        for (float radius : {std::numeric_limits<float>::infinity(), 0.01f, 0.0f}) {
+            PointQueryOptions brute, tree;
+            brute.brute_force = true;
+            brute.max_distance = tree.max_distance = radius;
+            const std::vector<PointHit> expected = oracle.closest_point(pts, brute);
+            const std::vector<PointHit> got = accel.closest_point(pts, tree);
+            expect_equal_answers(got, expected, std::string(name) + " / radius " + std::to_string(radius));
+            for (const PointHit& h : got) {
+                if (h.prim != kNoHit) ASSERT_LE(h.distance, radius) << name;
+                else ASSERT_TRUE(std::isinf(h.distance) && std::isnan(h.point.x)) << name;
+            }
+        }
+    }
+}
+
+TEST_P(ClosestPointOn, Float64AndStridedArraysAndBadArguments) {
+    const Mesh mesh = bvhf_test::random_soup(2000, 7, 0.05f);
+    const std::vector<Vec3> pts = query_points(mesh, 500, 3);
+    Accel accel(GetParam());
+    accel.build(mesh);
+    const std::vector<PointHit> expected = accel.closest_point(pts);
+    // float64 points (N, 3), outputs in float64 and int64, every other row of a wider array.
+    const size_t n = pts.size();
+    std::vector<double> points64(n * 3), distance(2 * n), point(n * 3);
+    std::vector<int64_t> prim(n);
+    for (size_t k = 0; k < n; ++k) {
+        points64[3 * k] = pts[k].x, points64[3 * k + 1] = pts[k].y, points64[3 * k + 2] = pts[k].z;
+    }
+    PointOutputs out;
+    out.distance = MutableArrayView(distance.data(), ScalarType::float64, n, 1, 2 * int64_t(sizeof(double)), int64_t(sizeof(double)));
+    out.prim = host_view(prim.data(), n);
+    out.point = host_view(point.data(), n, 3);
+    accel.closest_point(ArrayView(host_view(points64.data(), n, 3)), out);
+    for (size_t k = 0; k < n; ++k) {
+        const bool found = expected[k].prim != kNoHit;
+        ASSERT_EQ(prim[k], found ? int64_t(expected[k].prim) : -1) << k;
+        ASSERT_EQ(float(distance[2 * k]), expected[k].distance) << k;
+        if (found) ASSERT_EQ(float(point[3 * k + 1]), expected[k].point.y) << k;
+    }
+    PointQueryOptions negative;
+    negative.max_distance = -1.0f;
+    EXPECT_THROW(accel.closest_point(pts, negative), Error);
+    negative.max_distance = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_THROW(accel.closest_point(pts, negative), Error);
+    PointOutputs wrong;
+    std::vector<float> short_distance(n - 1);
+    wrong.distance = host_view(short_distance.data(), n - 1);
+    EXPECT_THROW(accel.closest_point(ArrayView(host_view(&pts[0].x, n, 3)), wrong), Error);
+    Accel empty(GetParam());
+    EXPECT_THROW(empty.closest_point(pts), Error);
+    EXPECT_TRUE(accel.closest_point(std::vector<Vec3>{}).empty());
+}
