@@ -29,13 +29,26 @@ from ._core import Camera, Error, OutOfMemoryError, WriteError
 from . import _core
 
 __all__ = [
-    "Accel", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
+    "Accel", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
     "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_camera", "save_camera",
     "look_at", "primary_rays", "procedural_scene", "load_workload_scene", "write_face_id_png", "write_ao_png",
 ]
 __version__ = "0.2.0"
 
 _INF = math.inf
+
+
+class ClosestPoints(NamedTuple):
+    """Closest points, one element per query point: ``distance`` (float32, ``inf`` where no
+    triangle lies within the radius), triangle id ``prim`` (int32, -1 there), the barycentric
+    weights ``u``, ``v`` of the triangle's second and third vertex (0 there) and the ``point`` on the
+    mesh (N, 3) float32 (NaN there)."""
+
+    distance: Any
+    prim: Any
+    u: Any
+    v: Any
+    point: Any
 
 
 class Hits(NamedTuple):
@@ -166,6 +179,28 @@ class Accel:
         return RefitReport(sah, at_build) if report_sah else None
 
     # ---- queries ----------------------------------------------------------------------------
+
+    def closest_point(self, points: Any, *, max_distance: float = _INF, brute_force: bool = False,
+                      stream: Any = None) -> ClosestPoints:
+        """The nearest point of the mesh to each query point, by exact point-triangle distance.
+
+        points: (N, 3) float32 or float64. Points farther than ``max_distance`` from every triangle,
+        and NaN or infinite points, get no answer (distance ``inf``, prim -1). Equal distances
+        resolve to the lower triangle id, so results do not depend on the tree or the device.
+        ``brute_force`` measures every triangle (the oracle; slow). Results are in the framework and
+        on the device of ``points``.
+        """
+        n = _rows(points)
+        alloc = _arrays.Allocator(points, self.device)
+        distance, u, v = (alloc.empty((n,), _arrays.FLOAT32) for _ in range(3))
+        prim = alloc.empty((n,), _arrays.INT32)
+        point = alloc.empty((n, 3), _arrays.FLOAT32)
+        self._core.closest_point(self._desc(points, "points"), self._desc(distance, "distance"), self._desc(prim, "prim"),
+                                 self._desc(u, "u"), self._desc(v, "v"), self._desc(point, "point"), float(max_distance),
+                                 brute_force, self._stream(points, stream))
+        if alloc.kind == "jax":
+            self._core.synchronize()
+        return ClosestPoints(*(alloc.finish(a) for a in (distance, prim, u, v, point)))
 
     def closest_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *,
                     test: str = "watertight", brute_force: bool = False, stream: Any = None,

@@ -70,6 +70,47 @@ def test_both_layouts_answer_as_brute_force(device, grid, layout):
     assert bvhforge.Accel(v, f, device=device).layout == "bvh2"  # the default until wide8 is measured on GPUs
 
 
+def numpy_point_triangle_distance(p, a, b, c, samples: int = 60):
+    """An independent, approximate oracle: the least distance from p to a dense barycentric
+    sampling of each triangle (an upper bound within the sampling's spacing)."""
+    s = np.linspace(0.0, 1.0, samples)
+    uu, vv = np.meshgrid(s, s)
+    keep = uu + vv <= 1.0
+    uu, vv = uu[keep], vv[keep]
+    pts = a[:, None, :] + uu[None, :, None] * (b - a)[:, None, :] + vv[None, :, None] * (c - a)[:, None, :]
+    return np.sqrt(((pts - p[None, None, :]) ** 2).sum(-1)).min()
+
+
+def test_closest_point_equals_brute_force_and_a_sampled_oracle(device, grid):
+    v, f = grid
+    rng = np.random.default_rng(6)
+    points = np.column_stack([rng.uniform(-0.3, 1.3, 400), rng.uniform(-0.3, 1.3, 400), rng.uniform(-0.4, 0.4, 400)])
+    points = np.vstack([points, v[::37], [[np.nan, 0, 0]]]).astype(np.float32)  # some on vertices, one NaN
+    accel = bvhforge.Accel(v, f, device=device, layout="wide8")
+    got = accel.closest_point(points)
+    expected = bvhforge.Accel(v, f, device="cpu").closest_point(points, brute_force=True)
+    for x, y in zip(got, expected):
+        assert np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True)
+    distance, prim, u, w, point = (np.asarray(x) for x in got)
+    assert prim[-1] == -1 and math.isinf(distance[-1]) and np.isnan(point[-1]).all()
+    assert (distance[-1 - len(v[::37]):-1] == 0).all()  # points on vertices
+    # The point is on triangle prim at (u, w), at the distance reported, and no sampled point of
+    # any triangle near it is nearer.
+    a, b, c = (v[f[prim[:-1], k]] for k in range(3))
+    on = a + u[:-1, None] * (b - a) + w[:-1, None] * (c - a)
+    assert np.allclose(on, point[:-1], atol=1e-5)
+    assert np.allclose(np.linalg.norm(points[:-1] - point[:-1], axis=1), distance[:-1], atol=1e-5)
+    for k in range(0, 400, 23):
+        near = np.nonzero(np.linalg.norm(v[f].mean(1) - points[k], axis=1) < distance[k] + 0.1)[0]
+        sampled = numpy_point_triangle_distance(points[k].astype(np.float64), *(v[f[near, j]].astype(np.float64) for j in range(3)))
+        assert distance[k] <= sampled + 1e-6 and sampled - distance[k] < 0.02, (k, distance[k], sampled)
+    within = accel.closest_point(points, max_distance=0.05)
+    far = distance > 0.05
+    assert (np.asarray(within.prim)[far] == -1).all() and (np.asarray(within.prim)[~far] == prim[~far]).all()
+    with pytest.raises(bvhforge.Error):
+        accel.closest_point(points, max_distance=-1.0)
+
+
 def test_element_types_and_strides_give_the_same_tree_and_hits(device, grid):
     v, f = grid
     o, d = random_rays(1000, 3)
