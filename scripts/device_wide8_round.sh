@@ -50,8 +50,8 @@ cuobjdump --dump-resource-usage "$build/libbvhforge.a" 2>/dev/null | grep -A1 -E
 head -8 "$out/resources.txt" | cut -c1-160 | say
 
 if has 2 60; then
-  log "test_accel: wide8 and CUDA"
-  timeout 150 "$build/tests/test_accel" --gtest_filter='*Wide8*:*cuda*' > "$out/test_accel.log" 2>&1
+  log "test_accel: the GPU instances (wide8, frame schedules, closest points, and the rest)"
+  timeout 150 "$build/tests/test_accel" --gtest_filter="${BVHF_GTEST_FILTER:-*/cuda:Wide8Encoding*}" > "$out/test_accel.log" 2>&1
   echo "test_accel rc=$? $(grep -E '^\[  (PASSED|FAILED)' "$out/test_accel.log" | tr '\n' ' ')" | say
   grep -E "Failure|FAILED  \]|Expected|Which is|differing" "$out/test_accel.log" | head -20 | say
 fi
