@@ -84,6 +84,17 @@ struct QueryOptions {
     bool brute_force = false;  ///< every ray against every triangle, no tree: the oracle (slow)
 };
 
+/// Where all-hit answers go: `count` (N) of int32, int64 or uint32, the number of triangles each
+/// ray crosses in [tmin, tmax] (int32 saturates at 2^31 - 1); t and prim (N, K), both or
+/// neither, the first K of those hits by t (equal t by triangle id), with u and v (N, K) optional;
+/// the columns past a ray's count hold misses (t = +inf, prim = -1, u = v = 0). Without t and
+/// prim (K = 0) the call counts hits only. A ray through an edge or vertex shared by several
+/// triangles hits each of them (the watertight test leaks through none).
+struct AllHitsOutputs {
+    MutableArrayView count;
+    std::optional<MutableArrayView> t, prim, u, v;
+};
+
 /// Where closest-point answers go, one element per query point, each field optional: distance
 /// (float32 or float64), prim (int32, int64 or uint32: the triangle id), u and v (float32 or
 /// float64: the barycentric weights of the triangle's second and third vertex at the closest
@@ -206,6 +217,10 @@ public:
     void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options = {},
                  const std::optional<ArrayView>& ignore = std::nullopt);
     std::vector<uint8_t> any_hit(std::span<const Ray> rays, const QueryOptions& options = {});
+    /// Every hit of each ray (AllHitsOutputs): counted, and the first K kept in order. Returns how
+    /// many rays had more than K hits (their counts say how many; none is dropped unreported).
+    /// Synchronises.
+    uint64_t all_hits(const RayBatch& rays, const AllHitsOutputs& out, const QueryOptions& options = {});
 
     /// The nearest point of the mesh to each query point (N, 3) of float32 or float64, by exact
     /// point-triangle distance (Ericson 2005, 5.1.5); equal distances resolve to the lower triangle

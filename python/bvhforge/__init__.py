@@ -29,13 +29,26 @@ from ._core import Camera, Error, OutOfMemoryError, WriteError
 from . import _core
 
 __all__ = [
-    "Accel", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
+    "Accel", "AllHits", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
     "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_camera", "save_camera",
     "look_at", "primary_rays", "procedural_scene", "load_workload_scene", "write_face_id_png", "write_ao_png",
 ]
 __version__ = "0.2.0"
 
 _INF = math.inf
+
+
+class AllHits(NamedTuple):
+    """Every hit of each ray: ``count`` (int32) triangles crossed, and the first K of them by t
+    (equal t by id) in ``t``, ``prim``, ``u``, ``v`` (N, K); columns past a ray's count hold misses
+    (``inf``, -1, 0, 0). ``more`` is how many rays had more hits than K: their counts say how many."""
+
+    count: Any
+    t: Any
+    prim: Any
+    u: Any
+    v: Any
+    more: int
 
 
 class ClosestPoints(NamedTuple):
@@ -179,6 +192,27 @@ class Accel:
         return RefitReport(sah, at_build) if report_sah else None
 
     # ---- queries ----------------------------------------------------------------------------
+
+    def all_hits(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *, max_hits: int = 16,
+                 test: str = "watertight", brute_force: bool = False, stream: Any = None) -> AllHits:
+        """Every triangle each ray origin + t * direction crosses for t in [tmin, tmax]: counted,
+        and the first ``max_hits`` kept in order (``max_hits=0``: counts only). A ray through an
+        edge shared by two triangles hits both. Synchronises (``more`` comes back to the host).
+        """
+        n = _rows(origins)
+        alloc = _arrays.Allocator(origins, self.device)
+        dev = self._device_id()
+        tmin_, tmax_ = _arrays.optional_float_array(tmin, "tmin", dev), _arrays.optional_float_array(tmax, "tmax", dev)
+        count = alloc.empty((n,), _arrays.INT32)
+        k = int(max_hits)
+        t, u, v = (alloc.empty((n, k), _arrays.FLOAT32) if k > 0 else None for _ in range(3))
+        prim = alloc.empty((n, k), _arrays.INT32) if k > 0 else None
+        desc = lambda a, name: None if a is None else self._desc(a, name)  # noqa: E731
+        more = self._core.all_hits(self._desc(origins, "origins"), self._desc(directions, "directions"), tmin_, tmax_,
+                                   self._desc(count, "count"), desc(t, "t"), desc(prim, "prim"), desc(u, "u"), desc(v, "v"),
+                                   test, brute_force, self._stream(origins, stream))
+        fin = lambda a: None if a is None else alloc.finish(a)  # noqa: E731
+        return AllHits(fin(count), fin(t), fin(prim), fin(u), fin(v), int(more))
 
     def closest_point(self, points: Any, *, max_distance: float = _INF, brute_force: bool = False,
                       stream: Any = None) -> ClosestPoints:

@@ -302,6 +302,26 @@ NB_MODULE(_core, m) {
             },
             "vertices"_a, "report_sah"_a, "stream"_a)
         .def(
+            "all_hits",
+            [](PyAccel& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, nb::handle count,
+               nb::handle t, nb::handle prim, nb::handle u, nb::handle v, const std::string& test, bool brute_force,
+               uintptr_t stream) {
+                Keep keep;
+                const RayBatch rays = ray_batch_of(origins, directions, tmin, tmax, keep);
+                AllHitsOutputs out;
+                out.count = view_of(count, "count", keep);
+                out.t = optional_view(t, "t", keep);
+                out.prim = optional_view(prim, "prim", keep);
+                out.u = optional_view(u, "u", keep);
+                out.v = optional_view(v, "v", keep);
+                const QueryOptions o{parse_triangle_test(test), brute_force};
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                return self.accel.all_hits(rays, out, o);
+            },
+            "origins"_a, "directions"_a, "tmin"_a, "tmax"_a, "count"_a, "t"_a.none(), "prim"_a.none(), "u"_a.none(),
+            "v"_a.none(), "test"_a, "brute_force"_a, "stream"_a)
+        .def(
             "closest_point",
             [](PyAccel& self, nb::handle points, nb::handle distance, nb::handle prim, nb::handle u, nb::handle v,
                nb::handle point, float max_distance, bool brute_force, uintptr_t stream) {

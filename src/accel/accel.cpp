@@ -291,6 +291,23 @@ void Accel::any_hit(const RayBatch& rays, const MutableArrayView& occluded, cons
     backend_->any_hit(rays, occluded, options, ignore);
 }
 
+uint64_t Accel::all_hits(const RayBatch& rays, const AllHitsOutputs& out, const QueryOptions& options) {
+    require_queryable(*backend_, "all_hits", options.brute_force);
+    check_rays(rays, device_);
+    const uint64_t n = rays.origins.rows;
+    check_array(out.count, {"count", kIndex, 1}, n, device_);
+    if (out.t.has_value() != out.prim.has_value()) throw Error("all_hits: t and prim go together (both, or neither to count only)");
+    if ((out.u || out.v) && !out.t) throw Error("all_hits: u and v need t and prim");
+    const uint32_t keep = out.t ? out.t->cols : 0;
+    if (out.t && (keep == 0 || keep > 4096)) throw Error("all_hits: t must have 1..4096 columns, got " + std::to_string(keep));
+    check_optional(out.t, {"t", kReal, keep}, n, device_);
+    check_optional(out.prim, {"prim", kIndex, keep}, n, device_);
+    check_optional(out.u, {"u", kReal, keep}, n, device_);
+    check_optional(out.v, {"v", kReal, keep}, n, device_);
+    if (n == 0) return 0;
+    return backend_->all_hits(rays, out, options);
+}
+
 std::vector<uint8_t> Accel::any_hit(std::span<const Ray> rays, const QueryOptions& options) {
     std::vector<uint8_t> occluded(rays.size());
     any_hit(ray_batch(rays), host_view(occluded.data(), occluded.size()), options);

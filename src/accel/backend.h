@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bvhforge/accel.h"
+#include "core/all_hits.h"
 #include "core/closest_point.h"
 #include "core/ray_batch.h"
 #include "core/tree.h"
@@ -63,6 +64,8 @@ public:
 
     // Queries over well-formed views (RayBatch and HitOutputs checked by the front).
     virtual void closest_hit(const RayBatch& rays, const HitOutputs& out, const QueryOptions& options) = 0;
+    /// Views checked by the front (Accel::all_hits); returns the rays with more hits than kept.
+    virtual uint64_t all_hits(const RayBatch& rays, const AllHitsOutputs& out, const QueryOptions& options) = 0;
     /// Views checked by the front (Accel::closest_point), max_distance >= 0.
     virtual void closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options) = 0;
     virtual void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options,
@@ -133,6 +136,7 @@ core::StridedOut strided(const std::optional<MutableArrayView>& view);
 core::RaySource ray_source(const RayBatch& rays);
 core::HitSink hit_sink(const HitOutputs& out);
 core::PointSink point_sink(const PointOutputs& out);
+core::AllHitsSink all_hits_sink(const AllHitsOutputs& out);
 
 /// The rows of a host view gathered densely (row-major), whatever its strides.
 std::vector<unsigned char> gather_dense(const ArrayView& view);

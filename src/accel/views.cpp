@@ -55,6 +55,11 @@ core::HitSink hit_sink(const HitOutputs& out) {
     return core::HitSink{strided(out.t), strided(out.prim), strided(out.u), strided(out.v)};
 }
 
+core::AllHitsSink all_hits_sink(const AllHitsOutputs& out) {
+    return core::AllHitsSink{strided(out.count), strided(out.t), strided(out.prim), strided(out.u), strided(out.v),
+                             out.t ? out.t->cols : 0u};
+}
+
 core::PointSink point_sink(const PointOutputs& out) {
     return core::PointSink{strided(out.distance), strided(out.prim), strided(out.u), strided(out.v), strided(out.point)};
 }

@@ -160,6 +160,10 @@ public:
         else closest_hit_cpu(bvh_, rays, out, o.test);
     }
 
+    uint64_t all_hits(const RayBatch& rays, const AllHitsOutputs& out, const QueryOptions& o) override {
+        return all_hits_cpu(bvh_, o.brute_force ? &id_order() : nullptr, rays, out, o.test);
+    }
+
     void closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& o) override {
         closest_point_cpu(bvh_, o.brute_force ? &id_order() : nullptr, points, out, o);
     }

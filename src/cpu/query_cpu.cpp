@@ -51,6 +51,21 @@ void any_hit_cpu(const Bvh& bvh, const RayBatch& rays, const MutableArrayView& o
     });
 }
 
+uint64_t all_hits_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order, const RayBatch& rays,
+                      const AllHitsOutputs& out, TriangleTest test) {
+    const core::RaySource src = detail::ray_source(rays);
+    const core::AllHitsSink sink = detail::all_hits_sink(out);
+    std::atomic<uint64_t> more{0};
+    const auto run = [&](auto query) {
+        for_each_ray("all_hits", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
+            if (core::all_hits_of_ray(q, src, sink, i, st)) more.fetch_add(1, std::memory_order_relaxed);
+        });
+    };
+    if (id_order) core::with_brute_force_query(id_order->data(), static_cast<uint32_t>(id_order->size()), test, run);
+    else core::with_tree_query(host_trace_tree(bvh), test, run);
+    return more.load();
+}
+
 void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order, const ArrayView& points,
                        const PointOutputs& out, const PointQueryOptions& options) {
     const core::Strided src = detail::strided(points);

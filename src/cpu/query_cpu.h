@@ -37,6 +37,11 @@ void closest_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, co
 void any_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const RayBatch& rays,
                              const MutableArrayView& occluded, TriangleTest test, const std::optional<ArrayView>& ignore);
 
+/// All hits per ray (Accel::all_hits) through the traced layout, or with `id_order` brute force;
+/// returns the rays with more hits than the sink keeps.
+uint64_t all_hits_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order, const RayBatch& rays,
+                      const AllHitsOutputs& out, TriangleTest test);
+
 /// The closest point of the mesh to each point, through the BVH2 (or, with `id_order`, brute
 /// force over the triangles in id order).
 void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order, const ArrayView& points,

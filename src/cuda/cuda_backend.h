@@ -52,6 +52,7 @@ struct HostWords {
     double sah[2];             // SAH reductions: the current tree, the tree as built
     unsigned long long pairs;  // overlap pair count
     uint32_t cw_nodes;         // nodes of the wide8 tree, written by its conversion
+    unsigned long long more_hits;  // all_hits: rays with more hits than kept
 };
 
 class CudaBackend final : public Accel::Backend {
@@ -86,6 +87,7 @@ public:
     CwBvh download_wide8();                                               // cwbvh_gpu.cu
     void closest_hit(const RayBatch& rays, const HitOutputs& out, const QueryOptions& options) override;  // trace.cu
     void closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options) override;
+    uint64_t all_hits(const RayBatch& rays, const AllHitsOutputs& out, const QueryOptions& options) override;
     void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options,
                  const std::optional<ArrayView>& ignore) override;  // trace.cu
     void render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) override;  // trace.cu
@@ -182,6 +184,7 @@ public:
     // The frame schedules' work (trace.cu): a tile counter or the pending AO pixels' count, the
     // pending pixels and their occluded-ray counts.
     DeviceBuffer<uint32_t> frame_work{"frame work counter"};
+    DeviceBuffer<unsigned long long> hit_counter{"all-hits overflow counter"};
     DeviceBuffer<unsigned char> ao_pending{"pending AO pixels"};
     DeviceBuffer<uint32_t> ao_occluded{"occluded AO rays"};
     DeviceBuffer<uint32_t> ao_keys[2]{DeviceBuffer<uint32_t>{"AO sort keys"}, DeviceBuffer<uint32_t>{"AO sort keys"}};

@@ -9,6 +9,7 @@
 
 #include <cub/device/device_radix_sort.cuh>
 
+#include "core/all_hits.h"
 #include "core/closest_point.h"
 #include "core/dispatch.h"
 #include "core/morton.h"
@@ -192,6 +193,16 @@ __global__ void __launch_bounds__(kRayBlock) any_kernel(Query query, core::RaySo
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
 
+template <class Query>
+__global__ void __launch_bounds__(kRayBlock) all_hits_kernel(Query query, core::RaySource rays, uint64_t count,
+                                                             core::AllHitsSink out, unsigned long long* more, uint32_t* flags) {
+    const uint64_t k = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x;
+    if (k >= count) return;
+    core::TraversalStatus status;
+    if (core::all_hits_of_ray(query, rays, out, k, status)) atomicAdd(more, 1ull);
+    if (status.stack_overflow) atomicOr(flags, 1u);
+}
+
 template <int kStack>
 __global__ void __launch_bounds__(kRayBlock) closest_point_kernel(const TraceNode* nodes, const PackedTriangle* tris,
                                                                   const PackedTriangle* id_order, uint32_t triangles,
@@ -257,6 +268,34 @@ void CudaBackend::closest_hit(const RayBatch& rays, const HitOutputs& out, const
     for (int f = 0; f < 4; ++f) {
         if (out.*fields[f]) finish_output(*(out.*fields[f]), *(dout.*fields[f]));
     }
+}
+
+uint64_t CudaBackend::all_hits(const RayBatch& rays, const AllHitsOutputs& out, const QueryOptions& options) {
+    DeviceGuard guard(device_id);
+    const RayBatch d = device_rays(*this, rays);
+    AllHitsOutputs dout;
+    dout.count = device_output(out.count, result_staging[4]);
+    std::optional<MutableArrayView> AllHitsOutputs::*fields[4] = {&AllHitsOutputs::t, &AllHitsOutputs::prim, &AllHitsOutputs::u,
+                                                                  &AllHitsOutputs::v};
+    for (int f = 0; f < 4; ++f) {
+        if (out.*fields[f]) dout.*fields[f] = device_output(*(out.*fields[f]), result_staging[f]);
+    }
+    const uint64_t count = rays.origins.rows;
+    unsigned long long* more = hit_counter.ensure(1);
+    BVHF_CUDA_CHECK(cudaMemsetAsync(more, 0, sizeof(unsigned long long), stream_));
+    const core::RaySource src = detail::ray_source(d);
+    const core::AllHitsSink sink = detail::all_hits_sink(dout);
+    with_query(*this, options.test, options.brute_force, [&](auto query) {
+        launch("all_hits", blocks_for(count, kRayBlock), kRayBlock, stream_, all_hits_kernel<decltype(query)>, query, src, count,
+               sink, more, flags.get());
+    });
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(&host->more_hits, more, sizeof(unsigned long long), cudaMemcpyDeviceToHost, stream_));
+    finish_output(out.count, dout.count);
+    for (int f = 0; f < 4; ++f) {
+        if (out.*fields[f]) finish_output(*(out.*fields[f]), *(dout.*fields[f]));
+    }
+    check_flags("all_hits");  // synchronises: host->more_hits has arrived
+    return host->more_hits;
 }
 
 void CudaBackend::closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options) {

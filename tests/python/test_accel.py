@@ -111,6 +111,28 @@ def test_closest_point_equals_brute_force_and_a_sampled_oracle(device, grid):
         accel.closest_point(points, max_distance=-1.0)
 
 
+def test_all_hits_count_and_order_the_crossings(device, grid):
+    v, f = grid
+    o, d = random_rays(500, 8)
+    # Upward rays from below the height field cross it once; a stack of three shifted copies
+    # thrice, at t in increasing order. Along the grid's edges both neighbours count.
+    stacked = np.vstack([v, v + [0, 0, 0.5], v + [0, 0, 1.0]]).astype(np.float32)
+    faces = np.vstack([f, f + len(v), f + 2 * len(v)]).astype(np.int32)
+    accel = bvhforge.Accel(stacked, faces, device=device, layout="wide8")
+    up = np.column_stack([o[:, 0], o[:, 1], np.full(len(o), -1.0, np.float32)]).astype(np.float32)
+    ones = np.tile(np.array([[0, 0, 1]], np.float32), (len(o), 1))
+    hits = accel.all_hits(up, ones, max_hits=2)
+    count, t, prim = (np.asarray(x) for x in hits[:3])
+    inside = (up[:, 0] > 0.01) & (up[:, 0] < 0.99) & (up[:, 1] > 0.01) & (up[:, 1] < 0.99)
+    assert (count[inside] >= 3).all() and (count[~inside & ((up[:, 0] < 0) | (up[:, 0] > 1))] == 0).all()
+    assert hits.more == int((count > 2).sum()) and hits.more >= int(inside.sum())
+    assert (t[inside, 0] < t[inside, 1]).all() and (prim[inside, 0] < len(f)).all()
+    first = accel.closest_hit(up, ones)
+    assert np.array_equal(t[:, 0], np.asarray(first.t)) and np.array_equal(prim[:, 0], np.asarray(first.prim))
+    counts_only = accel.all_hits(up, ones, max_hits=0)
+    assert counts_only.t is None and np.array_equal(np.asarray(counts_only.count), count)
+
+
 def test_element_types_and_strides_give_the_same_tree_and_hits(device, grid):
     v, f = grid
     o, d = random_rays(1000, 3)
