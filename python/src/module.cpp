@@ -100,6 +100,15 @@ std::optional<MutableArrayView> optional_view(nb::handle obj, const char* name, 
     return view_of(obj, name, keep);
 }
 
+/// The t, prim, u and v outputs of a hit query (HitOutputs, AllHitsOutputs), each optional.
+template <class Outputs>
+void set_hit_fields(Outputs& out, nb::handle t, nb::handle prim, nb::handle u, nb::handle v, Keep& keep) {
+    out.t = optional_view(t, "t", keep);
+    out.prim = optional_view(prim, "prim", keep);
+    out.u = optional_view(u, "u", keep);
+    out.v = optional_view(v, "v", keep);
+}
+
 /// tmin / tmax: an array, or a number for every ray.
 void interval_end(nb::handle obj, const char* name, Keep& keep, std::optional<ArrayView>& array, float& value) {
     if (nb::isinstance<nb::float_>(obj) || nb::isinstance<nb::int_>(obj)) {
@@ -310,10 +319,7 @@ NB_MODULE(_core, m) {
                 const RayBatch rays = ray_batch_of(origins, directions, tmin, tmax, keep);
                 AllHitsOutputs out;
                 out.count = view_of(count, "count", keep);
-                out.t = optional_view(t, "t", keep);
-                out.prim = optional_view(prim, "prim", keep);
-                out.u = optional_view(u, "u", keep);
-                out.v = optional_view(v, "v", keep);
+                set_hit_fields(out, t, prim, u, v, keep);
                 const QueryOptions o{parse_triangle_test(test), brute_force};
                 nb::gil_scoped_release release;
                 self.use_stream(stream);
@@ -349,10 +355,7 @@ NB_MODULE(_core, m) {
                 Keep keep;
                 const RayBatch rays = ray_batch_of(origins, directions, tmin, tmax, keep);
                 HitOutputs out;
-                out.t = optional_view(t, "t", keep);
-                out.prim = optional_view(prim, "prim", keep);
-                out.u = optional_view(u, "u", keep);
-                out.v = optional_view(v, "v", keep);
+                set_hit_fields(out, t, prim, u, v, keep);
                 const QueryOptions o{parse_triangle_test(test), brute_force};
                 nb::gil_scoped_release release;
                 self.use_stream(stream);
