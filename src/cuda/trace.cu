@@ -1,8 +1,8 @@
-// GPU queries: the frame kernels (primary closest hit + AO per pixel, core::render_pixel, in one of
-// three schedules: RenderOptions::schedule) and the ray-batch kernels (core::closest_hit_of_ray,
-// core::any_hit_of_ray over the caller's views), each instantiated for the tree's stack size and
-// the triangle test (core::with_tree_query). Nothing here synchronises unless a result must go to
-// host memory.
+// GPU queries: the frame kernels (primary closest hit + AO per pixel, core::render_pixel, in the
+// schedules of RenderOptions::schedule), the ray-batch kernels (core::closest_hit_of_ray,
+// any_hit_of_ray, all_hits_of_ray over the caller's views), each instantiated for the tree's stack
+// size and the triangle test (core::with_tree_query), and closest points (core/closest_point.h,
+// over the BVH2). Nothing here synchronises unless a result must go to host memory.
 #include <cooperative_groups.h>
 
 #include <algorithm>
@@ -126,8 +126,7 @@ __global__ void primary_pass_kernel(Query query, Camera camera, bool with_ao, Fr
     if (out.face_ids) out.face_ids[p] = face;
     if (out.depth) out.depth[p] = t;
     if (status.stack_overflow) atomicOr(flags, 1u);
-    if (!with_ao) return;
-    if (h.hit.prim == kNoHit) {
+    if (!with_ao || h.hit.prim == kNoHit) {  // no AO rays: AO 1, as render_pixel gives
         if (out.ao) out.ao[p] = 1.0f;
         return;
     }
