@@ -100,21 +100,34 @@ struct AllHitsOutputs {
 /// float64: the barycentric weights of the triangle's second and third vertex at the closest
 /// point), point (N, 3) of float32 or float64. A point with no triangle within max_distance (or
 /// a NaN, infinite or out-of-range point) gets distance = +inf, prim = -1, u = v = 0, point = NaN.
+/// With a sign (PointQueryOptions::sign), `inside` (N) of uint8 may take the inside test (1:
+/// inside), and distance is negative inside (-inf where no triangle is within max_distance).
 struct PointOutputs {
-    std::optional<MutableArrayView> distance, prim, u, v, point;
+    std::optional<MutableArrayView> distance, prim, u, v, point, inside;
+};
+
+/// How closest-point queries tell inside from outside.
+enum class DistanceSign {
+    none,        ///< unsigned distances, no inside test
+    ray_parity,  ///< inside when at least 3 of 5 rays from the point, in fixed generic directions,
+                 ///< cross the surface an odd number of times (watertight triangle test): exact for
+                 ///< closed meshes, and the vote outweighs a ray through a small hole or along an
+                 ///< edge; for open surfaces (a plane, a mesh with large holes) it means little
 };
 
 /// How a closest-point query runs.
 struct PointQueryOptions {
     float max_distance = std::numeric_limits<float>::infinity();  ///< triangles farther are not taken (>= 0)
     bool brute_force = false;  ///< every point against every triangle, no tree: the oracle (slow)
+    DistanceSign sign = DistanceSign::none;
 };
 
 /// One closest-point answer of the convenience call (prim == kNoHit: none within max_distance).
 struct PointHit {
     Vec3 point;
-    float distance = 0, u = 0, v = 0;
+    float distance = 0, u = 0, v = 0;  ///< distance signed with PointQueryOptions::sign
     uint32_t prim = kNoHit;
+    uint8_t inside = 0;                ///< with a sign: 1 inside
 };
 
 /// The frame's outputs, each optional: face_ids (int32, H x W, -1 for background), t (float32,

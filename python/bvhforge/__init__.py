@@ -55,13 +55,15 @@ class ClosestPoints(NamedTuple):
     """Closest points, one element per query point: ``distance`` (float32, ``inf`` where no
     triangle lies within the radius), triangle id ``prim`` (int32, -1 there), the barycentric
     weights ``u``, ``v`` of the triangle's second and third vertex (0 there) and the ``point`` on the
-    mesh (N, 3) float32 (NaN there)."""
+    mesh (N, 3) float32 (NaN there). With ``sign="ray-parity"``, ``distance`` is negative inside and
+    ``inside`` (bool) says which points are; else ``inside`` is None."""
 
     distance: Any
     prim: Any
     u: Any
     v: Any
     point: Any
+    inside: Any = None
 
 
 class Hits(NamedTuple):
@@ -214,13 +216,15 @@ class Accel:
         fin = lambda a: None if a is None else alloc.finish(a)  # noqa: E731
         return AllHits(fin(count), fin(t), fin(prim), fin(u), fin(v), int(more))
 
-    def closest_point(self, points: Any, *, max_distance: float = _INF, brute_force: bool = False,
+    def closest_point(self, points: Any, *, max_distance: float = _INF, sign: str = "none", brute_force: bool = False,
                       stream: Any = None) -> ClosestPoints:
         """The nearest point of the mesh to each query point, by exact point-triangle distance.
 
         points: (N, 3) float32 or float64. Points farther than ``max_distance`` from every triangle,
         and NaN or infinite points, get no answer (distance ``inf``, prim -1). Equal distances
         resolve to the lower triangle id, so results do not depend on the tree or the device.
+        ``sign="ray-parity"`` signs the distance (negative inside) by a vote of 5 rays from each point
+        counting surface crossings: exact for closed meshes, meaningless for open surfaces.
         ``brute_force`` measures every triangle (the oracle; slow). Results are in the framework and
         on the device of ``points``.
         """
@@ -229,12 +233,15 @@ class Accel:
         distance, u, v = (alloc.empty((n,), _arrays.FLOAT32) for _ in range(3))
         prim = alloc.empty((n,), _arrays.INT32)
         point = alloc.empty((n, 3), _arrays.FLOAT32)
+        inside = alloc.empty((n,), _arrays.UINT8) if sign != "none" else None
         self._core.closest_point(self._desc(points, "points"), self._desc(distance, "distance"), self._desc(prim, "prim"),
-                                 self._desc(u, "u"), self._desc(v, "v"), self._desc(point, "point"), float(max_distance),
+                                 self._desc(u, "u"), self._desc(v, "v"), self._desc(point, "point"),
+                                 None if inside is None else self._desc(inside, "inside"), float(max_distance), sign,
                                  brute_force, self._stream(points, stream))
         if alloc.kind == "jax":
             self._core.synchronize()
-        return ClosestPoints(*(alloc.finish(a) for a in (distance, prim, u, v, point)))
+        return ClosestPoints(*(alloc.finish(a) for a in (distance, prim, u, v, point)),
+                             None if inside is None else alloc.finish(inside))
 
     def closest_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *,
                     test: str = "watertight", brute_force: bool = False, stream: Any = None,

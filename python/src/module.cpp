@@ -330,7 +330,8 @@ NB_MODULE(_core, m) {
         .def(
             "closest_point",
             [](PyAccel& self, nb::handle points, nb::handle distance, nb::handle prim, nb::handle u, nb::handle v,
-               nb::handle point, float max_distance, bool brute_force, uintptr_t stream) {
+               nb::handle point, nb::handle inside, float max_distance, const std::string& sign, bool brute_force,
+               uintptr_t stream) {
                 Keep keep;
                 const ArrayView p = view_of(points, "points", keep);
                 PointOutputs out;
@@ -339,15 +340,18 @@ NB_MODULE(_core, m) {
                 out.u = optional_view(u, "u", keep);
                 out.v = optional_view(v, "v", keep);
                 out.point = optional_view(point, "point", keep);
+                out.inside = optional_view(inside, "inside", keep);
                 PointQueryOptions o;
                 o.max_distance = max_distance;
                 o.brute_force = brute_force;
+                if (sign == "ray-parity") o.sign = DistanceSign::ray_parity;
+                else if (sign != "none") throw Error("sign must be 'none' or 'ray-parity', got '" + sign + "'");
                 nb::gil_scoped_release release;
                 self.use_stream(stream);
                 self.accel.closest_point(p, out, o);
             },
             "points"_a, "distance"_a.none(), "prim"_a.none(), "u"_a.none(), "v"_a.none(), "point"_a.none(),
-            "max_distance"_a, "brute_force"_a, "stream"_a)
+            "inside"_a.none(), "max_distance"_a, "sign"_a, "brute_force"_a, "stream"_a)
         .def(
             "closest_hit",
             [](PyAccel& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, nb::handle t,

@@ -327,6 +327,10 @@ void Accel::closest_point(const ArrayView& points, const PointOutputs& out, cons
     check_optional(out.v, {"v", kReal, 1}, n, device_);
     check_optional(out.prim, {"prim", kIndex, 1}, n, device_);
     check_optional(out.point, {"point", kReal, 3}, n, device_);
+    check_optional(out.inside, {"inside", {ScalarType::uint8}, 1}, n, device_);
+    if (out.inside && options.sign == DistanceSign::none) {
+        throw Error("closest_point: the inside output needs a sign (PointQueryOptions::sign = ray_parity)");
+    }
     if (n == 0) return;
     backend_->closest_point(points, out, options);
 }
@@ -342,6 +346,7 @@ std::vector<PointHit> Accel::closest_point(std::span<const Vec3> points, const P
     out.u = field_view(&h->u, n, 1, sizeof(PointHit), MemoryKind::host, 0);
     out.v = field_view(&h->v, n, 1, sizeof(PointHit), MemoryKind::host, 0);
     out.prim = field_view(&h->prim, n, 1, sizeof(PointHit), MemoryKind::host, 0);
+    if (options.sign != DistanceSign::none) out.inside = field_view(&h->inside, n, 1, sizeof(PointHit), MemoryKind::host, 0);
     closest_point(ArrayView(host_view(&points[0].x, n, 3)), out, options);
     return hits;
 }

@@ -61,7 +61,8 @@ core::AllHitsSink all_hits_sink(const AllHitsOutputs& out) {
 }
 
 core::PointSink point_sink(const PointOutputs& out) {
-    return core::PointSink{strided(out.distance), strided(out.prim), strided(out.u), strided(out.v), strided(out.point)};
+    return core::PointSink{strided(out.distance), strided(out.prim), strided(out.u), strided(out.v), strided(out.point),
+                           strided(out.inside)};
 }
 
 std::vector<unsigned char> gather_dense(const ArrayView& view) {

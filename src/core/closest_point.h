@@ -10,6 +10,8 @@
 #include "core/ingest.h"
 #include "core/layout.h"
 #include "core/math/vec.h"
+#include "core/query.h"
+#include "core/ray.h"
 #include "core/strided.h"
 #include "core/traverse.h"
 
@@ -197,16 +199,60 @@ BVHF_HD ClosestPoint closest_point_brute_force(const PackedTriangle* tris, uint3
 
 // ---- one point of a caller's batch in, one answer out (Accel::closest_point) -------------------
 
+// ---- inside tests by ray parity (DistanceSign::ray_parity) -----------------------------------
+
+inline constexpr uint32_t kParityRays = 5;
+
+/// Ray k of the parity vote: fixed directions far from the axes and from each other, so no two
+/// rays graze the same edge of an axis-aligned mesh.
+BVHF_HD Vec3 parity_direction(uint32_t k) {
+    constexpr float d[kParityRays][3] = {{0.5773f, 0.6112f, 0.5412f},  {-0.7071f, 0.3536f, 0.6124f},
+                                         {0.2588f, -0.8365f, 0.4830f}, {-0.3977f, -0.5523f, -0.7327f},
+                                         {0.8192f, 0.1246f, -0.5597f}};
+    return Vec3{d[k][0], d[k][1], d[k][2]};
+}
+
+/// Counts the triangles a ray crosses (a leaf callback of Query::visit_all).
+template <TestKind kTest>
+struct CrossingCount {
+    const PackedTriangle* tris;
+    const RayData* ray;
+    uint32_t crossings = 0;
+    BVHF_HD bool operator()(uint32_t first, uint32_t count, float& tmax) {
+        for (uint32_t s = first; s < first + count; ++s) {
+            TriangleHit h;
+            if (intersect_triangle<kTest>(*ray, load_packed_triangle(tris, s), ray->tmin, tmax, h)) ++crossings;
+        }
+        return false;
+    }
+};
+
+/// Whether p is inside: most of the parity rays cross the surface an odd number of times.
+/// `query` is a ray query of core/query.h (BvhQuery, CwbvhQuery, BruteForceQuery).
+template <class Query>
+BVHF_HD bool inside_by_parity(const Query& query, Vec3 p, TraversalStatus& status) {
+    uint32_t odd = 0;
+    for (uint32_t k = 0; k < kParityRays; ++k) {
+        const RayData ray = make_ray_data(p, parity_direction(k), 0.0f, bits_float(0x7f800000u));
+        CrossingCount<Query::kTestKind> leaf{query.tris, &ray};
+        query.visit_all(ray, leaf, status);
+        odd += leaf.crossings & 1u;
+    }
+    return 2 * odd > kParityRays;
+}
+
 /// Where closest-point answers go; absent fields are skipped.
 struct PointSink {
-    StridedOut distance, prim, u, v, point;
+    StridedOut distance, prim, u, v, point, inside;
 };
 
 /// Writes one answer; none within the radius is distance = +inf, prim = kNoHit (-1 in signed
-/// types), u = v = 0, point = NaN.
-BVHF_HD void store_closest_point(const PointSink& s, uint64_t i, const ClosestPoint& c) {
+/// types), u = v = 0, point = NaN. `inside` negates the distance (and is stored where asked).
+BVHF_HD void store_closest_point(const PointSink& s, uint64_t i, const ClosestPoint& c, bool inside) {
     const bool found = c.prim != kNoHit;
-    if (s.distance.present()) store_real(s.distance, i, found ? fsqrt(c.dist2) : bits_float(0x7f800000u));
+    const float distance = found ? fsqrt(c.dist2) : bits_float(0x7f800000u);
+    if (s.distance.present()) store_real(s.distance, i, inside ? -distance : distance);
+    if (s.inside.present()) store_flag(s.inside, i, inside);
     if (s.prim.present()) store_id(s.prim, i, c.prim);
     if (s.u.present()) store_real(s.u, i, found ? c.u : 0.0f);
     if (s.v.present()) store_real(s.v, i, found ? c.v : 0.0f);
@@ -218,12 +264,15 @@ BVHF_HD void store_closest_point(const PointSink& s, uint64_t i, const ClosestPo
     }
 }
 
-/// The answer for point i of the batch: `query(p)` runs for points within +-kMaxCoordinate; any
-/// other point (NaN, infinite, too far) has no closest point.
-template <class Query>
-BVHF_HD void closest_point_of_point(const Strided& points, const PointSink& out, uint64_t i, float max_dist2, Query&& query) {
+/// The answer for point i of the batch: `closest(p)` (and, when `sign`, `inside(p)`) run for
+/// points within +-kMaxCoordinate; any other point (NaN, infinite, too far) has no closest point
+/// and is outside.
+template <class Closest, class Inside>
+BVHF_HD void closest_point_of_point(const Strided& points, const PointSink& out, uint64_t i, float max_dist2, bool sign,
+                                    Closest&& closest, Inside&& inside) {
     const Vec3 p = load_vec3(points, i);
-    store_closest_point(out, i, point_in_range(p) ? query(p) : no_closest_point(max_dist2));
+    const bool valid = point_in_range(p);
+    store_closest_point(out, i, valid ? closest(p) : no_closest_point(max_dist2), sign && valid && inside(p));
 }
 
 }  // namespace bvhforge::core

@@ -199,10 +199,10 @@ public:
         DeviceBuffer<unsigned char>{"ray staging"}, DeviceBuffer<unsigned char>{"ray staging"},
         DeviceBuffer<unsigned char>{"ray staging"}, DeviceBuffer<unsigned char>{"ray staging"},
         DeviceBuffer<unsigned char>{"ray staging"}};
-    DeviceBuffer<unsigned char> result_staging[5]{
+    DeviceBuffer<unsigned char> result_staging[6]{
         DeviceBuffer<unsigned char>{"result staging"}, DeviceBuffer<unsigned char>{"result staging"},
         DeviceBuffer<unsigned char>{"result staging"}, DeviceBuffer<unsigned char>{"result staging"},
-        DeviceBuffer<unsigned char>{"result staging"}};
+        DeviceBuffer<unsigned char>{"result staging"}, DeviceBuffer<unsigned char>{"result staging"}};
     cudaEvent_t time_start = nullptr, time_end = nullptr;
 
     // Overlap queries (src/cuda/overlap_gpu.cu): topology, pair keys and their sort.

@@ -206,14 +206,19 @@ template <int kStack>
 __global__ void __launch_bounds__(kRayBlock) closest_point_kernel(const TraceNode* nodes, const PackedTriangle* tris,
                                                                   const PackedTriangle* id_order, uint32_t triangles,
                                                                   core::Strided points, uint64_t count, float max_dist2,
-                                                                  core::PointSink out, uint32_t* flags) {
+                                                                  bool sign, core::PointSink out, uint32_t* flags) {
     const uint64_t k = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x;
     if (k >= count) return;
     core::TraversalStatus status;
-    core::closest_point_of_point(points, out, k, max_dist2, [&](Vec3 p) {
-        if (id_order) return core::closest_point_brute_force(id_order, triangles, p, max_dist2);
-        return core::closest_point_bvh2<kStack>(nodes, tris, p, max_dist2, status);
-    });
+    const core::BvhQuery<kStack, core::TestKind::watertight> rays{nodes, tris};
+    const core::BruteForceQuery<core::TestKind::watertight> brute{id_order, triangles};
+    core::closest_point_of_point(
+        points, out, k, max_dist2, sign,
+        [&](Vec3 p) {
+            if (id_order) return core::closest_point_brute_force(id_order, triangles, p, max_dist2);
+            return core::closest_point_bvh2<kStack>(nodes, tris, p, max_dist2, status);
+        },
+        [&](Vec3 p) { return id_order ? core::inside_by_parity(brute, p, status) : core::inside_by_parity(rays, p, status); });
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
 
@@ -301,9 +306,9 @@ void CudaBackend::closest_point(const ArrayView& points, const PointOutputs& out
     DeviceGuard guard(device_id);
     const ArrayView dpoints = device_input(points, ray_staging[0]);
     PointOutputs dout;
-    std::optional<MutableArrayView> PointOutputs::*fields[5] = {&PointOutputs::distance, &PointOutputs::prim, &PointOutputs::u,
-                                                                &PointOutputs::v, &PointOutputs::point};
-    for (int f = 0; f < 5; ++f) {
+    std::optional<MutableArrayView> PointOutputs::*fields[6] = {&PointOutputs::distance, &PointOutputs::prim, &PointOutputs::u,
+                                                                &PointOutputs::v,        &PointOutputs::point, &PointOutputs::inside};
+    for (int f = 0; f < 6; ++f) {
         if (out.*fields[f]) dout.*fields[f] = device_output(*(out.*fields[f]), result_staging[f]);
     }
     const uint64_t count = points.rows;
@@ -322,11 +327,12 @@ void CudaBackend::closest_point(const ArrayView& points, const PointOutputs& out
         constexpr int kStack = decltype(stack)::value;
         launch("closest_point", blocks_for(count, kRayBlock), kRayBlock, stream_, closest_point_kernel<kStack>,
                static_cast<const TraceNode*>(trace.get()), static_cast<const PackedTriangle*>(triangles.get()), id_tris,
-               num_triangles(), detail::strided(dpoints), count, max_dist2, detail::point_sink(dout), flags.get());
+               num_triangles(), detail::strided(dpoints), count, max_dist2, options.sign == DistanceSign::ray_parity,
+               detail::point_sink(dout), flags.get());
     };
     if (core::stack_size_for(depth) == 64) run(std::integral_constant<int, 64>{});
     else run(std::integral_constant<int, 128>{});
-    for (int f = 0; f < 5; ++f) {
+    for (int f = 0; f < 6; ++f) {
         if (out.*fields[f]) finish_output(*(out.*fields[f]), *(dout.*fields[f]));
     }
 }

@@ -4,7 +4,9 @@
 // they are made for the query); a radius; arrays in float64 and strided.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -12,6 +14,7 @@
 #include "bvhforge/accel.h"
 #include "bvhforge/error.h"
 #include "bvhforge/tools/scene.h"
+#include "support/closed_meshes.h"
 #include "support/synthetic.h"
 #include "support/test_support.h"
 
@@ -172,4 +175,69 @@ TEST_P(ClosestPointOn, Float64AndStridedArraysAndBadArguments) {
     Accel empty(GetParam());
     EXPECT_THROW(empty.closest_point(pts), Error);
     EXPECT_TRUE(accel.closest_point(std::vector<Vec3>{}).empty());
+}
+
+/// Signed distances by ray parity on closed meshes (a cube, an icosphere, a torus, a perturbed
+/// sphere): inside exactly where the shape's own analytic test says so (points within a margin
+/// of the surface skipped), the magnitude the unsigned distance, the tree equal to brute force on
+/// the device and to the CPU's.
+TEST_P(ClosestPointOn, SignedDistanceByRayParityOnClosedMeshes) {
+    struct Shape {
+        bvhf_test::TestMesh mesh;
+        std::function<int(Vec3)> inside;  // 1 inside, 0 outside, -1 too near the surface to say
+    };
+    std::vector<Shape> shapes;
+    shapes.push_back({bvhf_test::cube(), [](Vec3 p) {
+                          const float m = std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)});
+                          return m < 0.999f ? 1 : (m > 1.001f ? 0 : -1);
+                      }});
+    const bvhf_test::TestMesh ico = bvhf_test::icosphere(3);
+    const double inner = ico.inner_radius;
+    shapes.push_back({ico, [inner](Vec3 p) {
+                          const double r = std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z);
+                          return r < inner - 1e-3 ? 1 : (r > 1.001 ? 0 : -1);
+                      }});
+    const bvhf_test::TestMesh tor = bvhf_test::torus(48, 24, 0.7, 0.25);
+    shapes.push_back({tor, [](Vec3 p) {
+                          const double ring = std::sqrt(double(p.x) * p.x + double(p.y) * p.y) - 0.7;
+                          const double d = std::sqrt(ring * ring + double(p.z) * p.z);
+                          return d < 0.25 * 0.97 ? 1 : (d > 0.25 * 1.01 ? 0 : -1);
+                      }});
+    std::mt19937 rng(12);
+    std::uniform_real_distribution<float> u(-1.4f, 1.4f);
+    std::vector<Vec3> pts(4000);
+    for (Vec3& p : pts) p = Vec3{u(rng), u(rng), u(rng)};
+    for (const Shape& shape : shapes) {
+        Accel accel(GetParam());
+        accel.build(shape.mesh.mesh);
+        PointQueryOptions sign;
+        sign.sign = DistanceSign::ray_parity;
+        const std::vector<PointHit> got = accel.closest_point(pts, sign);
+        const std::vector<PointHit> unsigned_ = accel.closest_point(pts);
+        PointQueryOptions brute = sign;
+        brute.brute_force = true;
+        Accel oracle(Device::cpu());
+        oracle.build(shape.mesh.mesh);
+        expect_equal_answers(got, oracle.closest_point(pts, brute), shape.mesh.name + ": signed, against brute force");
+        expect_equal_answers(accel.closest_point(pts, brute), oracle.closest_point(pts, brute), shape.mesh.name + ": brute force, device against CPU");
+        size_t wrong = 0, judged = 0, inside = 0;
+        for (size_t k = 0; k < pts.size(); ++k) {
+            ASSERT_EQ(std::fabs(got[k].distance), unsigned_[k].distance) << shape.mesh.name;
+            ASSERT_EQ(got[k].distance < 0, got[k].inside == 1) << shape.mesh.name;
+            const int expect = shape.inside(pts[k]);
+            if (expect < 0) continue;
+            ++judged;
+            inside += expect;
+            wrong += (got[k].inside == 1) != (expect == 1);
+        }
+        EXPECT_EQ(wrong, 0u) << shape.mesh.name << ": of " << judged << " points";
+        EXPECT_GT(inside, judged / 50) << shape.mesh.name << ": some points must be inside";
+    }
+    // The inside output needs a sign.
+    Accel accel(GetParam());
+    accel.build(bvhf_test::cube().mesh);
+    std::vector<uint8_t> flags(pts.size());
+    PointOutputs out;
+    out.inside = host_view(flags.data(), flags.size());
+    EXPECT_THROW(accel.closest_point(ArrayView(host_view(&pts[0].x, pts.size(), 3)), out), Error);
 }

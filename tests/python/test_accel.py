@@ -89,9 +89,10 @@ def test_closest_point_equals_brute_force_and_a_sampled_oracle(device, grid):
     accel = bvhforge.Accel(v, f, device=device, layout="wide8")
     got = accel.closest_point(points)
     expected = bvhforge.Accel(v, f, device="cpu").closest_point(points, brute_force=True)
-    for x, y in zip(got, expected):
+    for x, y in zip(got[:5], expected[:5]):
         assert np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True)
-    distance, prim, u, w, point = (np.asarray(x) for x in got)
+    assert got.inside is None
+    distance, prim, u, w, point = (np.asarray(x) for x in got[:5])
     assert prim[-1] == -1 and math.isinf(distance[-1]) and np.isnan(point[-1]).all()
     assert (distance[-1 - len(v[::37]):-1] == 0).all()  # points on vertices
     # The point is on triangle prim at (u, w), at the distance reported, and no sampled point of
@@ -109,6 +110,25 @@ def test_closest_point_equals_brute_force_and_a_sampled_oracle(device, grid):
     assert (np.asarray(within.prim)[far] == -1).all() and (np.asarray(within.prim)[~far] == prim[~far]).all()
     with pytest.raises(bvhforge.Error):
         accel.closest_point(points, max_distance=-1.0)
+
+
+def test_signed_distance_by_ray_parity_on_a_closed_box(device):
+    # The 12 triangles of the cube [0, 1]^3.
+    v = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], np.float32)
+    f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], np.int32)
+    rng = np.random.default_rng(2)
+    points = rng.uniform(-0.5, 1.5, (2000, 3)).astype(np.float32)
+    inside = (points > 0.002).all(1) & (points < 0.998).all(1)
+    outside = (points < -0.002).any(1) | (points > 1.002).any(1)
+    got = bvhforge.Accel(v, f, device=device).closest_point(points, sign="ray-parity")
+    distance, flags = np.asarray(got.distance), np.asarray(got.inside).astype(bool)
+    assert (flags[inside]).all() and not (flags[outside]).any()
+    assert (distance[inside] < 0).all() and (distance[outside] > 0).all()
+    # Inside the unit cube the distance is the nearest face's.
+    near = np.minimum(points, 1 - points).min(1)
+    assert np.allclose(-distance[inside], near[inside], atol=1e-6)
+    assert bvhforge.Accel(v, f, device=device).closest_point(points).inside is None
 
 
 def test_all_hits_count_and_order_the_crossings(device, grid):
