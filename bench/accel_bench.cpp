@@ -5,9 +5,12 @@
 //   rays    closest-hit batches of 1K, 1M and 16M rays (the standard camera's primary rays, tiled):
 //           GPU time (CUDA events, median) and the host time of one call, the reference for the
 //           Python-call overhead (bench/python_overhead.py runs the same rays from PyTorch)
-// Prints a table and writes JSON.
+//   points  closest-point queries (unsigned, and signed by ray parity) for 1M and 16M points, half
+//           uniform in the scene's box grown by 10% and half near its surface, on the bunny, the
+//           dragon and dragon9 (issue 13's benchmark): GPU time and M queries/s
+// Prints tables and writes JSON.
 //   accel_bench [--shared DIR] [--scenes dragon9,procedural-10M] [--repeat 10] [--json FILE] [--quick]
-//               [--rays-only]
+//               [--rays-only] [--points-only]
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -64,6 +67,7 @@ struct Args {
     std::string json;
     bool quick = false;  // small scenes, few repeats: for the sanitizers
     bool rays_only = false;
+    bool points_only = false;
 };
 
 Args parse(int argc, char** argv) {
@@ -79,6 +83,7 @@ Args parse(int argc, char** argv) {
         else if (k == "--json") a.json = next();
         else if (k == "--quick") a.quick = true;
         else if (k == "--rays-only") a.rays_only = true;
+        else if (k == "--points-only") a.points_only = true;
         else if (k == "--scenes") {
             a.scenes.clear();
             std::string s = next();
@@ -110,6 +115,45 @@ std::vector<Vec3> moved(const Mesh& mesh, float amount) {
     return out;
 }
 
+/// n query points for a mesh: even ones uniform in its box grown by 10%, odd ones on a random
+/// triangle (uniform barycentrics) pushed off it by up to 1% of the box along its normal.
+std::vector<Vec3> query_points(const Mesh& mesh, uint64_t n, uint32_t seed) {
+    Aabb b{mesh.vertices[0], mesh.vertices[0]};
+    for (const Vec3& v : mesh.vertices) {
+        b.lo = {std::min(b.lo.x, v.x), std::min(b.lo.y, v.y), std::min(b.lo.z, v.z)};
+        b.hi = {std::max(b.hi.x, v.x), std::max(b.hi.y, v.y), std::max(b.hi.z, v.z)};
+    }
+    const Vec3 e{b.hi.x - b.lo.x, b.hi.y - b.lo.y, b.hi.z - b.lo.z};
+    const float ext = std::max({e.x, e.y, e.z});
+    uint64_t s = seed * 0x9E3779B97F4A7C15ull + 1;
+    const auto next = [&] {  // splitmix64, as a float in [0, 1)
+        s += 0x9E3779B97F4A7C15ull;
+        uint64_t z = s;
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return float((z ^ (z >> 31)) >> 40) / 16777216.0f;
+    };
+    std::vector<Vec3> out(n);
+    for (uint64_t k = 0; k < n; ++k) {
+        if (k % 2 == 0) {
+            out[k] = {b.lo.x - 0.05f * e.x + 1.1f * e.x * next(), b.lo.y - 0.05f * e.y + 1.1f * e.y * next(),
+                      b.lo.z - 0.05f * e.z + 1.1f * e.z * next()};
+            continue;
+        }
+        const TriangleIndices t = mesh.triangles[uint64_t(next() * float(mesh.triangles.size())) % mesh.triangles.size()];
+        const Vec3 a = mesh.vertices[t.v0], p = mesh.vertices[t.v1], q = mesh.vertices[t.v2];
+        float u = next(), v = next();
+        if (u + v > 1) u = 1 - u, v = 1 - v;
+        const Vec3 e1{p.x - a.x, p.y - a.y, p.z - a.z}, e2{q.x - a.x, q.y - a.y, q.z - a.z};
+        Vec3 nrm{e1.y * e2.z - e1.z * e2.y, e1.z * e2.x - e1.x * e2.z, e1.x * e2.y - e1.y * e2.x};
+        const float len = std::sqrt(nrm.x * nrm.x + nrm.y * nrm.y + nrm.z * nrm.z);
+        const float off = len > 0 ? (next() - 0.5f) * 0.02f * ext / len : 0.0f;
+        out[k] = {a.x + u * e1.x + v * e2.x + off * nrm.x, a.y + u * e1.y + v * e2.y + off * nrm.y,
+                  a.z + u * e1.z + v * e2.z + off * nrm.z};
+    }
+    return out;
+}
+
 std::string fmt(const char* f, double a) {
     char buf[64];
     std::snprintf(buf, sizeof buf, f, a);
@@ -131,7 +175,7 @@ int main(int argc, char** argv) {
         // ---- refit vs build --------------------------------------------------------------------
         std::printf("\n%-16s %-6s %9s %9s %9s %9s %9s %8s %8s %10s %10s\n", "scene", "build", "build ms", "bld call", "refit ms",
                     "rft call", "refit/bld", "SAH rft", "SAH reb", "frame rft", "frame reb");
-        for (const std::string& name : args.rays_only ? std::vector<std::string>{} : args.scenes) {
+        for (const std::string& name : args.rays_only || args.points_only ? std::vector<std::string>{} : args.scenes) {
             const WorkloadScene* ws = find_workload_scene(name);
             if (!ws) throw Error("no workload scene " + name);
             const Scene scene = load_workload_scene(*ws, args.shared);
@@ -201,7 +245,7 @@ int main(int argc, char** argv) {
                     "MRays/s", "call us", ray_scene.c_str());
         first_row = true;
         for (uint64_t count : {uint64_t(1000), uint64_t(1000000), uint64_t(16000000)}) {
-            if (args.quick && count > 1000000) break;
+            if ((args.quick && count > 1000000) || args.points_only) break;
             std::vector<float> o(3 * count), d(3 * count);
             for (uint64_t k = 0; k < count; ++k) {
                 const Ray& r = primary[k % primary.size()];
@@ -234,6 +278,47 @@ int main(int argc, char** argv) {
             json += std::string(first_row ? "" : ",") + "\n    {\"scene\": \"" + ray_scene + "\", \"rays\": " +
                     std::to_string(count) + ", \"gpu_ms\": " + fmt("%.5f", g) + ", \"call_us\": " + fmt("%.3f", call_us) + "}";
             first_row = false;
+        }
+        json += "\n  ],\n  \"points\": [";
+
+        // ---- closest points from device memory -----------------------------------------------------
+        std::printf("\n%-10s %-8s %10s %12s %12s %12s %12s\n", "points", "scene", "count", "GPU ms", "MQ/s", "signed ms",
+                    "signed MQ/s");
+        first_row = true;
+        for (const std::string& name : args.quick ? std::vector<std::string>{"gnome"}
+                                                  : std::vector<std::string>{"bunny", "dragon", "dragon9"}) {
+            const WorkloadScene* pws = find_workload_scene(name);
+            if (!pws) throw Error("no workload scene " + name);
+            const Scene ps = load_workload_scene(*pws, args.shared);
+            accel.build(ps.mesh);
+            for (uint64_t count : {uint64_t(1000000), uint64_t(16000000)}) {
+                if (args.quick && count > 1000000) break;
+                const std::vector<Vec3> pts = query_points(ps.mesh, count, 7);
+                DeviceArray<Vec3> d_p(pts);
+                DeviceArray<float> d_dist(count), d_u(count), d_v(count);
+                DeviceArray<int32_t> d_prim(count);
+                PointOutputs out;
+                out.distance = cuda_view(d_dist.ptr, count);
+                out.prim = cuda_view(d_prim.ptr, count);
+                out.u = cuda_view(d_u.ptr, count);
+                out.v = cuda_view(d_v.ptr, count);
+                const ArrayView points = cuda_view(&d_p.ptr->x, count, 3);
+                PointQueryOptions plain, signed_;
+                signed_.sign = DistanceSign::ray_parity;
+                double ms[2];
+                for (int m = 0; m < 2; ++m) {
+                    const PointQueryOptions& o = m ? signed_ : plain;
+                    accel.closest_point(points, out, o);  // warm-up
+                    std::vector<double> t;
+                    for (int k = 0; k < std::max(args.repeat, 5); ++k) t.push_back(accel.time_ms([&] { accel.closest_point(points, out, o); }));
+                    ms[m] = median(t);
+                }
+                std::printf("%-10s %-8s %10llu %12.3f %12.1f %12.3f %12.1f\n", "closest", name.c_str(), (unsigned long long)count,
+                            ms[0], count / ms[0] / 1e3, ms[1], count / ms[1] / 1e3);
+                json += std::string(first_row ? "" : ",") + "\n    {\"scene\": \"" + name + "\", \"points\": " +
+                        std::to_string(count) + ", \"closest_ms\": " + fmt("%.4f", ms[0]) + ", \"signed_ms\": " + fmt("%.4f", ms[1]) + "}";
+                first_row = false;
+            }
         }
         json += "\n  ]\n}\n";
         if (!args.json.empty()) {

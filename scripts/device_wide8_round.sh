@@ -8,6 +8,7 @@
 #   4 OptiX 9.0 on the same card and scenes
 #   5 compute-sanitizer memcheck, racecheck and synccheck over the wide8 conversion and traversal
 #   6 test_cuda, and a wide8 build of procedural-10M
+#   7 closest points and signed distances, 1M and 16M points (accel_bench --points-only; issue 13)
 #   device run: scripts/device_wide8_round.sh [stages, e.g. 1235]     (carry .carry; BVHF_COMMIT=<hash>)
 # round.log and the tables land in $OUT; every other log and JSON file in $OUT/round.tgz.
 set -uo pipefail
@@ -17,7 +18,7 @@ OUT="${OUT:-$root/device-out}"
 mkdir -p "$OUT"
 out=/tmp/bvhf-round
 rm -rf "$out" && mkdir -p "$out"
-stages="${1:-123456}"
+stages="${1:-1234567}"
 start=$(date +%s)
 deadline=$((start + ${BVHF_ROUND_S:-540}))
 build="$root/build-gpu"
@@ -39,6 +40,7 @@ optix=()
 "$root/scripts/device_configure.sh" "$build" "$out/configure.log" "${optix[@]}" || finish 1
 targets=(bvhforge test_accel)
 [[ "$stages" == *6* ]] && targets+=(test_cuda)
+[[ "$stages" == *7* ]] && targets+=(accel_bench)
 [ ${#optix[@]} -gt 0 ] && [[ "$stages" == *4* ]] && targets+=(optix_bench)
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}" > "$out/build.log" 2>&1 ||
   { grep -E "error" "$out/build.log" | head -30 | say; finish 1; }
@@ -111,5 +113,12 @@ if has 6 60; then
   timeout "$left" "$build/tests/test_cuda" > "$out/test_cuda.log" 2>&1
   echo "test_cuda rc=$? $(grep -E '^\[  (PASSED|FAILED)' "$out/test_cuda.log" | tr '\n' ' ')" | say
   grep -E "FAILED  \]|Failure" "$out/test_cuda.log" | head -20 | say
+fi
+if has 7 60; then
+  log "closest points and signed distances (issue 13)"
+  timeout $((deadline - $(date +%s) - 5)) "$build/bench/accel_bench" --points-only --shared "$BVHF_SHARED_DIR" \
+    --json "$out/points.json" > "$out/points.log" 2>&1
+  echo "accel_bench rc=$?" | say
+  sed -n '/^points /,$p' "$out/points.log" | say
 fi
 finish 0
