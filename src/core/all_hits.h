@@ -21,14 +21,6 @@ struct AllHitsSink {
 /// Reads back what a sink holds (the kept hits are sorted in place).
 BVHF_HD Strided readable(const StridedOut& a) { return Strided{a.data, a.row_stride, a.col_stride, a.type}; }
 
-BVHF_HD void store_real_at(const StridedOut& a, uint64_t r, uint32_t c, float v) { store_real(a, r, v, c); }
-
-BVHF_HD void store_id_at(const StridedOut& a, uint64_t r, uint32_t c, uint32_t id) {
-    StridedOut column = a;
-    column.data = a.at(0, c);
-    store_id(column, r, id);
-}
-
 BVHF_HD uint32_t load_id_at(const StridedOut& a, uint64_t r, uint32_t c) {
     const int64_t id = load_integer(readable(a), r, c);
     return id < 0 ? kNoHit : static_cast<uint32_t>(id);
@@ -57,10 +49,10 @@ struct AllHitsLeaf {
     BVHF_HD uint32_t kept() const { return total < sink->keep ? total : sink->keep; }
 
     BVHF_HD void put(uint32_t c, float t, uint32_t id, float u, float v) const {
-        store_real_at(sink->t, row, c, t);
-        store_id_at(sink->prim, row, c, id);
-        if (sink->u.present()) store_real_at(sink->u, row, c, u);
-        if (sink->v.present()) store_real_at(sink->v, row, c, v);
+        store_real(sink->t, row, t, c);
+        store_id(sink->prim, row, id, c);
+        if (sink->u.present()) store_real(sink->u, row, u, c);
+        if (sink->v.present()) store_real(sink->v, row, v, c);
     }
 
     BVHF_HD bool operator()(uint32_t first, uint32_t count, float& tmax) {

@@ -70,8 +70,8 @@ BVHF_HD void store_real(const StridedOut& a, uint64_t r, float v, uint32_t c = 0
 }
 
 /// A triangle id (or kNoHit) in the caller's integer type: kNoHit is -1 in signed types.
-BVHF_HD void store_id(const StridedOut& a, uint64_t r, uint32_t id) {
-    char* p = a.at(r, 0);
+BVHF_HD void store_id(const StridedOut& a, uint64_t r, uint32_t id, uint32_t c = 0) {
+    char* p = a.at(r, c);
     switch (a.type) {
         case ScalarType::int32: *reinterpret_cast<int32_t*>(p) = static_cast<int32_t>(id); break;
         case ScalarType::int64: *reinterpret_cast<int64_t*>(p) = id == kNoHit ? -1 : static_cast<int64_t>(id); break;

@@ -47,4 +47,12 @@ BVHF_HD TraceNode make_single_leaf_trace(const BvhNode& leaf) {
     return make_trace_node(leaf, 0, empty, 0);
 }
 
+/// Trace node k of a tree of `node_count` nodes, the rule of every trace layout: the one-leaf
+/// root of a single-leaf tree, zero for a leaf, else the node's children.
+BVHF_HD TraceNode trace_entry(const BvhNode* nodes, uint32_t node_count, uint32_t k) {
+    const BvhNode n = nodes[k];
+    if (node_count == 1) return make_single_leaf_trace(n);
+    return n.is_leaf() ? TraceNode{} : make_trace_node(nodes[n.left()], n.left(), nodes[n.right()], n.right());
+}
+
 }  // namespace bvhforge::core

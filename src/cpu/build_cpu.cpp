@@ -12,17 +12,11 @@ double Bvh::build_ms() const { return total_ms(phases); }
 namespace cpu {
 
 void build_trace_layout(Bvh& bvh) {
-    bvh.trace.assign(bvh.nodes.size(), TraceNode{});
-    if (bvh.nodes.size() == 1) {
-        bvh.trace[0] = core::make_single_leaf_trace(bvh.nodes[0]);
-        return;
-    }
+    bvh.trace.resize(bvh.nodes.size());
     const int64_t count = static_cast<int64_t>(bvh.nodes.size());
 #pragma omp parallel for schedule(static) if (count > kMinParallelWork)
     for (int64_t k = 0; k < count; ++k) {
-        const BvhNode& n = bvh.nodes[k];
-        if (n.is_leaf()) continue;
-        bvh.trace[k] = core::make_trace_node(bvh.nodes[n.left()], n.left(), bvh.nodes[n.right()], n.right());
+        bvh.trace[k] = core::trace_entry(bvh.nodes.data(), static_cast<uint32_t>(count), static_cast<uint32_t>(k));
     }
 }
 

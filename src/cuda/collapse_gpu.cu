@@ -82,16 +82,13 @@ __global__ void collapse_emit_kernel(const BvhNode* nodes, const PackedTriangle*
     out_nodes[new_id[k]] = BvhNode{n.bounds, first, kLeafFlag | c};
 }
 
-/// The trace layout of the new tree (cpu::build_trace_layout's rule, leaves' entries zero), over
-/// the kept count that the scans leave at the end (so the host need not wait for it).
+/// The trace layout of the new tree (core::trace_entry), over the kept count that the scans leave
+/// at the end (so the host need not wait for it).
 __global__ void collapse_trace_kernel(const BvhNode* nodes, uint32_t count, const uint32_t* kept, const uint32_t* new_id,
                                       TraceNode* trace) {
     const uint32_t k = blockIdx.x * kBlock + threadIdx.x;
     const uint32_t total = new_id[count - 1] + kept[count - 1];
-    if (k >= total) return;
-    const BvhNode n = nodes[k];
-    if (total == 1) trace[0] = core::make_single_leaf_trace(n);
-    else trace[k] = n.is_leaf() ? TraceNode{} : core::make_trace_node(nodes[n.left()], n.left(), nodes[n.right()], n.right());
+    if (k < total) trace[k] = core::trace_entry(nodes, total, k);
 }
 
 }  // namespace

@@ -68,6 +68,9 @@ CudaBackend::CudaBackend(const Device& device) : device_id(device.id) {
     }
     DeviceGuard guard(device_id);
     try {
+        int sms = 0;
+        BVHF_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device_id));
+        sm_count = static_cast<uint32_t>(sms > 0 ? sms : 1);
         BVHF_CUDA_CHECK(cudaStreamCreateWithFlags(&own_stream_, cudaStreamNonBlocking));
         count_handle_created();
         stream_ = own_stream_;
@@ -400,12 +403,8 @@ void CudaBackend::ensure_trace() {
     const uint32_t count = static_cast<uint32_t>(trace_count), total = static_cast<uint32_t>(node_count);
     TraceNode* out = trace.ensure(count);
     const BvhNode* d_nodes = nodes.get();
-    // The rule of every builder's own trace nodes (cpu::build_trace_layout): leaves' entries zero.
-    parallel_for("trace_nodes", count, stream_, [=] __device__(uint64_t k) {
-        const BvhNode n = d_nodes[k];
-        if (total == 1) out[0] = core::make_single_leaf_trace(n);
-        else out[k] = n.is_leaf() ? TraceNode{} : core::make_trace_node(d_nodes[n.left()], n.left(), d_nodes[n.right()], n.right());
-    });
+    parallel_for("trace_nodes", count, stream_,
+                 [=] __device__(uint64_t k) { out[k] = core::trace_entry(d_nodes, total, static_cast<uint32_t>(k)); });
     trace_current = true;
 }
 

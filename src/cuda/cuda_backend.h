@@ -132,6 +132,7 @@ public:
     // ---- state -------------------------------------------------------------------------------
 
     int device_id = 0;
+    uint32_t sm_count = 1;  // the card's multiprocessors: the grids of the persistent kernels
     cudaStream_t stream_ = nullptr;     // where work is enqueued (the caller's or own_stream_)
     cudaStream_t own_stream_ = nullptr;
     HostWords* host = nullptr;          // pinned

@@ -53,9 +53,7 @@ void CudaBackend::make_trace_layout() {
     wide_counters.ensure(kTaskCounterWords);
     BVHF_CUDA_CHECK(cudaMemsetAsync(wide_tasks.get(), 0xFF, capacity * sizeof(uint32_t), st));
     launch("init_wide8", 1, 1, st, init_task_queue_kernel, wide_tasks.get(), wide_counters.get(), 0u);
-    int sms = 0;
-    BVHF_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device_id));
-    const uint32_t blocks = std::min<uint32_t>(blocks_for(capacity, kCwBlock), static_cast<uint32_t>(sms) * cw_blocks_per_sm);
+    const uint32_t blocks = std::min<uint32_t>(blocks_for(capacity, kCwBlock), sm_count * cw_blocks_per_sm);
     launch("wide8", blocks, kCwBlock, st, cwbvh_kernel, static_cast<const BvhNode*>(nodes.get()),
            static_cast<const PackedTriangle*>(triangles.get()), capacity, cw_nodes.get(), cw_triangles.get(),
            wide_tasks.get(), wide_counters.get());

@@ -366,13 +366,11 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
     if (options.schedule != FrameSchedule::fused && pixels >= (1ull << 30)) {
         throw Error(std::string("render: the ") + frame_schedule_name(options.schedule) + " schedule takes frames below 2^30 pixels");
     }
-    int sms = 0;
-    BVHF_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device_id));
     // The resident blocks of a kernel on this card: the grid of a kernel that strides over its work.
     const auto resident_grid = [&](auto kernel) {
         int per_sm = 0;
         BVHF_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_sm, kernel, kRayBlock, 0));
-        return static_cast<uint32_t>(std::max(per_sm, 1) * sms);
+        return static_cast<uint32_t>(std::max(per_sm, 1)) * sm_count;
     };
     with_query(*this, options.test, options.brute_force, [&](auto query) {
         using Query = decltype(query);
@@ -424,7 +422,7 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
                        query.tris, camera, samples, static_cast<const AoPixel*>(pending),
                        static_cast<const uint32_t*>(pending_count), static_cast<const uint32_t*>(order), counts, flags.get());
                 if (d_ao) {
-                    launch("frame_ao_finish", static_cast<uint32_t>(sms) * 4, 256, stream_, ao_finish_kernel,
+                    launch("frame_ao_finish", sm_count * 4, 256, stream_, ao_finish_kernel,
                            static_cast<const AoPixel*>(pending), static_cast<const uint32_t*>(pending_count),
                            static_cast<const uint32_t*>(counts), samples, d_ao);
                 }

@@ -52,11 +52,8 @@ WideReport CudaBackend::convert_to_wide(uint32_t width) {
     BVHF_CUDA_CHECK(cudaMemsetAsync(s.wide_tasks.get(), 0xFF, capacity * sizeof(uint32_t), st));
     s.start_events();
     launch("init_wide", 1, 1, st, init_task_queue_kernel, s.wide_tasks.get(), s.wide_counters.get(), 0u);
-    int sms = 0, device = 0;
-    BVHF_CUDA_CHECK(cudaGetDevice(&device));
-    BVHF_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
     const uint32_t threads = 256;
-    const uint32_t blocks = std::min<uint32_t>(blocks_for(capacity, threads), static_cast<uint32_t>(sms) * 8);
+    const uint32_t blocks = std::min<uint32_t>(blocks_for(capacity, threads), s.sm_count * 8);
     launch("wide", blocks, threads, st, wide_kernel, static_cast<const BvhNode*>(s.nodes.get()), width, capacity,
            s.wide_nodes.get(), s.wide_tasks.get(), s.wide_counters.get());
     s.events.mark(width == 4 ? "wide4" : "wide8", st);
