@@ -50,19 +50,19 @@ struct CountingQuery {
     Counts* any_counts;
 
     core::SlotHit closest(const core::RayData& r, core::TraversalStatus& st) const {
-        core::ClosestHitLeaf<core::TestKind::watertight> leaf{tris, &r, Hit{r.tmax, 0.0f, 0.0f, kNoHit}, 0};
-        float tmax = r.tmax;
-        Counts& c = *closest_counts;
-        traverse(r, tmax, [&](uint32_t first, uint32_t count, float& t) { c.triangles += count; return leaf(first, count, t); },
-                 st, [&] { ++c.nodes; }, false);
-        return core::SlotHit{leaf.best, leaf.best_slot};
+        return core::closest_hit_of<core::TestKind::watertight>(
+            tris, r, [&](float& tmax, auto& leaf) { return counted(r, tmax, leaf, st, *closest_counts, false); });
     }
     bool occluded(const core::RayData& r, uint32_t ignore, core::TraversalStatus& st) const {
-        core::AnyHitLeaf<core::TestKind::watertight> leaf{tris, &r, ignore};
-        float tmax = r.tmax;
-        Counts& c = *any_counts;
-        return traverse(r, tmax, [&](uint32_t first, uint32_t count, float& t) { c.triangles += count; return leaf(first, count, t); },
-                        st, [&] { ++c.nodes; }, true);
+        return core::any_hit_of<core::TestKind::watertight>(
+            tris, r, ignore, [&](float& tmax, auto& leaf) { return counted(r, tmax, leaf, st, *any_counts, true); });
+    }
+    /// The traversal with its leaf's triangles and its node fetches counted into `c`.
+    template <class Leaf>
+    bool counted(const core::RayData& r, float& tmax, Leaf& leaf, core::TraversalStatus& st, Counts& c, bool any) const {
+        return traverse(
+            r, tmax, [&](uint32_t first, uint32_t count, float& t) { c.triangles += count; return leaf(first, count, t); }, st,
+            [&] { ++c.nodes; }, any);
     }
 };
 
@@ -90,14 +90,14 @@ TraversalStats traversal_stats_cpu(const Bvh& bvh, const Camera& camera, const R
     if (stride == 0) throw Error("traversal_stats: stride must be at least 1");
     Counts primary, ao;
     uint64_t primary_rays = 0, ao_rays = 0;
-    const auto run = [&](auto query, const PackedTriangle* tris) {
+    const auto run = [&](auto query) {
         core::TraversalStatus status;
         for (uint32_t j = 0; j < camera.height; j += stride) {
             for (uint32_t i = 0; i < camera.width; i += stride) {
                 int32_t face;
                 float t, occlusion;
                 core::render_pixel(
-                    camera, i, j, options.ao_samples, tris, [&](const core::RayData& r) { return query.closest(r, status); },
+                    camera, i, j, options.ao_samples, query.tris, [&](const core::RayData& r) { return query.closest(r, status); },
                     [&](const core::RayData& r, uint32_t ignore) {
                         ++ao_rays;
                         return query.occluded(r, ignore, status);
@@ -114,7 +114,7 @@ TraversalStats traversal_stats_cpu(const Bvh& bvh, const Camera& camera, const R
         out.node_bytes = sizeof(CompressedWideNode);
         const auto traverse = [&](const core::RayData& r, float& tmax, auto&& leaf, core::TraversalStatus& st, auto&& visit,
                                   bool) { return core::traverse_cwbvh<128>(bvh.wide8.nodes.data(), r, tmax, leaf, st, visit); };
-        run(CountingQuery<decltype(traverse)>{bvh.wide8.triangles.data(), traverse, &primary, &ao}, bvh.wide8.triangles.data());
+        run(CountingQuery<decltype(traverse)>{bvh.wide8.triangles.data(), traverse, &primary, &ao});
     } else {
         out.node_bytes = sizeof(TraceNode);
         const auto traverse = [&](const core::RayData& r, float& tmax, auto&& leaf, core::TraversalStatus& st, auto&& visit,
@@ -122,7 +122,7 @@ TraversalStats traversal_stats_cpu(const Bvh& bvh, const Camera& camera, const R
             return any ? core::traverse_bvh2<128, true>(bvh.trace.data(), r, tmax, leaf, st, visit)
                        : core::traverse_bvh2<128, false>(bvh.trace.data(), r, tmax, leaf, st, visit);
         };
-        run(CountingQuery<decltype(traverse)>{bvh.triangles.data(), traverse, &primary, &ao}, bvh.triangles.data());
+        run(CountingQuery<decltype(traverse)>{bvh.triangles.data(), traverse, &primary, &ao});
     }
     out.primary_rays = primary_rays;
     out.ao_rays = ao_rays;
