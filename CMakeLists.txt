@@ -98,6 +98,27 @@ add_library(bvhforge::tools ALIAS bvhforge_tools)
 set_target_properties(bvhforge_tools PROPERTIES EXPORT_NAME tools)
 target_include_directories(bvhforge_tools PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(bvhforge_tools PUBLIC bvhforge PRIVATE ZLIB::ZLIB PNG::PNG)
+# glTF through tinygltf (its JSON through nlohmann-json) and EXT_meshopt_compression through
+# meshoptimizer, all Debian packages (scripts/install-deps.sh). AUTO reads glTF where all three are
+# found; without them load_mesh refuses glTF files, saying why.
+set(BVHF_GLTF AUTO CACHE STRING "Read glTF files: AUTO (where tinygltf, nlohmann-json and meshoptimizer are found), ON, OFF")
+set(BVHF_HAVE_GLTF OFF)
+if(NOT BVHF_GLTF STREQUAL "OFF")
+  find_package(TinyGLTF CONFIG QUIET)
+  find_package(nlohmann_json CONFIG QUIET)
+  find_package(meshoptimizer CONFIG QUIET)
+  if(TinyGLTF_FOUND AND nlohmann_json_FOUND AND meshoptimizer_FOUND)
+    set(BVHF_HAVE_GLTF ON)
+  elseif(BVHF_GLTF STREQUAL "ON")
+    message(FATAL_ERROR "BVHF_GLTF=ON but tinygltf, nlohmann-json or meshoptimizer is missing "
+                        "(scripts/install-deps.sh installs libtinygltf-dev, nlohmann-json3-dev, libmeshoptimizer-dev)")
+  endif()
+endif()
+message(STATUS "bvhforge: glTF ${BVHF_HAVE_GLTF}")
+if(BVHF_HAVE_GLTF)
+  target_link_libraries(bvhforge_tools PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json meshoptimizer::meshoptimizer)
+  target_compile_definitions(bvhforge_tools PRIVATE BVHF_HAVE_GLTF=1)
+endif()
 target_compile_options(bvhforge_tools PRIVATE ${BVHF_HOST_FLAGS} ${BVHF_SANITIZE_FLAGS})
 
 # ---- the bvhforge command -----------------------------------------------------------------------

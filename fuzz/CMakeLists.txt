@@ -1,4 +1,4 @@
-# libFuzzer targets over everything that reads outside input: the OBJ and PLY parsers, the gzip
+# libFuzzer targets over everything that reads outside input: the OBJ, PLY and glTF parsers, the gzip
 # reader and sniff (load_mesh on bytes in memory), the camera reader and the scene spec parsers.
 # clang only. scripts/fuzz.sh configures, builds, seeds and runs them.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
@@ -12,7 +12,11 @@ foreach(lib bvhforge bvhforge_tools)
   target_compile_options(${lib} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${BVHF_FUZZ_SANITIZERS} -fsanitize=fuzzer-no-link>)
 endforeach()
 
-foreach(target fuzz_obj fuzz_ply fuzz_gzip fuzz_camera fuzz_spec)
+set(BVHF_FUZZ_TARGETS fuzz_obj fuzz_ply fuzz_gzip fuzz_camera fuzz_spec)
+if(BVHF_HAVE_GLTF)
+  list(APPEND BVHF_FUZZ_TARGETS fuzz_gltf)
+endif()
+foreach(target ${BVHF_FUZZ_TARGETS})
   add_executable(${target} ${target}.cpp)
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${target} PRIVATE bvhforge_tools)

@@ -1,7 +1,7 @@
 // Writes the fuzzers' seed corpora: the malformed corpus of tests/io (the same byte strings the
 // loader tests refuse), valid tiny meshes in every syntax the parsers know (PLY ascii, binary
 // little and big endian, faces and tristrips; OBJ with every reference form, BOM, CR ends,
-// continuations), their gzip forms, cameras and scene specs.  Usage: make_seeds OUT_DIR
+// continuations), their gzip forms, glTF documents (JSON and GLB), cameras and scene specs.  Usage: make_seeds OUT_DIR
 #include <zlib.h>
 
 #include <cstdio>
@@ -82,6 +82,56 @@ std::vector<std::string> valid_plys() {
     return out;
 }
 
+std::string base64(const std::string& bytes) {
+    static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    for (size_t i = 0; i < bytes.size(); i += 3) {
+        uint32_t v = uint32_t(uint8_t(bytes[i])) << 16;
+        if (i + 1 < bytes.size()) v |= uint32_t(uint8_t(bytes[i + 1])) << 8;
+        if (i + 2 < bytes.size()) v |= uint8_t(bytes[i + 2]);
+        out += digits[(v >> 18) & 63];
+        out += digits[(v >> 12) & 63];
+        out += i + 1 < bytes.size() ? digits[(v >> 6) & 63] : '=';
+        out += i + 2 < bytes.size() ? digits[v & 63] : '=';
+    }
+    return out;
+}
+
+void put_u32(std::string& out, uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); }
+
+/// glTF documents: a quad of four positions and six uint16 indices (48 bytes) in one buffer,
+/// embedded as a data URI and as a GLB; with a node tree (TRS, matrix), a strip, a sparse accessor.
+std::vector<std::string> valid_gltfs() {
+    const float xyz[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+    const uint16_t idx[6] = {0, 1, 2, 0, 2, 3};
+    std::string blob(reinterpret_cast<const char*>(xyz), sizeof xyz);
+    blob.append(reinterpret_cast<const char*>(idx), sizeof idx);
+    const std::string body =
+        R"("bufferViews": [{"buffer": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 12}],
+"accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"},
+  {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"},
+  {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+   "sparse": {"count": 1, "indices": {"bufferView": 1, "componentType": 5123}, "values": {"bufferView": 0}}}],
+"meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]},
+  {"primitives": [{"attributes": {"POSITION": 2}, "mode": 5}, {"attributes": {"POSITION": 0}, "mode": 6}]}],
+"nodes": [{"mesh": 0, "children": [1]}, {"mesh": 1, "translation": [1, 2, 3], "rotation": [0, 0, 0.7071068, 0.7071068], "scale": [1, -1, 1]},
+  {"mesh": 0, "matrix": [2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 2, 0, 5, 0, 0, 1]}],
+"scenes": [{"nodes": [0, 2]}], "scene": 0})";
+    std::vector<std::string> out;
+    out.push_back(R"({"asset": {"version": "2.0"}, "buffers": [{"byteLength": 60, "uri": "data:application/octet-stream;base64,)" +
+                  base64(blob) + ""}],\n" + body);
+    std::string json = R"({"asset": {"version": "2.0"}, "buffers": [{"byteLength": 60}],)" + body;
+    while (json.size() % 4) json += ' ';
+    std::string glb;
+    put_u32(glb, 0x46546C67), put_u32(glb, 2), put_u32(glb, static_cast<uint32_t>(28 + json.size() + blob.size()));
+    put_u32(glb, static_cast<uint32_t>(json.size())), put_u32(glb, 0x4E4F534A);
+    glb += json;
+    put_u32(glb, static_cast<uint32_t>(blob.size())), put_u32(glb, 0x004E4942);
+    glb += blob;
+    out.push_back(glb);
+    return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -91,7 +141,8 @@ int main(int argc, char** argv) {
     }
     const fs::path root = argv[1];
     SeedDir obj(root, "fuzz_obj"), ply(root, "fuzz_ply"), gz(root, "fuzz_gzip"), camera(root, "fuzz_camera"),
-        spec(root, "fuzz_spec");
+        spec(root, "fuzz_spec"), gltf(root, "fuzz_gltf");
+    for (const std::string& s : valid_gltfs()) gltf.add(s);
 
     for (const std::string& s : valid_objs()) {
         obj.add(s);
@@ -127,7 +178,7 @@ int main(int argc, char** argv) {
                           "boxes:10M,overlaps=5,seed=2", "boxes:300K,overlaps=0.5", "boxes:1,seed=0", "boxes:1G", "boxes:"}) {
         spec.add(s);
     }
-    std::printf("seeds: fuzz_obj %d, fuzz_ply %d, fuzz_gzip %d, fuzz_camera %d, fuzz_spec %d in %s\n", obj.count(),
-                ply.count(), gz.count(), camera.count(), spec.count(), root.c_str());
+    std::printf("seeds: fuzz_obj %d, fuzz_ply %d, fuzz_gzip %d, fuzz_camera %d, fuzz_spec %d, fuzz_gltf %d in %s\n", obj.count(),
+                ply.count(), gz.count(), camera.count(), spec.count(), gltf.count(), root.c_str());
     return 0;
 }

@@ -3,7 +3,7 @@
 # for SECONDS_PER_TARGET (default 60), one after the other on one core, from seeds generated into
 # the build folder. Prints the executions per target; crashing inputs are kept in fuzz/findings/
 # (git ignores it): turn each into a regression test in tests/io.
-#   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]   targets: obj ply gzip camera spec (default all)
+#   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]   targets: obj ply gzip camera spec gltf (default all)
 # Environment: BVHF_FUZZ_BUILD_DIR (default /tmp/b-fuzz), BVHF_FUZZ_JOBS (build jobs, default 2),
 # BVHF_FUZZ_RSS_MB (default 2048), BVHF_FUZZ_RUNS (stop each target after this many executions,
 # SECONDS_PER_TARGET still the cap). Exit status 1 when any target found something.
@@ -13,7 +13,7 @@ root="$(pwd)"
 seconds="${1:-60}"
 [[ $# -gt 0 ]] && shift
 targets=("$@")
-[[ ${#targets[@]} -eq 0 ]] && targets=(obj ply gzip camera spec)
+[[ ${#targets[@]} -eq 0 ]] && targets=(obj ply gzip camera spec gltf)
 build="${BVHF_FUZZ_BUILD_DIR:-/tmp/b-fuzz}"
 findings="$root/fuzz/findings"
 
@@ -26,7 +26,8 @@ max_len() {
     gzip) echo 65536 ;;
     camera) echo 8192 ;;
     spec) echo 256 ;;
-    *) echo "unknown fuzz target '$1' (obj ply gzip camera spec)" >&2; exit 2 ;;
+    gltf) echo 8192 ;;
+    *) echo "unknown fuzz target '$1' (obj ply gzip camera spec gltf)" >&2; exit 2 ;;
   esac
 }
 for t in "${targets[@]}"; do max_len "$t" >/dev/null; done
@@ -35,6 +36,14 @@ if [[ ! -f "$build/build.ninja" ]]; then
   cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DBVHF_CUDA=OFF -DBVHF_PYTHON=OFF \
     -DBVHF_BUILD_TESTS=OFF -DBVHF_BUILD_CLI=OFF -DBVHF_INSTALL=OFF -DBVHF_FUZZ=ON >/dev/null
+fi
+# glTF is fuzzed where the build reads it (tinygltf, nlohmann-json, meshoptimizer found).
+if ! grep -q "fuzz_gltf" "$build/build.ninja"; then
+  kept=()
+  for t in "${targets[@]}"; do
+    if [[ "$t" == gltf ]]; then echo "fuzz: no glTF in this build (scripts/install-deps.sh); skipping gltf" >&2; else kept+=("$t"); fi
+  done
+  targets=("${kept[@]}")
 fi
 build_targets=(fuzz_make_seeds)
 for t in "${targets[@]}"; do build_targets+=("fuzz_$t"); done

@@ -113,6 +113,13 @@ enum class DistanceSign {
                  ///< cross the surface an odd number of times (watertight triangle test): exact for
                  ///< closed meshes, and the vote outweighs a ray through a small hole or along an
                  ///< edge; for open surfaces (a plane, a mesh with large holes) it means little
+    pseudo_normal,  ///< inside when the point lies behind the angle-weighted pseudo-normal of the
+                    ///< closest feature (face, edge or vertex; Baerentzen and Aanaes 2005): exact and
+                    ///< far cheaper than ray_parity (no rays) for closed, consistently oriented
+                    ///< meshes, vertices welded by position; wrong near holes, flipped faces and
+                    ///< non-manifold edges, where ray_parity is the robust choice. The normals
+                    ///< (84 bytes a triangle) are made on the host at the first such query and
+                    ///< kept until the geometry changes
 };
 
 /// How a closest-point query runs.

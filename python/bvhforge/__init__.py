@@ -30,7 +30,7 @@ from . import _core
 
 __all__ = [
     "Accel", "AllHits", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
-    "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_camera", "save_camera",
+    "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_mesh_scene", "MeshScene", "gltf_supported", "load_camera", "save_camera",
     "look_at", "primary_rays", "procedural_scene", "load_workload_scene", "write_face_id_png", "write_ao_png",
 ]
 __version__ = "0.2.0"
@@ -55,8 +55,9 @@ class ClosestPoints(NamedTuple):
     """Closest points, one element per query point: ``distance`` (float32, ``inf`` where no
     triangle lies within the radius), triangle id ``prim`` (int32, -1 there), the barycentric
     weights ``u``, ``v`` of the triangle's second and third vertex (0 there) and the ``point`` on the
-    mesh (N, 3) float32 (NaN there). With ``sign="ray-parity"``, ``distance`` is negative inside and
-    ``inside`` (bool) says which points are; else ``inside`` is None."""
+    mesh (N, 3) float32 (NaN there). With a ``sign`` (``"pseudo-normal"`` or ``"ray-parity"``),
+    ``distance`` is negative inside and ``inside`` (bool) says which points are; else ``inside`` is
+    None."""
 
     distance: Any
     prim: Any
@@ -223,8 +224,12 @@ class Accel:
         points: (N, 3) float32 or float64. Points farther than ``max_distance`` from every triangle,
         and NaN or infinite points, get no answer (distance ``inf``, prim -1). Equal distances
         resolve to the lower triangle id, so results do not depend on the tree or the device.
-        ``sign="ray-parity"`` signs the distance (negative inside) by a vote of 5 rays from each point
-        counting surface crossings: exact for closed meshes, meaningless for open surfaces.
+        ``sign`` signs the distance (negative inside). ``"pseudo-normal"``: the side of the angle-
+        weighted pseudo-normal of the closest face, edge or vertex (Baerentzen and Aanaes 2005; no
+        extra rays, normals made once per geometry): exact for closed, consistently oriented meshes
+        (vertices welded by position), wrong near holes and flipped faces. ``"ray-parity"``: a vote
+        of 5 rays from each point counting surface crossings: exact for closed meshes and robust to
+        small holes and non-manifold edges, about 5 ray casts dearer; meaningless for open surfaces.
         ``brute_force`` measures every triangle (the oracle; slow). Results are in the framework and
         on the device of ``points``.
         """
@@ -510,10 +515,35 @@ def device_description(device: str = "cpu") -> str:
 # ---- files, cameras, scenes, images (bvhforge's tools) ------------------------------------------
 
 def load_mesh(path: str, max_decompressed_bytes: int = 4 << 30) -> Tuple[np.ndarray, np.ndarray]:
-    """An OBJ or PLY file (ascii or binary, optionally gzip-compressed): (vertices (V, 3) float32,
-    faces (T, 3) uint32). Raises bvhforge.Error naming the file and line on malformed input, or
-    when a gzip file inflates to more than max_decompressed_bytes (4 GiB by default)."""
+    """An OBJ, PLY (ascii or binary) or glTF 2.0 file (.gltf or .glb; any of them optionally
+    gzip-compressed): (vertices (V, 3) float32, faces (T, 3) uint32). A glTF scene comes flattened:
+    every node's mesh placed by the node's world transform (see :func:`load_mesh_scene` for the
+    meshes and their placements apart). Raises bvhforge.Error naming the file and line or glTF
+    object on malformed input, or when a gzip file inflates to more than max_decompressed_bytes
+    (4 GiB by default)."""
     return _core.load_mesh(path, max_decompressed_bytes)
+
+
+class MeshScene(NamedTuple):
+    """Meshes and their placements (:func:`load_mesh_scene`)."""
+    meshes: List[Tuple[np.ndarray, np.ndarray]]  #: (vertices (V, 3) float32, faces (T, 3) uint32) per mesh
+    mesh: np.ndarray        #: (I,) uint32, the mesh each instance places
+    transforms: np.ndarray  #: (I, 3, 4) float64, row-major object-to-world affine transforms
+    names: List[str]        #: the glTF node name of each instance ("" where it has none)
+
+
+def load_mesh_scene(path: str, max_decompressed_bytes: int = 4 << 30) -> MeshScene:
+    """A mesh file as meshes and instances: a glTF file gives each glTF mesh shown in its default
+    scene once, and one instance per node that shows it, with the node's world transform
+    (EXT_meshopt_compression and KHR_mesh_quantization are read; images are not). An OBJ or PLY
+    file gives one mesh placed once, untransformed. Errors as :func:`load_mesh`."""
+    meshes, mesh, transforms, names = _core.load_mesh_scene(path, max_decompressed_bytes)
+    return MeshScene(meshes, mesh, transforms, names)
+
+
+def gltf_supported() -> bool:
+    """Whether this build reads glTF files (it was built with tinygltf and meshoptimizer)."""
+    return _core.gltf_supported()
 
 
 def load_camera(path: str) -> Camera:

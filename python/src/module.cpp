@@ -345,7 +345,8 @@ NB_MODULE(_core, m) {
                 o.max_distance = max_distance;
                 o.brute_force = brute_force;
                 if (sign == "ray-parity") o.sign = DistanceSign::ray_parity;
-                else if (sign != "none") throw Error("sign must be 'none' or 'ray-parity', got '" + sign + "'");
+                else if (sign == "pseudo-normal") o.sign = DistanceSign::pseudo_normal;
+                else if (sign != "none") throw Error("sign must be 'none', 'ray-parity' or 'pseudo-normal', got '" + sign + "'");
                 nb::gil_scoped_release release;
                 self.use_stream(stream);
                 self.accel.closest_point(p, out, o);
@@ -588,6 +589,27 @@ NB_MODULE(_core, m) {
             return mesh_arrays(std::move(mesh));
         },
         "path"_a, "max_decompressed_bytes"_a = LoadOptions{}.max_decompressed_bytes);
+    m.def(
+        "load_mesh_scene",
+        [mesh_arrays](const std::string& path, uint64_t max_decompressed_bytes) {
+            LoadOptions options;
+            options.max_decompressed_bytes = max_decompressed_bytes;
+            MeshScene scene = without_gil([&] { return load_mesh_scene(path, options); });
+            nb::list meshes;
+            for (Mesh& mesh : scene.meshes) meshes.append(mesh_arrays(std::move(mesh)));
+            const size_t n = scene.instances.size();
+            std::vector<uint32_t> mesh_of(n);
+            std::vector<double> transforms(12 * n);
+            nb::list names;
+            for (size_t i = 0; i < n; ++i) {
+                mesh_of[i] = scene.instances[i].mesh;
+                std::copy(scene.instances[i].object_to_world.begin(), scene.instances[i].object_to_world.end(), transforms.begin() + 12 * i);
+                names.append(scene.instances[i].name);
+            }
+            return nb::make_tuple(meshes, numpy_array(std::move(mesh_of), {n}), numpy_array(std::move(transforms), {n, 3, 4}), names);
+        },
+        "path"_a, "max_decompressed_bytes"_a = LoadOptions{}.max_decompressed_bytes);
+    m.def("gltf_supported", &gltf_supported);
     m.def(
         "procedural_scene",
         [mesh_arrays](uint64_t triangles, uint32_t seed) {

@@ -329,7 +329,7 @@ void Accel::closest_point(const ArrayView& points, const PointOutputs& out, cons
     check_optional(out.point, {"point", kReal, 3}, n, device_);
     check_optional(out.inside, {"inside", {ScalarType::uint8}, 1}, n, device_);
     if (out.inside && options.sign == DistanceSign::none) {
-        throw Error("closest_point: the inside output needs a sign (PointQueryOptions::sign = ray_parity)");
+        throw Error("closest_point: the inside output needs a sign (PointQueryOptions::sign = ray_parity or pseudo_normal)");
     }
     if (n == 0) return;
     backend_->closest_point(points, out, options);

@@ -136,6 +136,8 @@ core::StridedOut strided(const std::optional<MutableArrayView>& view);
 core::RaySource ray_source(const RayBatch& rays);
 core::HitSink hit_sink(const HitOutputs& out);
 core::PointSink point_sink(const PointOutputs& out);
+/// The device code's name of a query's sign.
+core::SignRule sign_rule(DistanceSign sign);
 core::AllHitsSink all_hits_sink(const AllHitsOutputs& out);
 
 /// The rows of a host view gathered densely (row-major), whatever its strides.

@@ -60,6 +60,15 @@ core::AllHitsSink all_hits_sink(const AllHitsOutputs& out) {
                              out.t ? out.t->cols : 0u};
 }
 
+core::SignRule sign_rule(DistanceSign sign) {
+    switch (sign) {
+        case DistanceSign::ray_parity: return core::SignRule::ray_parity;
+        case DistanceSign::pseudo_normal: return core::SignRule::pseudo_normal;
+        case DistanceSign::none: break;
+    }
+    return core::SignRule::none;
+}
+
 core::PointSink point_sink(const PointOutputs& out) {
     return core::PointSink{strided(out.distance), strided(out.prim), strided(out.u), strided(out.v), strided(out.point),
                            strided(out.inside)};

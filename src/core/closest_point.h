@@ -17,11 +17,20 @@
 
 namespace bvhforge::core {
 
+/// The feature of triangle (a, b, c) a closest point lies on, for the pseudo-normal sign
+/// (Baerentzen and Aanaes 2005): its face, a vertex, or an edge.
+enum PointFeature : uint32_t {
+    kOnFace = 0,
+    kOnVertexA = 1, kOnVertexB = 2, kOnVertexC = 3,
+    kOnEdgeAB = 4, kOnEdgeBC = 5, kOnEdgeCA = 6,
+};
+
 /// The closest point of a triangle: point = a + u (b - a) + v (c - a), dist2 its squared distance.
 struct PointOnTriangle {
     Vec3 point;
     float u, v;
     float dist2;
+    uint32_t feature;  ///< PointFeature
 };
 
 BVHF_HD float distance2(Vec3 p, Vec3 q) {
@@ -42,20 +51,25 @@ BVHF_HD float closest_on_segment(Vec3 p, Vec3 a, Vec3 b) {
 /// (the sine of their widest angle below about 1e-4: collinear or coincident vertices), whose
 /// Voronoi regions rounding blurs, take the nearest point of their three edges.
 BVHF_HD PointOnTriangle closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
-    const auto at = [&](float u, float v) {
+    const auto at = [&](float u, float v, uint32_t feature) {
         PointOnTriangle r;
         r.u = u;
         r.v = v;
+        r.feature = feature;
         r.point = a + (b - a) * u + (c - a) * v;
         r.dist2 = distance2(p, r.point);
         return r;
     };
     const auto nearest_edge = [&] {
         const float tab = closest_on_segment(p, a, b), tac = closest_on_segment(p, a, c), tbc = closest_on_segment(p, b, c);
-        PointOnTriangle best = at(tab, 0.0f);
-        const PointOnTriangle on_ac = at(0.0f, tac);
+        // An end of a segment is a vertex of the triangle.
+        const auto on_segment = [](float t, uint32_t start, uint32_t end, uint32_t edge) {
+            return t == 0.0f ? start : (t == 1.0f ? end : edge);
+        };
+        PointOnTriangle best = at(tab, 0.0f, on_segment(tab, kOnVertexA, kOnVertexB, kOnEdgeAB));
+        const PointOnTriangle on_ac = at(0.0f, tac, on_segment(tac, kOnVertexA, kOnVertexC, kOnEdgeCA));
         if (on_ac.dist2 < best.dist2) best = on_ac;
-        const PointOnTriangle on_bc = at(fsub(1.0f, tbc), tbc);
+        const PointOnTriangle on_bc = at(fsub(1.0f, tbc), tbc, on_segment(tbc, kOnVertexB, kOnVertexC, kOnEdgeBC));
         if (on_bc.dist2 < best.dist2) best = on_bc;
         return best;
     };
@@ -73,29 +87,29 @@ BVHF_HD PointOnTriangle closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c
     const float area2 = dot(normal, normal), ab2 = dot(ab, ab), ac2 = dot(ac, ac);
     if (!(area2 > fmul(1e-8f, fmul(ab2, ac2)))) return nearest_edge();
     const float d1 = dot(ab, ap), d2 = dot(ac, ap);
-    if (d1 <= 0.0f && d2 <= 0.0f) return at(0.0f, 0.0f);  // vertex a
+    if (d1 <= 0.0f && d2 <= 0.0f) return at(0.0f, 0.0f, kOnVertexA);
     const Vec3 bp = ap - ab;
     const float d3 = dot(ab, bp), d4 = dot(ac, bp);
-    if (d3 >= 0.0f && d4 <= d3) return at(1.0f, 0.0f);  // vertex b
+    if (d3 >= 0.0f && d4 <= d3) return at(1.0f, 0.0f, kOnVertexB);
     const float vc = fsub(fmul(d1, d4), fmul(d3, d2));
     // Each edge's denominator is its squared length: a zero-length edge leaves its region to the
     // degenerate case below.
-    if (vc <= 0.0f && d1 >= 0.0f && d3 <= 0.0f && fsub(d1, d3) > 0.0f) return at(fdiv(d1, fsub(d1, d3)), 0.0f);  // edge ab
+    if (vc <= 0.0f && d1 >= 0.0f && d3 <= 0.0f && fsub(d1, d3) > 0.0f) return at(fdiv(d1, fsub(d1, d3)), 0.0f, kOnEdgeAB);
     const Vec3 cp = ap - ac;
     const float d5 = dot(ab, cp), d6 = dot(ac, cp);
-    if (d6 >= 0.0f && d5 <= d6) return at(0.0f, 1.0f);  // vertex c
+    if (d6 >= 0.0f && d5 <= d6) return at(0.0f, 1.0f, kOnVertexC);
     const float vb = fsub(fmul(d5, d2), fmul(d1, d6));
-    if (vb <= 0.0f && d2 >= 0.0f && d6 <= 0.0f && fsub(d2, d6) > 0.0f) return at(0.0f, fdiv(d2, fsub(d2, d6)));  // edge ac
+    if (vb <= 0.0f && d2 >= 0.0f && d6 <= 0.0f && fsub(d2, d6) > 0.0f) return at(0.0f, fdiv(d2, fsub(d2, d6)), kOnEdgeCA);
     const float va = fsub(fmul(d3, d6), fmul(d5, d4));
     const float e43 = fsub(d4, d3), e56 = fsub(d5, d6);
-    if (va <= 0.0f && e43 >= 0.0f && e56 >= 0.0f && fadd(e43, e56) > 0.0f) {  // edge bc
+    if (va <= 0.0f && e43 >= 0.0f && e56 >= 0.0f && fadd(e43, e56) > 0.0f) {
         const float w = fdiv(e43, fadd(e43, e56));
-        return at(fsub(1.0f, w), w);
+        return at(fsub(1.0f, w), w, kOnEdgeBC);
     }
     const float sum = fadd(fadd(va, vb), vc);
-    if (sum > 0.0f) {  // inside the face
+    if (sum > 0.0f) {
         const float inv = fdiv(1.0f, sum);
-        const PointOnTriangle face = at(fmul(vb, inv), fmul(vc, inv));
+        const PointOnTriangle face = at(fmul(vb, inv), fmul(vc, inv), kOnFace);
         if (face.dist2 == face.dist2) return face;
     }
     return nearest_edge();
@@ -123,6 +137,7 @@ struct ClosestPoint {
     float u, v;
     float dist2;
     uint32_t prim;
+    uint32_t feature;  ///< PointFeature of the point on triangle prim
 };
 
 /// The leaf step: triangles [first, first + count) of `tris` against the best so far. A triangle
@@ -132,14 +147,14 @@ BVHF_HD void closest_point_leaf(const PackedTriangle* tris, uint32_t first, uint
         const PackedTriangle t = load_packed_triangle(tris, first + k);
         const PointOnTriangle q = closest_point_on_triangle(p, t.v0, t.v1, t.v2);
         if (q.dist2 < best.dist2 || (q.dist2 == best.dist2 && t.id < best.prim)) {
-            best = ClosestPoint{q.point, q.u, q.v, q.dist2, t.id};
+            best = ClosestPoint{q.point, q.u, q.v, q.dist2, t.id, q.feature};
         }
     }
 }
 
 /// An empty answer bounded by the radius: triangles farther than max_dist2 are never taken.
 BVHF_HD ClosestPoint no_closest_point(float max_dist2) {
-    return ClosestPoint{{0.0f, 0.0f, 0.0f}, 0.0f, 0.0f, max_dist2, kNoHit};
+    return ClosestPoint{{0.0f, 0.0f, 0.0f}, 0.0f, 0.0f, max_dist2, kNoHit, kOnFace};
 }
 
 /// The closest point over a BVH2: children whose box is no farther than the best so far are
@@ -241,6 +256,24 @@ BVHF_HD bool inside_by_parity(const Query& query, Vec3 p, TraversalStatus& statu
     return 2 * odd > kParityRays;
 }
 
+// ---- inside tests by pseudo-normals (DistanceSign::pseudo_normal) ------------------------------
+
+/// A triangle's pseudo-normals indexed by PointFeature: its unit face normal, the angle-weighted
+/// normals of its vertices and the normals of its edges (the sum of the two faces' normals),
+/// Baerentzen and Aanaes, "Signed distance computation using the angle weighted pseudonormal",
+/// IEEE TVCG 11(3), 2005. Made on the host (accel/pseudo_normals.h), vertices welded by position.
+struct TrianglePseudoNormals {
+    Vec3 n[7];
+};
+
+/// Whether p is inside a closed, consistently oriented mesh: the vector from the closest point to
+/// p points against the pseudo-normal of the feature the closest point lies on (theorem 1 of the
+/// paper). Exact wherever the closest feature is found exactly; a point on the surface is outside.
+BVHF_HD bool inside_by_pseudo_normal(const TrianglePseudoNormals* normals, Vec3 p, const ClosestPoint& c) {
+    if (c.prim == kNoHit) return false;
+    return dot(p - c.point, normals[c.prim].n[c.feature]) < 0.0f;
+}
+
 /// Where closest-point answers go; absent fields are skipped.
 struct PointSink {
     StridedOut distance, prim, u, v, point, inside;
@@ -264,15 +297,28 @@ BVHF_HD void store_closest_point(const PointSink& s, uint64_t i, const ClosestPo
     }
 }
 
-/// The answer for point i of the batch: `closest(p)` (and, when `sign`, `inside(p)`) run for
-/// points within +-kMaxCoordinate; any other point (NaN, infinite, too far) has no closest point
-/// and is outside.
+/// The answer for point i of the batch: `closest(p)` (and, when `sign`, `inside(p, closest)`)
+/// run for points within +-kMaxCoordinate; any other point (NaN, infinite, too far) has no
+/// closest point and is outside.
 template <class Closest, class Inside>
 BVHF_HD void closest_point_of_point(const Strided& points, const PointSink& out, uint64_t i, float max_dist2, bool sign,
                                     Closest&& closest, Inside&& inside) {
     const Vec3 p = load_vec3(points, i);
     const bool valid = point_in_range(p);
-    store_closest_point(out, i, valid ? closest(p) : no_closest_point(max_dist2), sign && valid && inside(p));
+    const ClosestPoint c = valid ? closest(p) : no_closest_point(max_dist2);
+    store_closest_point(out, i, c, sign && valid && inside(p, c));
+}
+
+/// How a closest-point kernel signs its distances (DistanceSign as the device code sees it;
+/// detail::sign_rule converts).
+enum class SignRule : uint32_t { none, ray_parity, pseudo_normal };
+
+/// The inside test of rule `rule` for point p with closest point c: `query` casts the parity rays.
+template <class Query>
+BVHF_HD bool inside_by_rule(SignRule rule, const Query& query, const TrianglePseudoNormals* normals, Vec3 p,
+                            const ClosestPoint& c, TraversalStatus& status) {
+    if (rule == SignRule::pseudo_normal) return inside_by_pseudo_normal(normals, p, c);
+    return inside_by_parity(query, p, status);
 }
 
 }  // namespace bvhforge::core

@@ -11,6 +11,7 @@
 #include "core/ingest.h"
 #include "core/refit.h"
 #include "cpu/builders_cpu.h"
+#include "accel/pseudo_normals.h"
 #include "cpu/id_order.h"
 #include "cpu/overlap_cpu.h"
 #include "cpu/parallel.h"
@@ -82,6 +83,7 @@ public:
         mesh_.vertices.swap(staged);
         trace_range_note = std::move(note);
         id_order_.clear();
+        pseudo_normals_.clear();
     }
 
     void set_mesh(const Mesh& mesh) override { commit(Mesh(mesh)); }
@@ -165,7 +167,9 @@ public:
     }
 
     void closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& o) override {
-        closest_point_cpu(bvh_, o.brute_force ? &id_order() : nullptr, points, out, o);
+        if (o.sign == DistanceSign::pseudo_normal && pseudo_normals_.size() != mesh_.triangles.size())
+            pseudo_normals_ = angle_weighted_pseudo_normals(mesh_);
+        closest_point_cpu(bvh_, o.brute_force ? &id_order() : nullptr, &pseudo_normals_, points, out, o);
     }
 
     void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& o,
@@ -229,6 +233,7 @@ private:
         bvh_ = Bvh{};
         tree_changed();
         id_order_.clear();
+        pseudo_normals_.clear();
     }
 
     /// The wide8 tree of the current BVH2 when the options ask for that layout, timed as a phase.
@@ -260,6 +265,7 @@ private:
     BuildOptions options_{};
     std::vector<uint32_t> parents_;  // the tree's parent links for refit, cleared when the topology changes
     std::vector<PackedTriangle> id_order_;  // for brute force, cleared when the vertices change
+    std::vector<core::TrianglePseudoNormals> pseudo_normals_;  // DistanceSign::pseudo_normal, cleared with id_order_
     double sah_at_build_ = kNaN;  // the build's SAH cost, recorded by the first refit after it
 };
 

@@ -66,12 +66,14 @@ uint64_t all_hits_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_orde
     return more.load();
 }
 
-void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order, const ArrayView& points,
+void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order,
+                       const std::vector<core::TrianglePseudoNormals>* normals, const ArrayView& points,
                        const PointOutputs& out, const PointQueryOptions& options) {
     const core::Strided src = detail::strided(points);
     const core::PointSink sink = detail::point_sink(out);
     const float max_dist2 = core::fmul(options.max_distance, options.max_distance);
-    const bool sign = options.sign == DistanceSign::ray_parity;
+    const core::SignRule sign = detail::sign_rule(options.sign);
+    const core::TrianglePseudoNormals* table = normals ? normals->data() : nullptr;
     const uint32_t triangles = id_order ? static_cast<uint32_t>(id_order->size()) : 0u;
     const core::BvhQuery<128, core::TestKind::watertight> rays{bvh.trace.data(), bvh.triangles.data()};
     const core::BruteForceQuery<core::TestKind::watertight> brute{id_order ? id_order->data() : nullptr, triangles};
@@ -79,12 +81,15 @@ void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_ord
     cpu::parallel_for_dynamic(static_cast<int64_t>(points.rows), 256, [&](int64_t i) {
         core::TraversalStatus status;
         core::closest_point_of_point(
-            src, sink, static_cast<uint64_t>(i), max_dist2, sign,
+            src, sink, static_cast<uint64_t>(i), max_dist2, sign != core::SignRule::none,
             [&](Vec3 p) {
                 if (id_order) return core::closest_point_brute_force(id_order->data(), triangles, p, max_dist2);
                 return core::closest_point_bvh2<128>(bvh.trace.data(), bvh.triangles.data(), p, max_dist2, status);
             },
-            [&](Vec3 p) { return id_order ? core::inside_by_parity(brute, p, status) : core::inside_by_parity(rays, p, status); });
+            [&](Vec3 p, const core::ClosestPoint& c) {
+                return id_order ? core::inside_by_rule(sign, brute, table, p, c, status)
+                                : core::inside_by_rule(sign, rays, table, p, c, status);
+            });
         if (status.stack_overflow) overflow = true;
     });
     if (overflow) throw Error("closest_point: traversal stack overflow (tree deeper than its bound)");

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "bvhforge/accel.h"
+#include "core/closest_point.h"
 #include "core/dispatch.h"
 #include "core/tree.h"
 
@@ -43,8 +44,9 @@ uint64_t all_hits_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_orde
                       const AllHitsOutputs& out, TriangleTest test);
 
 /// The closest point of the mesh to each point, through the BVH2 (or, with `id_order`, brute
-/// force over the triangles in id order).
-void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order, const ArrayView& points,
+/// force over the triangles in id order); `normals` (id order) for DistanceSign::pseudo_normal.
+void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order,
+                       const std::vector<core::TrianglePseudoNormals>* normals, const ArrayView& points,
                        const PointOutputs& out, const PointQueryOptions& options);
 
 /// Host arrays of Ray and Hit (tests and tools of the CPU layer).

@@ -7,6 +7,7 @@
 #include "core/pack.h"
 #include "core/trace_layout.h"
 #include "cuda/cuda_backend.h"
+#include "accel/pseudo_normals.h"
 #include "cpu/wide_cpu.h"
 #include "cuda/launch.h"
 #include "cuda/parallel_for.h"
@@ -316,6 +317,7 @@ void CudaBackend::commit_geometry(uint32_t vertex_count, uint32_t triangle_count
     built_ = false;
     depth_pending = false;
     id_order_valid = false;
+    pseudo_normals_valid = false;
     tree_changed();
 }
 
@@ -367,6 +369,7 @@ void CudaBackend::set_vertices(const ArrayView& vertices_view) {
     vertices.swap(staged_vertices);
     trace_range_note = std::move(note);
     id_order_valid = false;
+    pseudo_normals_valid = false;
 }
 
 void CudaBackend::set_mesh(const Mesh& mesh) { set_geometry(geometry_view(mesh)); }
@@ -396,6 +399,16 @@ void CudaBackend::ensure_id_order() {
     parallel_for("pack_id_order", num_triangles_, stream_,
                  [=] __device__(uint64_t k) { out[k] = core::pack_triangle(v, t, static_cast<uint32_t>(k)); });
     id_order_valid = true;
+}
+
+void CudaBackend::ensure_pseudo_normals() {
+    if (pseudo_normals_valid) return;
+    const std::vector<core::TrianglePseudoNormals> host_normals = angle_weighted_pseudo_normals(download_geometry());
+    core::TrianglePseudoNormals* out = pseudo_normals.ensure(host_normals.size());
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(out, host_normals.data(), host_normals.size() * sizeof(core::TrianglePseudoNormals),
+                                    cudaMemcpyHostToDevice, stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));  // the host copy goes out of scope
+    pseudo_normals_valid = true;
 }
 
 void CudaBackend::ensure_trace() {

@@ -112,6 +112,8 @@ public:
     void check_flags(const char* what);
     /// Triangles packed in id order for brute force (rebuilt after the vertices change).
     void ensure_id_order();
+    /// The triangles' pseudo-normals (made on the host from the downloaded geometry), once per geometry.
+    void ensure_pseudo_normals();
     /// The BVH2 trace nodes of the resident tree, made from its nodes where the build wrote none
     /// (wide8 trees: only overlaps, downloads and a BVH2 trace read them).
     void ensure_trace();
@@ -196,6 +198,8 @@ public:
     DeviceBuffer<uint32_t> flags{"status flags"};
     DeviceBuffer<PackedTriangle> id_order{"triangles in id order"};  // written by each build, read by brute force
     bool id_order_valid = false;
+    DeviceBuffer<core::TrianglePseudoNormals> pseudo_normals{"pseudo-normals"};  // DistanceSign::pseudo_normal
+    bool pseudo_normals_valid = false;  // cleared with id_order_valid, when the geometry changes
     DeviceBuffer<unsigned char> ray_staging[5]{
         DeviceBuffer<unsigned char>{"ray staging"}, DeviceBuffer<unsigned char>{"ray staging"},
         DeviceBuffer<unsigned char>{"ray staging"}, DeviceBuffer<unsigned char>{"ray staging"},

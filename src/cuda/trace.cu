@@ -206,19 +206,24 @@ template <int kStack>
 __global__ void __launch_bounds__(kRayBlock) closest_point_kernel(const TraceNode* nodes, const PackedTriangle* tris,
                                                                   const PackedTriangle* id_order, uint32_t triangles,
                                                                   core::Strided points, uint64_t count, float max_dist2,
-                                                                  bool sign, core::PointSink out, uint32_t* flags) {
+                                                                  core::SignRule sign,
+                                                                  const core::TrianglePseudoNormals* normals,
+                                                                  core::PointSink out, uint32_t* flags) {
     const uint64_t k = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x;
     if (k >= count) return;
     core::TraversalStatus status;
     const core::BvhQuery<kStack, core::TestKind::watertight> rays{nodes, tris};
     const core::BruteForceQuery<core::TestKind::watertight> brute{id_order, triangles};
     core::closest_point_of_point(
-        points, out, k, max_dist2, sign,
+        points, out, k, max_dist2, sign != core::SignRule::none,
         [&](Vec3 p) {
             if (id_order) return core::closest_point_brute_force(id_order, triangles, p, max_dist2);
             return core::closest_point_bvh2<kStack>(nodes, tris, p, max_dist2, status);
         },
-        [&](Vec3 p) { return id_order ? core::inside_by_parity(brute, p, status) : core::inside_by_parity(rays, p, status); });
+        [&](Vec3 p, const core::ClosestPoint& c) {
+            return id_order ? core::inside_by_rule(sign, brute, normals, p, c, status)
+                            : core::inside_by_rule(sign, rays, normals, p, c, status);
+        });
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
 
@@ -323,12 +328,14 @@ void CudaBackend::closest_point(const ArrayView& points, const PointOutputs& out
         ensure_trace();  // a wide8 tree's BVH2 trace nodes, made once
         depth = traversal_depth_bound(false);
     }
+    const core::SignRule sign = detail::sign_rule(options.sign);
+    if (sign == core::SignRule::pseudo_normal) ensure_pseudo_normals();
     const auto run = [&](auto stack) {
         constexpr int kStack = decltype(stack)::value;
         launch("closest_point", blocks_for(count, kRayBlock), kRayBlock, stream_, closest_point_kernel<kStack>,
                static_cast<const TraceNode*>(trace.get()), static_cast<const PackedTriangle*>(triangles.get()), id_tris,
-               num_triangles(), detail::strided(dpoints), count, max_dist2, options.sign == DistanceSign::ray_parity,
-               detail::point_sink(dout), flags.get());
+               num_triangles(), detail::strided(dpoints), count, max_dist2, sign,
+               static_cast<const core::TrianglePseudoNormals*>(pseudo_normals.get()), detail::point_sink(dout), flags.get());
     };
     if (core::stack_size_for(depth) == 64) run(std::integral_constant<int, 64>{});
     else run(std::integral_constant<int, 128>{});

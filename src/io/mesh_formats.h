@@ -57,4 +57,10 @@ ObjGuess guess_obj(std::string_view text);
 Mesh parse_obj(std::string_view text, const std::string& path);
 Mesh parse_ply(std::string_view bytes, const std::string& path);
 
+/// True when the bytes start with the GLB magic ("glTF").
+bool is_glb(std::string_view bytes);
+/// glTF 2.0, JSON (external buffers are read relative to the folder of `path`) or GLB. The meshes
+/// are named "<path>#mesh<glTF index>". Throws Error naming the file and the glTF object.
+MeshScene parse_gltf(std::string_view bytes, const std::string& path);
+
 }  // namespace bvhforge::io

@@ -161,7 +161,9 @@ TEST_P(ClosestPointOn, Float64AndStridedArraysAndBadArguments) {
         const bool found = expected[k].prim != kNoHit;
         ASSERT_EQ(prim[k], found ? int64_t(expected[k].prim) : -1) << k;
         ASSERT_EQ(float(distance[2 * k]), expected[k].distance) << k;
-        if (found) ASSERT_EQ(float(point[3 * k + 1]), expected[k].point.y) << k;
+        if (found) {
+            ASSERT_EQ(float(point[3 * k + 1]), expected[k].point.y) << k;
+        }
     }
     PointQueryOptions negative;
     negative.max_distance = -1.0f;
@@ -181,7 +183,7 @@ TEST_P(ClosestPointOn, Float64AndStridedArraysAndBadArguments) {
 /// sphere): inside exactly where the shape's own analytic test says so (points within a margin
 /// of the surface skipped), the magnitude the unsigned distance, the tree equal to brute force on
 /// the device and to the CPU's.
-TEST_P(ClosestPointOn, SignedDistanceByRayParityOnClosedMeshes) {
+TEST_P(ClosestPointOn, SignedDistanceByBothRulesOnClosedMeshes) {
     struct Shape {
         bvhf_test::TestMesh mesh;
         std::function<int(Vec3)> inside;  // 1 inside, 0 outside, -1 too near the surface to say
@@ -207,11 +209,13 @@ TEST_P(ClosestPointOn, SignedDistanceByRayParityOnClosedMeshes) {
     std::uniform_real_distribution<float> u(-1.4f, 1.4f);
     std::vector<Vec3> pts(4000);
     for (Vec3& p : pts) p = Vec3{u(rng), u(rng), u(rng)};
-    for (const Shape& shape : shapes) {
+    for (const Shape& shape : shapes)
+    for (const DistanceSign rule : {DistanceSign::ray_parity, DistanceSign::pseudo_normal}) {
+        SCOPED_TRACE(rule == DistanceSign::ray_parity ? "ray parity" : "pseudo-normal");
         Accel accel(GetParam());
         accel.build(shape.mesh.mesh);
         PointQueryOptions sign;
-        sign.sign = DistanceSign::ray_parity;
+        sign.sign = rule;
         const std::vector<PointHit> got = accel.closest_point(pts, sign);
         const std::vector<PointHit> unsigned_ = accel.closest_point(pts);
         PointQueryOptions brute = sign;
@@ -240,4 +244,135 @@ TEST_P(ClosestPointOn, SignedDistanceByRayParityOnClosedMeshes) {
     PointOutputs out;
     out.inside = host_view(flags.data(), flags.size());
     EXPECT_THROW(accel.closest_point(ArrayView(host_view(&pts[0].x, pts.size(), 3)), out), Error);
+}
+
+/// The cube as a triangle soup: every triangle its own three vertices (as a mesh split at its
+/// normals' seams comes from glTF), so only welding by position joins its edges and corners.
+bvhf_test::TestMesh cube_soup() {
+    bvhf_test::TestMesh t = bvhf_test::cube();
+    Mesh soup;
+    for (const TriangleIndices& tri : t.mesh.triangles) {
+        const auto base = static_cast<uint32_t>(soup.vertices.size());
+        for (uint32_t v : {tri.v0, tri.v1, tri.v2}) soup.vertices.push_back(t.mesh.vertices[v]);
+        soup.triangles.push_back({base, base + 1, base + 2});
+    }
+    t.mesh = soup;
+    t.name = "cube soup";
+    return t;
+}
+
+/// An L-shaped prism: the L of [0,2]x[0,1] and [0,1]x[0,2] extruded over z in [0, 1], faces
+/// outward. Its edge along (1, 1, z) is concave (270 degrees inside).
+Mesh l_prism() {
+    const float xy[6][2] = {{0, 0}, {2, 0}, {2, 1}, {1, 1}, {1, 2}, {0, 2}};  // counter-clockwise
+    Mesh m;
+    for (int z = 0; z < 2; ++z)
+        for (const auto& p : xy) m.vertices.push_back(Vec3{p[0], p[1], float(z)});
+    const uint32_t cap[4][3] = {{0, 1, 2}, {0, 2, 3}, {0, 3, 5}, {3, 4, 5}};
+    for (const auto& t : cap) {
+        m.triangles.push_back({t[0] + 6, t[1] + 6, t[2] + 6});  // top, +z
+        m.triangles.push_back({t[0], t[2], t[1]});              // bottom, -z
+    }
+    for (uint32_t i = 0; i < 6; ++i) {
+        const uint32_t j = (i + 1) % 6;
+        m.triangles.push_back({i, j, j + 6});
+        m.triangles.push_back({i, j + 6, i + 6});
+    }
+    m.name = "L prism";
+    return m;
+}
+
+/// 1 inside, 0 outside, -1 within `margin` of the boundary (not judged).
+int judged(double signed_gap, double margin) { return signed_gap < -margin ? 1 : (signed_gap > margin ? 0 : -1); }
+
+TEST_P(ClosestPointOn, SignsAreExactNextToVerticesEdgesAndConcaveParts) {
+    // Points within 0.05 of every mesh's vertices and edges, in every direction: there the closest
+    // feature is a vertex or an edge, where one face's normal gives wrong signs at sharp convex
+    // edges (the tetrahedron's 70.5 degrees) and concave ones (the L prism's inner edge). Judged
+    // against the analytic shapes, and for the torus points 0.04..0.1 tube radii off its
+    // analytic surface along the normal (the tessellation is within 0.02 tube radii of it).
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0), along(0.0, 1.0), offset(0.04, 0.1), angle(0.0, 2 * M_PI);
+    const auto near_features = [&](const Mesh& mesh, size_t n) {
+        std::vector<Vec3> pts;
+        std::uniform_int_distribution<size_t> tri(0, mesh.triangles.size() - 1);
+        while (pts.size() < n) {
+            double d[3] = {unit(rng), unit(rng), unit(rng)};
+            const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            if (len > 1 || len < 0.1) continue;
+            const TriangleIndices t = mesh.triangles[tri(rng)];
+            const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1];
+            const double w = pts.size() % 2 ? along(rng) : 0.0;  // a vertex or a point on an edge
+            const double r = 0.05 * along(rng) / len;
+            pts.push_back(Vec3{float(a.x + w * (b.x - a.x) + r * d[0]), float(a.y + w * (b.y - a.y) + r * d[1]),
+                               float(a.z + w * (b.z - a.z) + r * d[2])});
+        }
+        return pts;
+    };
+    const double R = 0.7, r = 0.25;
+    std::vector<Vec3> near_torus;
+    std::vector<int> torus_inside;
+    for (int k = 0; k < 3000; ++k) {
+        const double a = angle(rng), b = angle(rng), sgn = k % 2 ? 1.0 : -1.0, rho = r * (1 + sgn * offset(rng));
+        near_torus.push_back(Vec3{float((R + rho * std::cos(b)) * std::cos(a)), float((R + rho * std::cos(b)) * std::sin(a)),
+                                  float(rho * std::sin(b))});
+        torus_inside.push_back(sgn < 0);
+    }
+    struct Case {
+        std::string name;
+        Mesh mesh;
+        std::vector<Vec3> points;
+        std::function<int(size_t, Vec3)> inside;
+    };
+    const auto cube_inside = [](size_t, Vec3 p) { return judged(std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) - 1.0, 1e-4); };
+    const auto tetra_inside = [](size_t, Vec3 p) {
+        const double x = p.x, y = p.y, z = p.z;
+        return judged(-1.0 - std::min({x + y + z, x - y - z, -x + y - z, -x - y + z}), 1e-4);
+    };
+    const auto l_inside = [](size_t, Vec3 p) {
+        // The distance outside (positive) or inside (negative) of the union of two boxes, by axes.
+        const auto box_gap = [&](double x0, double x1, double y0, double y1) {
+            return std::max({x0 - p.x, p.x - x1, y0 - p.y, p.y - y1, 0.0 - p.z, p.z - 1.0});
+        };
+        return judged(std::min(box_gap(0, 2, 0, 1), box_gap(0, 1, 0, 2)), 1e-4);
+    };
+    const Mesh cube = bvhf_test::cube().mesh, soup = cube_soup().mesh, tetra = bvhf_test::tetrahedron().mesh, l = l_prism();
+    const std::vector<Case> cases = {
+        {"cube", cube, near_features(cube, 3000), cube_inside},
+        {"cube soup", soup, near_features(soup, 3000), cube_inside},
+        {"tetrahedron", tetra, near_features(tetra, 3000), tetra_inside},
+        {"L prism", l, near_features(l, 3000), l_inside},
+        {"torus", bvhf_test::torus(48, 24, R, r).mesh, near_torus, [&](size_t k, Vec3) { return torus_inside[k]; }}};
+    for (const Case& c : cases) {
+        Accel accel(GetParam());
+        accel.build(c.mesh);
+        for (const DistanceSign rule : {DistanceSign::pseudo_normal, DistanceSign::ray_parity}) {
+            PointQueryOptions options;
+            options.sign = rule;
+            const std::vector<PointHit> got = accel.closest_point(c.points, options);
+            size_t wrong = 0, inside = 0, count = 0;
+            for (size_t k = 0; k < got.size(); ++k) {
+                const int expect = c.inside(k, c.points[k]);
+                if (expect < 0) continue;
+                ++count;
+                inside += expect;
+                wrong += (got[k].inside == 1) != (expect == 1);
+            }
+            EXPECT_EQ(wrong, 0u) << c.name << (rule == DistanceSign::ray_parity ? ", ray parity" : ", pseudo-normal")
+                                 << ": of " << count << " points";
+            EXPECT_GT(inside, count / 10) << c.name;
+        }
+    }
+    // Pseudo-normals follow the geometry: after a refit that moves the cube by 5 in x, the
+    // signs move with it.
+    Accel accel(GetParam());
+    Mesh moved = cube;
+    accel.build(moved);
+    PointQueryOptions options;
+    options.sign = DistanceSign::pseudo_normal;
+    EXPECT_EQ(accel.closest_point(std::vector<Vec3>{{0, 0, 0}}, options)[0].inside, 1);
+    for (Vec3& v : moved.vertices) v.x += 5;
+    accel.refit(field_view(&moved.vertices[0].x, moved.vertices.size(), 3, sizeof(Vec3)));
+    EXPECT_EQ(accel.closest_point(std::vector<Vec3>{{0, 0, 0}}, options)[0].inside, 0);
+    EXPECT_EQ(accel.closest_point(std::vector<Vec3>{{5, 0, 0}}, options)[0].inside, 1);
 }

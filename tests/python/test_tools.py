@@ -33,6 +33,38 @@ def test_load_mesh_reads_obj_and_reports_errors(tmp_path):
         bvhforge.load_mesh(str(packed), max_decompressed_bytes=1 << 20)
 
 
+@pytest.mark.skipif(not bvhforge.gltf_supported(), reason="this build reads no glTF (no tinygltf / meshoptimizer)")
+def test_load_mesh_scene_gives_gltf_meshes_and_instances(tmp_path):
+    import base64
+    import json
+    # One triangle, shown by two nodes: one untransformed, one translated by (0, 0, 5) under a
+    # parent scaled by 2 (so the child moves to z = 10 and doubles).
+    xyz = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32).tobytes()
+    doc = {
+        "asset": {"version": "2.0"},
+        "buffers": [{"byteLength": len(xyz), "uri": "data:application/octet-stream;base64," + base64.b64encode(xyz).decode()}],
+        "bufferViews": [{"buffer": 0, "byteLength": len(xyz)}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "nodes": [{"mesh": 0, "name": "plain"}, {"scale": [2, 2, 2], "children": [2]}, {"mesh": 0, "translation": [0, 0, 5], "name": "moved"}],
+        "scenes": [{"nodes": [0, 1]}],
+    }
+    path = tmp_path / "two.gltf"
+    path.write_text(json.dumps(doc))
+    scene = bvhforge.load_mesh_scene(str(path))
+    assert len(scene.meshes) == 1 and scene.meshes[0][1].tolist() == [[0, 1, 2]]
+    assert scene.mesh.tolist() == [0, 0] and scene.names == ["plain", "moved"]
+    assert scene.transforms.shape == (2, 3, 4) and scene.transforms.dtype == np.float64
+    np.testing.assert_array_equal(scene.transforms[1], [[2, 0, 0, 0], [0, 2, 0, 0], [0, 0, 2, 10]])
+    v, f = bvhforge.load_mesh(str(path))
+    np.testing.assert_array_equal(v, [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 10], [2, 0, 10], [0, 2, 10]])
+    assert f.tolist() == [[0, 1, 2], [3, 4, 5]]
+    doc["accessors"][0]["count"] = 4
+    path.write_text(json.dumps(doc))
+    with pytest.raises(bvhforge.Error, match="two.gltf.*accessor 0"):
+        bvhforge.load_mesh(str(path))
+
+
 def test_cameras_round_trip_and_reject_bad_input(tmp_path):
     cam = bvhforge.look_at((1, 2, 3), (0, 0, 0), fov=50, width=320, height=200)
     assert (cam.width, cam.height) == (320, 200) and cam.centre == pytest.approx((1, 2, 3))

@@ -1,9 +1,11 @@
-// bvhforge tools: triangle meshes from OBJ and PLY files (optionally gzip-compressed), and their
-// statistics.
+// bvhforge tools: triangle meshes from OBJ, PLY and glTF 2.0 files (OBJ and PLY optionally
+// gzip-compressed), and their statistics.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "bvhforge/mesh.h"
 
@@ -32,11 +34,44 @@ struct LoadOptions {
     uint64_t max_decompressed_bytes = 4ull << 30;
 };
 
-/// Loads an OBJ or PLY file, optionally gzip-compressed (detected from the content, not the name;
-/// the format is checked on the first 64 KiB before the rest is inflated). A UTF-8 byte-order mark
+/// One placement of a MeshScene's mesh: `mesh` indexes MeshScene::meshes and `object_to_world`
+/// is a row-major 3x4 affine transform (x' = m[0]x + m[1]y + m[2]z + m[3], and so on).
+struct MeshInstance {
+    uint32_t mesh = 0;
+    std::array<double, 12> object_to_world{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0};
+    std::string name;  ///< the glTF node's name (may be empty)
+};
+
+/// Meshes and their placements, as a glTF scene holds them (an OBJ or PLY file gives one mesh
+/// placed once, untransformed). A mesh may have no triangles (a glTF mesh of lines or points).
+struct MeshScene {
+    std::vector<Mesh> meshes;
+    std::vector<MeshInstance> instances;
+};
+
+/// True when this build reads glTF (it was built with tinygltf and meshoptimizer).
+bool gltf_supported();
+
+/// Loads a file as meshes and instances: glTF 2.0 (`.gltf` with its buffers beside it, or `.glb`)
+/// gives each glTF mesh (its triangle primitives, indexed or not, strips and fans as triangles)
+/// and one instance per node that shows it, with the node's world transform, in the file's
+/// default scene (or, without one, every root node). EXT_meshopt_compression buffers are decoded
+/// (meshoptimizer) and KHR_mesh_quantization's integer positions read; images are not read.
+/// Errors as load_mesh, naming the glTF object (mesh, primitive, accessor, buffer view, node).
+MeshScene load_mesh_scene(const std::string& path, const LoadOptions& options = {});
+
+/// All instances of a scene as one mesh in world space (vertices transformed in double precision,
+/// the winding of mirrored instances reversed so faces keep their orientation), named `name`.
+/// Throws Error when the result is empty, exceeds kMaxTriangles or 2^32-1 vertices, or a
+/// transformed vertex is not finite.
+Mesh flatten_mesh_scene(const MeshScene& scene, const std::string& name);
+
+/// Loads an OBJ, PLY or glTF file, optionally gzip-compressed (detected from the content, not the
+/// name; the format is checked on the first 64 KiB before the rest is inflated). A UTF-8 byte-order mark
 /// is skipped; UTF-16 and UTF-32 text is refused. Throws Error naming the file and line or element
 /// on any malformed input or beyond options.max_decompressed_bytes, and OutOfMemory naming the
 /// file and the size reached when host memory runs out while reading or parsing.
+/// A glTF file is loaded with load_mesh_scene and flattened (flatten_mesh_scene).
 Mesh load_mesh(const std::string& path, const LoadOptions& options = {});
 
 }  // namespace bvhforge
