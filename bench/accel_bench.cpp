@@ -5,7 +5,7 @@
 //   rays    closest-hit batches of 1K, 1M and 16M rays (the standard camera's primary rays, tiled):
 //           GPU time (CUDA events, median) and the host time of one call, the reference for the
 //           Python-call overhead (bench/python_overhead.py runs the same rays from PyTorch)
-//   points  closest-point queries (unsigned, and signed by ray parity) for 1M and 16M points, half
+//   points  closest-point queries (unsigned, signed by pseudo-normals and by ray parity) for 1M and 16M points, half
 //           uniform in the scene's box grown by 10% and half near its surface, on the bunny, the
 //           dragon and dragon9 (issue 13's benchmark): GPU time and M queries/s
 // Prints tables and writes JSON.
@@ -282,8 +282,8 @@ int main(int argc, char** argv) {
         json += "\n  ],\n  \"points\": [";
 
         // ---- closest points from device memory -----------------------------------------------------
-        std::printf("\n%-10s %-8s %10s %12s %12s %12s %12s\n", "points", "scene", "count", "GPU ms", "MQ/s", "signed ms",
-                    "signed MQ/s");
+        std::printf("\n%-10s %-8s %10s %12s %12s %12s %12s %12s %12s\n", "points", "scene", "count", "GPU ms", "MQ/s",
+                    "pseudo ms", "pseudo MQ/s", "parity ms", "parity MQ/s");
         first_row = true;
         for (const std::string& name : args.quick ? std::vector<std::string>{"gnome"}
                                                   : std::vector<std::string>{"bunny", "dragon", "dragon9"}) {
@@ -303,20 +303,23 @@ int main(int argc, char** argv) {
                 out.u = cuda_view(d_u.ptr, count);
                 out.v = cuda_view(d_v.ptr, count);
                 const ArrayView points = cuda_view(&d_p.ptr->x, count, 3);
-                PointQueryOptions plain, signed_;
-                signed_.sign = DistanceSign::ray_parity;
-                double ms[2];
-                for (int m = 0; m < 2; ++m) {
-                    const PointQueryOptions& o = m ? signed_ : plain;
+                PointQueryOptions modes[3];
+                modes[1].sign = DistanceSign::pseudo_normal;  // the normals are made at the warm-up call
+                modes[2].sign = DistanceSign::ray_parity;
+                double ms[3];
+                for (int m = 0; m < 3; ++m) {
+                    const PointQueryOptions& o = modes[m];
                     accel.closest_point(points, out, o);  // warm-up
                     std::vector<double> t;
                     for (int k = 0; k < std::max(args.repeat, 5); ++k) t.push_back(accel.time_ms([&] { accel.closest_point(points, out, o); }));
                     ms[m] = median(t);
                 }
-                std::printf("%-10s %-8s %10llu %12.3f %12.1f %12.3f %12.1f\n", "closest", name.c_str(), (unsigned long long)count,
-                            ms[0], count / ms[0] / 1e3, ms[1], count / ms[1] / 1e3);
+                std::printf("%-10s %-8s %10llu %12.3f %12.1f %12.3f %12.1f %12.3f %12.1f\n", "closest", name.c_str(),
+                            (unsigned long long)count, ms[0], count / ms[0] / 1e3, ms[1], count / ms[1] / 1e3, ms[2],
+                            count / ms[2] / 1e3);
                 json += std::string(first_row ? "" : ",") + "\n    {\"scene\": \"" + name + "\", \"points\": " +
-                        std::to_string(count) + ", \"closest_ms\": " + fmt("%.4f", ms[0]) + ", \"signed_ms\": " + fmt("%.4f", ms[1]) + "}";
+                        std::to_string(count) + ", \"closest_ms\": " + fmt("%.4f", ms[0]) + ", \"pseudo_normal_ms\": " +
+                        fmt("%.4f", ms[1]) + ", \"ray_parity_ms\": " + fmt("%.4f", ms[2]) + "}";
                 first_row = false;
             }
         }
