@@ -46,7 +46,8 @@ def main() -> None:
     rows = []
     hardware = bvhforge.device_description("cpu")
     print(f"closest_point_cpu on {hardware}, {os.cpu_count()} hardware threads")
-    print(f"{'scene':10} {'triangles':>10} {'points':>10} {'build ms':>9} {'closest s':>10} {'MQ/s':>8} {'signed s':>9} {'MQ/s':>8}")
+    print(f"{'scene':10} {'triangles':>10} {'points':>10} {'build ms':>9} {'closest s':>10} {'MQ/s':>8}"
+          f" {'pseudo s':>9} {'MQ/s':>8} {'parity s':>9} {'MQ/s':>8}")
     for name in args.scenes.split(","):
         v, f, _ = bvhforge.load_workload_scene(name, args.shared)
         start = time.perf_counter()
@@ -54,17 +55,19 @@ def main() -> None:
         build_ms = (time.perf_counter() - start) * 1e3
         pts = query_points(v, f, args.points, 7)
         seconds = {}
-        for sign in ("none", "ray-parity"):
+        accel.closest_point(pts[:1], sign="pseudo-normal")  # the normals, made once per geometry, outside the timing
+        for sign in ("none", "pseudo-normal", "ray-parity"):
             times = []
             for _ in range(args.repeat):
                 start = time.perf_counter()
                 accel.closest_point(pts, sign=sign)
                 times.append(time.perf_counter() - start)
             seconds[sign] = float(np.median(times))
-        print(f"{name:10} {len(f):10d} {len(pts):10d} {build_ms:9.1f} {seconds['none']:10.3f} {len(pts) / seconds['none'] / 1e6:8.2f}"
-              f" {seconds['ray-parity']:9.3f} {len(pts) / seconds['ray-parity'] / 1e6:8.2f}")
+        rate = {k: len(pts) / s / 1e6 for k, s in seconds.items()}
+        print(f"{name:10} {len(f):10d} {len(pts):10d} {build_ms:9.1f} {seconds['none']:10.3f} {rate['none']:8.2f}"
+              f" {seconds['pseudo-normal']:9.3f} {rate['pseudo-normal']:8.2f} {seconds['ray-parity']:9.3f} {rate['ray-parity']:8.2f}")
         rows.append({"scene": name, "triangles": int(len(f)), "points": int(len(pts)), "build_ms": build_ms,
-                     "closest_s": seconds["none"], "signed_s": seconds["ray-parity"]})
+                     "closest_s": seconds["none"], "pseudo_normal_s": seconds["pseudo-normal"], "ray_parity_s": seconds["ray-parity"]})
     if args.json:
         with open(args.json, "w") as out:
             json.dump({"hardware": hardware, "machine": platform.node(), "threads": os.cpu_count(), "rows": rows}, out, indent=2)
