@@ -12,10 +12,22 @@
 #include "bvhforge/accel.h"
 #include "core/all_hits.h"
 #include "core/closest_point.h"
+#include "core/instance.h"
 #include "core/ray_batch.h"
 #include "core/tree.h"
 
 namespace bvhforge {
+
+/// What an InstanceAccel hands the top level's backend for two-level queries (core/instance.h):
+/// the instances' records (host) and the meshes' bottom levels (pointers on the device).
+struct InstanceTables {
+    std::vector<core::InstanceRecord> records;
+    std::vector<core::BottomLevel> meshes;        ///< the meshes' BVH2s
+    std::vector<core::BottomLevel> id_order;      ///< the meshes' triangles in id order (brute force; empty until asked)
+    std::vector<uint32_t> triangle_counts;        ///< per mesh
+    uint32_t depth_bound = 0;                     ///< the deepest tree, the top level's included
+    uint64_t generation = 0;                      ///< changes with every change of the above (device caches)
+};
 
 class Accel::Backend {
 public:
@@ -73,6 +85,16 @@ public:
     virtual void render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) = 0;
     virtual OverlapResult self_overlaps(const OverlapOptions& options) = 0;
     virtual OverlapResult query_overlaps(const std::vector<Aabb>& boxes, const OverlapOptions& options) = 0;
+
+    // Instances (InstanceAccel). As a mesh: its tree as a bottom level on this device (the BVH2's
+    // trace nodes, made for a wide8 tree), or its triangles in id order; its depth bound; its
+    // root box. As the top level (built over the instances' boxes): the two-level queries.
+    virtual core::BottomLevel bottom_level(bool id_order, uint32_t* depth_bound) = 0;
+    virtual Aabb root_bounds() = 0;
+    virtual void instance_closest_hit(const InstanceTables& tables, const RayBatch& rays, const HitOutputs& out,
+                                      const std::optional<MutableArrayView>& instance, const QueryOptions& options) = 0;
+    virtual void instance_any_hit(const InstanceTables& tables, const RayBatch& rays, const MutableArrayView& occluded,
+                                  const QueryOptions& options) = 0;
 
     // The device.
     virtual void synchronize() = 0;

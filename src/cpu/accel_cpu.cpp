@@ -178,6 +178,30 @@ public:
         else any_hit_cpu(bvh_, rays, occluded, o.test, ignore);
     }
 
+    core::BottomLevel bottom_level(bool id_order_wanted, uint32_t* depth_bound) override {
+        *depth_bound = bvh_.depth_bound;
+        if (id_order_wanted) return core::BottomLevel{nullptr, id_order().data()};
+        return core::BottomLevel{bvh_.trace.data(), bvh_.triangles.data()};
+    }
+
+    Aabb root_bounds() override { return bvh_.nodes.at(0).bounds; }
+
+    core::InstanceView instance_view(const InstanceTables& t) const {
+        return core::InstanceView{bvh_.trace.data(), bvh_.triangles.data(), t.records.data(),
+                                  static_cast<uint32_t>(t.records.size()), t.meshes.data(), t.id_order.data(),
+                                  t.triangle_counts.data(), t.depth_bound};
+    }
+
+    void instance_closest_hit(const InstanceTables& t, const RayBatch& rays, const HitOutputs& out,
+                              const std::optional<MutableArrayView>& instance, const QueryOptions& o) override {
+        instance_closest_hit_cpu(instance_view(t), rays, out, instance, o);
+    }
+
+    void instance_any_hit(const InstanceTables& t, const RayBatch& rays, const MutableArrayView& occluded,
+                          const QueryOptions& o) override {
+        instance_any_hit_cpu(instance_view(t), rays, occluded, o);
+    }
+
     void render(const Camera& camera, const RenderOptions& o, const FrameOutputs& out) override {
         const auto ptr = [](const std::optional<MutableArrayView>& v) { return v ? v->data : nullptr; };
         const FramePointers p{static_cast<int32_t*>(ptr(out.face_ids)), static_cast<float*>(ptr(out.t)),

@@ -95,6 +95,29 @@ void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_ord
     if (overflow) throw Error("closest_point: traversal stack overflow (tree deeper than its bound)");
 }
 
+void instance_closest_hit_cpu(const core::InstanceView& view, const RayBatch& rays, const HitOutputs& out,
+                              const std::optional<MutableArrayView>& instance, const QueryOptions& options) {
+    const core::RaySource src = detail::ray_source(rays);
+    const core::HitSink sink = detail::hit_sink(out);
+    const core::StridedOut ids = instance ? detail::strided(*instance) : core::StridedOut{};
+    core::with_instance_query(view, options.test, options.brute_force, [&](auto query) {
+        for_each_ray("instances: closest_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
+            core::closest_instance_hit_of_ray(q, src, sink, ids, i, st);
+        });
+    });
+}
+
+void instance_any_hit_cpu(const core::InstanceView& view, const RayBatch& rays, const MutableArrayView& occluded,
+                          const QueryOptions& options) {
+    const core::RaySource src = detail::ray_source(rays);
+    const core::StridedOut occ = detail::strided(occluded);
+    core::with_instance_query(view, options.test, options.brute_force, [&](auto query) {
+        for_each_ray("instances: any_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
+            core::any_instance_hit_of_ray(q, src, occ, i, st);
+        });
+    });
+}
+
 void closest_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const RayBatch& rays, const HitOutputs& out,
                                  TriangleTest test) {
     const core::RaySource src = detail::ray_source(rays);

@@ -9,6 +9,7 @@
 
 #include "bvhforge/accel.h"
 #include "core/closest_point.h"
+#include "core/instance.h"
 #include "core/dispatch.h"
 #include "core/tree.h"
 
@@ -48,6 +49,13 @@ uint64_t all_hits_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_orde
 void closest_point_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_order,
                        const std::vector<core::TrianglePseudoNormals>* normals, const ArrayView& points,
                        const PointOutputs& out, const PointQueryOptions& options);
+
+/// Two-level queries (InstanceAccel) over tables on the host: `view.top_nodes` and `top_prims`
+/// are the top level's (this backend's tree over the instances' boxes).
+void instance_closest_hit_cpu(const core::InstanceView& view, const RayBatch& rays, const HitOutputs& out,
+                              const std::optional<MutableArrayView>& instance, const QueryOptions& options);
+void instance_any_hit_cpu(const core::InstanceView& view, const RayBatch& rays, const MutableArrayView& occluded,
+                          const QueryOptions& options);
 
 /// Host arrays of Ray and Hit (tests and tools of the CPU layer).
 void closest_hit_cpu(const Bvh& bvh, std::span<const Ray> rays, std::span<Hit> hits,

@@ -93,6 +93,14 @@ public:
     void render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) override;  // trace.cu
     OverlapResult self_overlaps(const OverlapOptions& options) override;  // overlap_gpu.cu
     OverlapResult query_overlaps(const std::vector<Aabb>& boxes, const OverlapOptions& options) override;
+    core::BottomLevel bottom_level(bool id_order_wanted, uint32_t* depth_bound) override;  // trace.cu
+    Aabb root_bounds() override;                                                            // trace.cu
+    void instance_closest_hit(const InstanceTables& tables, const RayBatch& rays, const HitOutputs& out,
+                              const std::optional<MutableArrayView>& instance, const QueryOptions& options) override;
+    void instance_any_hit(const InstanceTables& tables, const RayBatch& rays, const MutableArrayView& occluded,
+                          const QueryOptions& options) override;
+    /// The two-level tables on the device (uploaded when their generation changes), as a query reads them.
+    core::InstanceView instance_view(const InstanceTables& tables);
     void synchronize() override;
     double time_ms(const std::function<void()>& work) override;
     size_t memory_bytes() const override;
@@ -198,6 +206,11 @@ public:
     DeviceBuffer<uint32_t> flags{"status flags"};
     DeviceBuffer<PackedTriangle> id_order{"triangles in id order"};  // written by each build, read by brute force
     bool id_order_valid = false;
+    DeviceBuffer<core::InstanceRecord> instance_records{"instance records"};  // InstanceAccel's top level
+    DeviceBuffer<core::BottomLevel> instance_meshes{"instance bottom levels"};
+    DeviceBuffer<core::BottomLevel> instance_id_order{"instance bottom levels in id order"};
+    DeviceBuffer<uint32_t> instance_counts{"instance triangle counts"};
+    uint64_t instance_generation = 0;  // of the tables uploaded (0: none)
     DeviceBuffer<core::TrianglePseudoNormals> pseudo_normals{"pseudo-normals"};  // DistanceSign::pseudo_normal
     bool pseudo_normals_valid = false;  // cleared with id_order_valid, when the geometry changes
     DeviceBuffer<unsigned char> ray_staging[5]{

@@ -227,6 +227,27 @@ __global__ void __launch_bounds__(kRayBlock) closest_point_kernel(const TraceNod
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
 
+template <class Query>
+__global__ void __launch_bounds__(kRayBlock) instance_closest_kernel(Query query, core::RaySource rays, uint64_t count,
+                                                                     core::HitSink out, core::StridedOut instance,
+                                                                     uint32_t* flags) {
+    const uint64_t k = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x;
+    if (k >= count) return;
+    core::TraversalStatus status;
+    core::closest_instance_hit_of_ray(query, rays, out, instance, k, status);
+    if (status.stack_overflow) atomicOr(flags, 1u);
+}
+
+template <class Query>
+__global__ void __launch_bounds__(kRayBlock) instance_any_kernel(Query query, core::RaySource rays, uint64_t count,
+                                                                 core::StridedOut occluded, uint32_t* flags) {
+    const uint64_t k = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x;
+    if (k >= count) return;
+    core::TraversalStatus status;
+    core::any_instance_hit_of_ray(query, rays, occluded, k, status);
+    if (status.stack_overflow) atomicOr(flags, 1u);
+}
+
 /// Calls fn(query) with the query for this tree (or brute force) and test.
 template <class Fn>
 void with_query(CudaBackend& s, TriangleTest test, bool brute_force, Fn&& fn) {
@@ -358,6 +379,91 @@ void CudaBackend::any_hit(const RayBatch& rays, const MutableArrayView& occluded
     with_query(*this, options.test, options.brute_force, [&](auto query) {
         launch("any_hit", blocks_for(count, kRayBlock), kRayBlock, stream_, any_kernel<decltype(query)>, query, src, count, occ,
                skip, flags.get());
+    });
+    finish_output(occluded, docc);
+}
+
+// ---- instances (InstanceAccel): this backend as a mesh, or as the top level --------------------
+
+core::BottomLevel CudaBackend::bottom_level(bool id_order_wanted, uint32_t* depth) {
+    DeviceGuard guard(device_id);
+    require_tree();
+    *depth = traversal_depth_bound(true);
+    if (id_order_wanted) {
+        ensure_id_order();
+        return core::BottomLevel{nullptr, id_order.get()};
+    }
+    ensure_trace();  // a wide8 tree's BVH2 trace nodes, made once
+    return core::BottomLevel{trace.get(), triangles.get()};
+}
+
+Aabb CudaBackend::root_bounds() {
+    DeviceGuard guard(device_id);
+    require_tree();
+    BvhNode root;
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(&root, nodes.get(), sizeof(BvhNode), cudaMemcpyDeviceToHost, stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
+    return root.bounds;
+}
+
+core::InstanceView CudaBackend::instance_view(const InstanceTables& t) {
+    require_tree();
+    ensure_trace();
+    if (instance_generation != t.generation) {
+        const auto put = [&](auto& buffer, const auto& host) {
+            auto* out = buffer.ensure(std::max<size_t>(host.size(), 1));
+            if (!host.empty())
+                BVHF_CUDA_CHECK(cudaMemcpyAsync(out, host.data(), host.size() * sizeof(host[0]), cudaMemcpyHostToDevice, stream_));
+        };
+        put(instance_records, t.records);
+        put(instance_meshes, t.meshes);
+        put(instance_id_order, t.id_order);
+        put(instance_counts, t.triangle_counts);
+        BVHF_CUDA_CHECK(stream_synchronize(stream_));  // the host tables may change once this returns
+        instance_generation = t.generation;
+    }
+    return core::InstanceView{trace.get(), triangles.get(), instance_records.get(), static_cast<uint32_t>(t.records.size()),
+                              instance_meshes.get(), instance_id_order.get(), instance_counts.get(), t.depth_bound};
+}
+
+void CudaBackend::instance_closest_hit(const InstanceTables& tables, const RayBatch& rays, const HitOutputs& out,
+                                       const std::optional<MutableArrayView>& instance, const QueryOptions& options) {
+    DeviceGuard guard(device_id);
+    const core::InstanceView view = instance_view(tables);
+    const RayBatch d = device_rays(*this, rays);
+    HitOutputs dout;
+    std::optional<MutableArrayView> HitOutputs::*fields[4] = {&HitOutputs::t, &HitOutputs::prim, &HitOutputs::u, &HitOutputs::v};
+    for (int f = 0; f < 4; ++f) {
+        if (out.*fields[f]) dout.*fields[f] = device_output(*(out.*fields[f]), result_staging[f]);
+    }
+    const std::optional<MutableArrayView> dinstance =
+        instance ? std::optional<MutableArrayView>(device_output(*instance, result_staging[4])) : std::nullopt;
+    const uint64_t count = rays.origins.rows;
+    const core::RaySource src = detail::ray_source(d);
+    const core::HitSink sink = detail::hit_sink(dout);
+    const core::StridedOut ids = dinstance ? detail::strided(*dinstance) : core::StridedOut{};
+    core::with_instance_query(view, options.test, options.brute_force, [&](auto query) {
+        launch("instances: closest_hit", blocks_for(count, kRayBlock), kRayBlock, stream_,
+               instance_closest_kernel<decltype(query)>, query, src, count, sink, ids, flags.get());
+    });
+    for (int f = 0; f < 4; ++f) {
+        if (out.*fields[f]) finish_output(*(out.*fields[f]), *(dout.*fields[f]));
+    }
+    if (instance) finish_output(*instance, *dinstance);
+}
+
+void CudaBackend::instance_any_hit(const InstanceTables& tables, const RayBatch& rays, const MutableArrayView& occluded,
+                                   const QueryOptions& options) {
+    DeviceGuard guard(device_id);
+    const core::InstanceView view = instance_view(tables);
+    const RayBatch d = device_rays(*this, rays);
+    const MutableArrayView docc = device_output(occluded, result_staging[0]);
+    const uint64_t count = rays.origins.rows;
+    const core::RaySource src = detail::ray_source(d);
+    const core::StridedOut occ = detail::strided(docc);
+    core::with_instance_query(view, options.test, options.brute_force, [&](auto query) {
+        launch("instances: any_hit", blocks_for(count, kRayBlock), kRayBlock, stream_, instance_any_kernel<decltype(query)>,
+               query, src, count, occ, flags.get());
     });
     finish_output(occluded, docc);
 }
