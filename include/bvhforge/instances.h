@@ -25,6 +25,8 @@ public:
     InstanceAccel& operator=(const InstanceAccel&) = delete;
 
     const Device& device() const;
+    /// CUDA: the stream the queries and top-level builds enqueue their work on (as Accel::set_stream).
+    void set_stream(void* cuda_stream);
 
     /// Instance i places meshes[mesh[i]] by object_to_world[i]. `meshes`: built Accels on this
     /// device, referenced, not copied: each must outlive this InstanceAccel, and after one is
@@ -55,6 +57,8 @@ public:
     /// The top level itself (an Accel over the instances' world boxes; its primitive i is
     /// instance i), for statistics.
     const Accel& top_level() const;
+    /// Waits for the work queued on the stream (CUDA; nothing on the CPU).
+    void synchronize();
     /// Runs `work` and returns the device time it took (as Accel::time_ms).
     double time_ms(const std::function<void()>& work);
 

@@ -29,7 +29,7 @@ from ._core import Camera, Error, OutOfMemoryError, WriteError
 from . import _core
 
 __all__ = [
-    "Accel", "AllHits", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
+    "Accel", "Instances", "InstanceHits", "AllHits", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
     "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_mesh_scene", "MeshScene", "gltf_supported", "load_camera", "save_camera",
     "look_at", "primary_rays", "procedural_scene", "load_workload_scene", "write_face_id_png", "write_ao_png",
 ]
@@ -81,6 +81,17 @@ class Hits(NamedTuple):
     def hit(self) -> Any:
         """A boolean array: where something was hit."""
         return self.prim >= 0
+
+
+class InstanceHits(NamedTuple):
+    """Closest hits through instances: as :class:`Hits`, and ``instance`` (int32, -1 on a miss),
+    the instance whose mesh's triangle ``prim`` was hit."""
+
+    t: Any
+    prim: Any
+    u: Any
+    v: Any
+    instance: Any
 
 
 class RefitReport(NamedTuple):
@@ -449,6 +460,108 @@ class Accel:
         if stream is not None:
             return _arrays.as_stream(stream)
         return _arrays.current_stream(x) if x is not None else 0
+
+
+class Instances:
+    """Many placements of meshes in one structure: a top-level BVH over the world boxes of
+    instances, instance i being ``meshes[mesh[i]]`` (built :class:`Accel` objects on one device)
+    seen through the row-major affine transform ``transforms[i]`` ((N, 3, 4) or (N, 12), float32
+    or float64, host arrays)::
+
+        scene = bvhforge.Instances([dragon, bunny], mesh=[0, 0, 1], transforms=T)
+        hits = scene.closest_hit(origins, directions)    # hits.instance, hits.prim, hits.t, ...
+        scene.set_transforms(T2)                         # rebuilds the top level alone
+
+    Rays are carried into each instance's frame (t stays in world units). The meshes are kept
+    alive by this object; after rebuilding or refitting one, call :meth:`build` again.
+    """
+
+    def __init__(self, meshes: Sequence[Accel], mesh: Any, transforms: Any, *, builder: str = "hploc",
+                 stream: Any = None) -> None:
+        meshes = list(meshes)
+        if not meshes:
+            raise Error("meshes: no meshes")
+        self.device = meshes[0].device
+        self._core = _core.Instances(self.device)
+        self.build(meshes, mesh, transforms, builder=builder, stream=stream)
+
+    def build(self, meshes: Sequence[Accel], mesh: Any, transforms: Any, *, builder: str = "hploc",
+              stream: Any = None) -> None:
+        """Places the meshes anew (see the class)."""
+        self._meshes = list(meshes)
+        ids = np.ascontiguousarray(np.asarray(mesh), dtype=np.int64).reshape(-1)
+        self._core.build([m._core for m in self._meshes], _arrays.descriptor(ids, "mesh", 0),
+                         _arrays.descriptor(_transform_rows(transforms), "transforms", 0), builder,
+                         _arrays.as_stream(stream) if stream is not None else 0)
+
+    def set_transforms(self, transforms: Any, *, stream: Any = None) -> None:
+        """New transforms for the same instances; only the top level is rebuilt."""
+        self._core.set_transforms(_arrays.descriptor(_transform_rows(transforms), "transforms", 0),
+                                  _arrays.as_stream(stream) if stream is not None else 0)
+
+    @property
+    def num_instances(self) -> int:
+        return self._core.num_instances
+
+    @property
+    def phases(self) -> Dict[str, float]:
+        """The last build's or set_transforms' top-level phases (ms)."""
+        return self._core.phases
+
+    def closest_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *, test: str = "watertight",
+                    brute_force: bool = False, stream: Any = None) -> InstanceHits:
+        """The closest hit of each ray through every instance (as :meth:`Accel.closest_hit`; equal
+        t goes to the lower instance, then the lower triangle). ``brute_force``: every triangle of
+        every instance (the oracle; slow)."""
+        n = _rows(origins)
+        alloc = _arrays.Allocator(origins, self.device)
+        t, u, v = (alloc.empty((n,), _arrays.FLOAT32) for _ in range(3))
+        prim, instance = alloc.empty((n,), _arrays.INT32), alloc.empty((n,), _arrays.INT32)
+        dev = _device_index(self.device)
+        d = lambda x, name: _arrays.descriptor(x, name, dev)  # noqa: E731
+        self._core.closest_hit(d(origins, "origins"), d(directions, "directions"),
+                               _arrays.optional_float_array(tmin, "tmin", dev), _arrays.optional_float_array(tmax, "tmax", dev),
+                               d(t, "t"), d(prim, "prim"), d(u, "u"), d(v, "v"), d(instance, "instance"), test, brute_force,
+                               _stream_of(origins, stream))
+        if alloc.kind == "jax":
+            self._core.synchronize()
+        return InstanceHits(alloc.finish(t), alloc.finish(prim), alloc.finish(u), alloc.finish(v), alloc.finish(instance))
+
+    def any_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *, test: str = "watertight",
+                brute_force: bool = False, stream: Any = None) -> Any:
+        """Whether each ray hits any instance in [tmin, tmax] (a boolean array, like ``origins``)."""
+        n = _rows(origins)
+        alloc = _arrays.Allocator(origins, self.device)
+        occluded = alloc.empty((n,), _arrays.UINT8)
+        dev = _device_index(self.device)
+        self._core.any_hit(_arrays.descriptor(origins, "origins", dev), _arrays.descriptor(directions, "directions", dev),
+                           _arrays.optional_float_array(tmin, "tmin", dev), _arrays.optional_float_array(tmax, "tmax", dev),
+                           _arrays.descriptor(occluded, "occluded", dev), test, brute_force, _stream_of(origins, stream))
+        if alloc.kind == "jax":
+            self._core.synchronize()
+        return alloc.finish(occluded)
+
+    def __repr__(self) -> str:
+        return f"bvhforge.Instances({self.num_instances} instances of {len(self._meshes)} meshes on {self.device})"
+
+
+def _transform_rows(transforms: Any) -> np.ndarray:
+    m = np.asarray(transforms)
+    if m.ndim == 3 and m.shape[1:] == (3, 4):
+        m = m.reshape(m.shape[0], 12)
+    if m.ndim != 2 or m.shape[1] != 12:
+        raise Error(f"transforms: expected (N, 3, 4) or (N, 12), got shape {m.shape}")
+    return np.ascontiguousarray(m, dtype=np.float64 if m.dtype == np.float64 else np.float32)
+
+
+def _device_index(device: str) -> int:
+    return int(device.split(":")[1]) if device.startswith("cuda:") else 0
+
+
+def _stream_of(x: Any, stream: Any) -> int:
+    if stream is not None:
+        return _arrays.as_stream(stream)
+    return _arrays.current_stream(x) if x is not None else 0
 
 
 def _build_options(builder: str, options: Dict[str, Any]) -> Dict[str, Any]:

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "bvhforge/accel.h"
+#include "bvhforge/instances.h"
 #include "bvhforge/error.h"
 #include "bvhforge/tools/camera_io.h"
 #include "bvhforge/tools/image.h"
@@ -177,6 +178,15 @@ struct PyAccel {
 
     void use_stream(uintptr_t stream) {
         if (accel.device().is_cuda()) accel.set_stream(reinterpret_cast<void*>(stream));
+    }
+};
+
+/// The Python object behind bvhforge.Instances (the Python side keeps the meshes' Accels alive).
+struct PyInstances {
+    InstanceAccel scene;
+    explicit PyInstances(const std::string& device) : scene(parse_device(device)) {}
+    void use_stream(uintptr_t stream) {
+        if (scene.device().is_cuda()) scene.set_stream(reinterpret_cast<void*>(stream));
     }
 };
 
@@ -527,6 +537,71 @@ NB_MODULE(_core, m) {
         .def("use_tree_of", [](PyAccel& self, PyAccel& other) {
             nb::gil_scoped_release release;
             self.accel.use_tree_of(other.accel);
+        });
+
+    nb::class_<PyInstances>(m, "Instances")
+        .def(nb::init<const std::string&>(), "device"_a)
+        .def_prop_ro("num_instances", [](const PyInstances& s) { return s.scene.num_instances(); })
+        .def_prop_ro("num_meshes", [](const PyInstances& s) { return s.scene.num_meshes(); })
+        .def_prop_ro("phases", [](const PyInstances& s) { return phases_dict(s.scene.phases()); })
+        .def(
+            "build",
+            [](PyInstances& self, nb::list meshes, nb::handle mesh, nb::handle transforms, const std::string& builder,
+               uintptr_t stream) {
+                std::vector<const Accel*> refs;
+                for (nb::handle h : meshes) refs.push_back(&nb::cast<PyAccel&>(h).accel);
+                Keep keep;
+                const ArrayView ids = view_of(mesh, "mesh", keep), m = view_of(transforms, "object_to_world", keep);
+                BuildOptions top;
+                top.builder = parse_builder(builder);
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.scene.build(refs, ids, m, top);
+            },
+            "meshes"_a, "mesh"_a, "transforms"_a, "builder"_a, "stream"_a)
+        .def(
+            "set_transforms",
+            [](PyInstances& self, nb::handle transforms, uintptr_t stream) {
+                Keep keep;
+                const ArrayView m = view_of(transforms, "object_to_world", keep);
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.scene.set_transforms(m);
+            },
+            "transforms"_a, "stream"_a)
+        .def(
+            "closest_hit",
+            [](PyInstances& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax, nb::handle t,
+               nb::handle prim, nb::handle u, nb::handle v, nb::handle instance, const std::string& test, bool brute_force,
+               uintptr_t stream) {
+                Keep keep;
+                const RayBatch rays = ray_batch_of(origins, directions, tmin, tmax, keep);
+                HitOutputs out;
+                set_hit_fields(out, t, prim, u, v, keep);
+                const std::optional<MutableArrayView> ids = optional_view(instance, "instance", keep);
+                const QueryOptions o{parse_triangle_test(test), brute_force};
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.scene.closest_hit(rays, out, ids, o);
+            },
+            "origins"_a, "directions"_a, "tmin"_a, "tmax"_a, "t"_a.none(), "prim"_a.none(), "u"_a.none(), "v"_a.none(),
+            "instance"_a.none(), "test"_a, "brute_force"_a, "stream"_a)
+        .def(
+            "any_hit",
+            [](PyInstances& self, nb::handle origins, nb::handle directions, nb::handle tmin, nb::handle tmax,
+               nb::handle occluded, const std::string& test, bool brute_force, uintptr_t stream) {
+                Keep keep;
+                const RayBatch rays = ray_batch_of(origins, directions, tmin, tmax, keep);
+                const MutableArrayView occ = view_of(occluded, "occluded", keep);
+                const QueryOptions o{parse_triangle_test(test), brute_force};
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.scene.any_hit(rays, occ, o);
+            },
+            "origins"_a, "directions"_a, "tmin"_a, "tmax"_a, "occluded"_a, "test"_a, "brute_force"_a, "stream"_a)
+        .def("synchronize", [](PyInstances& self) {
+            nb::gil_scoped_release release;
+            self.scene.synchronize();
         });
 
     nb::class_<Camera>(m, "Camera")

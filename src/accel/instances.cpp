@@ -96,10 +96,12 @@ InstanceAccel::InstanceAccel(InstanceAccel&&) noexcept = default;
 InstanceAccel& InstanceAccel::operator=(InstanceAccel&&) noexcept = default;
 
 const Device& InstanceAccel::device() const { return state_->device; }
+void InstanceAccel::set_stream(void* cuda_stream) { state_->top.set_stream(cuda_stream); }
 uint32_t InstanceAccel::num_instances() const { return static_cast<uint32_t>(state_->mesh_of.size()); }
 uint32_t InstanceAccel::num_meshes() const { return static_cast<uint32_t>(state_->meshes.size()); }
 std::vector<Phase> InstanceAccel::phases() const { return state_->phases; }
 const Accel& InstanceAccel::top_level() const { return state_->top; }
+void InstanceAccel::synchronize() { state_->top.synchronize(); }
 double InstanceAccel::time_ms(const std::function<void()>& work) { return state_->top.time_ms(work); }
 
 void InstanceAccel::build(const std::vector<const Accel*>& meshes, const ArrayView& mesh, const ArrayView& object_to_world,

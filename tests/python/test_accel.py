@@ -131,6 +131,79 @@ def test_signed_distance_by_ray_parity_on_a_closed_box(device):
     assert bvhforge.Accel(v, f, device=device).closest_point(points).inside is None
 
 
+def test_signed_distance_by_pseudo_normals_on_a_closed_box(device):
+    # The cube [0, 1]^3 as 12 triangles with their own vertices each (a triangle soup): welding by
+    # position joins its edges and corners, so points near them get the right sign too.
+    corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], np.float32)
+    f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], np.int32)
+    v = corners[f.reshape(-1)]
+    soup = np.arange(36, dtype=np.int32).reshape(12, 3)
+    rng = np.random.default_rng(3)
+    points = (corners[rng.integers(0, 8, 3000)] + rng.uniform(-0.05, 0.05, (3000, 3))).astype(np.float32)
+    inside = (points > 1e-4).all(1) & (points < 1 - 1e-4).all(1)
+    outside = (points < -1e-4).any(1) | (points > 1 + 1e-4).any(1)
+    got = bvhforge.Accel(v, soup, device=device).closest_point(points, sign="pseudo-normal")
+    flags = np.asarray(got.inside).astype(bool)
+    assert inside.sum() > 100 and flags[inside].all() and not flags[outside].any()
+    assert (np.asarray(got.distance)[inside] < 0).all()
+    with pytest.raises(bvhforge.Error, match="pseudo-normal"):
+        bvhforge.Accel(v, soup, device=device).closest_point(points, sign="normals")
+
+
+def test_instances_equal_brute_force_and_the_flattened_scene(device, grid):
+    # The grid twice (rotated, scaled, mirrored and moved) and a box, 30 instances.
+    v, f = grid
+    box_v = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], np.float32)
+    box_f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], np.int32)
+    meshes = [bvhforge.Accel(v, f, device=device), bvhforge.Accel(box_v, box_f, device=device)]
+    rng = np.random.default_rng(4)
+    n = 30
+    mesh = np.arange(n) % 2
+    transforms = np.zeros((n, 3, 4))
+    for i in range(n):
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        transforms[i, :, :3] = q * rng.uniform(0.3, 1.5, 3) * (-1 if i % 5 == 0 else 1)
+        transforms[i, :, 3] = rng.uniform(-2, 2, 3)
+    scene = bvhforge.Instances(meshes, mesh, transforms)
+    assert scene.num_instances == n and "Instances(30 instances" in repr(scene)
+    origins = rng.uniform(-4, 4, (3000, 3)).astype(np.float32)
+    directions = (rng.uniform(-1, 1, (3000, 3)) - 0.2 * origins).astype(np.float32)
+    hits = scene.closest_hit(origins, directions)
+    oracle = scene.closest_hit(origins, directions, brute_force=True)
+    assert all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(hits, oracle))
+    prim, inst, t = np.asarray(hits.prim), np.asarray(hits.instance), np.asarray(hits.t)
+    assert ((prim >= 0) == (inst >= 0)).all() and (prim >= 0).mean() > 0.2
+    assert np.array_equal(np.asarray(scene.any_hit(origins, directions)).astype(bool), prim >= 0)
+    # The scene flattened into one world-space mesh: the same triangles at the same distances.
+    parts_v, parts_f, first, base = [], [], [], 0
+    for i in range(n):
+        mv, mf = (v, f) if mesh[i] == 0 else (box_v, box_f)
+        parts_v.append(mv.astype(np.float64) @ transforms[i, :, :3].T + transforms[i, :, 3])
+        parts_f.append(mf + base)
+        first.append(sum(len(p) for p in parts_f[:-1]))
+        base += len(mv)
+    flat = bvhforge.Accel(np.concatenate(parts_v).astype(np.float32), np.concatenate(parts_f), device="cpu")
+    expected = flat.closest_hit(origins, directions)
+    flat_prim = np.where(prim >= 0, np.asarray(first)[np.maximum(inst, 0)] + prim, -1)
+    same = flat_prim == np.asarray(expected.prim)
+    assert same.mean() > 0.995
+    hit = same & (prim >= 0)
+    # Up to the rounding of the vertices in either frame (coordinates up to ~4: ulps of 5e-7).
+    assert np.allclose(t[hit], np.asarray(expected.t)[hit], rtol=1e-4, atol=1e-5)
+    # New transforms: the top level alone is rebuilt, and the answers are a fresh build's.
+    transforms[:, :, 3] += 0.5
+    scene.set_transforms(transforms)
+    assert any(name.startswith("top level") for name in scene.phases)
+    fresh = bvhforge.Instances(meshes, mesh, transforms).closest_hit(origins, directions)
+    assert all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(scene.closest_hit(origins, directions), fresh))
+    bad = transforms.copy()
+    bad[3] = 0
+    with pytest.raises(bvhforge.Error, match="instance 3"):
+        scene.set_transforms(bad)
+
+
 def test_all_hits_count_and_order_the_crossings(device, grid):
     v, f = grid
     o, d = random_rays(500, 8)
