@@ -8,9 +8,12 @@
 //   points  closest-point queries (unsigned, signed by pseudo-normals and by ray parity) for 1M and 16M points, half
 //           uniform in the scene's box grown by 10% and half near its surface, on the bunny, the
 //           dragon and dragon9 (issue 13's benchmark): GPU time and M queries/s
+//   instances  1K and 100K instances of the dragon on a grid (InstanceAccel): build and
+//           set_transforms wall time (host transforms in, top level rebuilt, synchronised) and
+//           1920x1080 primary rays through them (GPU time, MRays/s)
 // Prints tables and writes JSON.
 //   accel_bench [--shared DIR] [--scenes dragon9,procedural-10M] [--repeat 10] [--json FILE] [--quick]
-//               [--rays-only] [--points-only]
+//               [--rays-only] [--points-only] [--instances-only]
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -18,11 +21,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "bvhforge/accel.h"
+#include "bvhforge/camera.h"
 #include "bvhforge/error.h"
+#include "bvhforge/instances.h"
 #include "bvhforge/tools/camera_io.h"
 #include "bvhforge/tools/mesh_io.h"
 #include "bvhforge/tools/output_files.h"
@@ -68,6 +75,7 @@ struct Args {
     bool quick = false;  // small scenes, few repeats: for the sanitizers
     bool rays_only = false;
     bool points_only = false;
+    bool instances_only = false;
 };
 
 Args parse(int argc, char** argv) {
@@ -84,6 +92,7 @@ Args parse(int argc, char** argv) {
         else if (k == "--quick") a.quick = true;
         else if (k == "--rays-only") a.rays_only = true;
         else if (k == "--points-only") a.points_only = true;
+        else if (k == "--instances-only") a.instances_only = true;
         else if (k == "--scenes") {
             a.scenes.clear();
             std::string s = next();
@@ -175,7 +184,8 @@ int main(int argc, char** argv) {
         // ---- refit vs build --------------------------------------------------------------------
         std::printf("\n%-16s %-6s %9s %9s %9s %9s %9s %8s %8s %10s %10s\n", "scene", "build", "build ms", "bld call", "refit ms",
                     "rft call", "refit/bld", "SAH rft", "SAH reb", "frame rft", "frame reb");
-        for (const std::string& name : args.rays_only || args.points_only ? std::vector<std::string>{} : args.scenes) {
+        const bool only = args.rays_only || args.points_only || args.instances_only;
+        for (const std::string& name : only ? std::vector<std::string>{} : args.scenes) {
             const WorkloadScene* ws = find_workload_scene(name);
             if (!ws) throw Error("no workload scene " + name);
             const Scene scene = load_workload_scene(*ws, args.shared);
@@ -245,7 +255,7 @@ int main(int argc, char** argv) {
                     "MRays/s", "call us", ray_scene.c_str());
         first_row = true;
         for (uint64_t count : {uint64_t(1000), uint64_t(1000000), uint64_t(16000000)}) {
-            if ((args.quick && count > 1000000) || args.points_only) break;
+            if ((args.quick && count > 1000000) || args.points_only || args.instances_only) break;
             std::vector<float> o(3 * count), d(3 * count);
             for (uint64_t k = 0; k < count; ++k) {
                 const Ray& r = primary[k % primary.size()];
@@ -285,8 +295,9 @@ int main(int argc, char** argv) {
         std::printf("\n%-10s %-8s %10s %12s %12s %12s %12s %12s %12s\n", "points", "scene", "count", "GPU ms", "MQ/s",
                     "pseudo ms", "pseudo MQ/s", "parity ms", "parity MQ/s");
         first_row = true;
-        for (const std::string& name : args.quick ? std::vector<std::string>{"gnome"}
-                                                  : std::vector<std::string>{"bunny", "dragon", "dragon9"}) {
+        for (const std::string& name : args.instances_only ? std::vector<std::string>{}
+                                       : args.quick        ? std::vector<std::string>{"gnome"}
+                                                           : std::vector<std::string>{"bunny", "dragon", "dragon9"}) {
             const WorkloadScene* pws = find_workload_scene(name);
             if (!pws) throw Error("no workload scene " + name);
             const Scene ps = load_workload_scene(*pws, args.shared);
@@ -320,6 +331,85 @@ int main(int argc, char** argv) {
                 json += std::string(first_row ? "" : ",") + "\n    {\"scene\": \"" + name + "\", \"points\": " +
                         std::to_string(count) + ", \"closest_ms\": " + fmt("%.4f", ms[0]) + ", \"pseudo_normal_ms\": " +
                         fmt("%.4f", ms[1]) + ", \"ray_parity_ms\": " + fmt("%.4f", ms[2]) + "}";
+                first_row = false;
+            }
+        }
+        json += "\n  ],\n  \"instances\": [";
+
+        // ---- instances of the dragon: top-level builds and primary rays through them -----------------
+        if (!args.points_only && !args.rays_only) {
+            const WorkloadScene* dws = find_workload_scene(args.quick ? "gnome" : "dragon");
+            const Scene ds = load_workload_scene(*dws, args.shared);
+            Accel dragon(Device::cuda(0));
+            dragon.build(ds.mesh);
+            const Aabb b = mesh_stats(ds.mesh).bounds;
+            const float size = std::max({b.hi.x - b.lo.x, b.hi.y - b.lo.y, b.hi.z - b.lo.z});
+            std::printf("\n%-10s %10s %12s %12s %12s %12s  (%s, %u triangles each; a square grid, random turns about y)\n",
+                        "instances", "count", "build ms", "transforms", "rays ms", "MRays/s", dws->name.c_str(),
+                        dragon.num_triangles());
+            first_row = true;
+            for (uint32_t count : {1000u, 100000u}) {
+                if (args.quick && count > 1000) break;
+                const uint32_t side = static_cast<uint32_t>(std::ceil(std::sqrt(double(count))));
+                std::vector<uint32_t> mesh_of(count, 0);
+                std::mt19937 rng(count);
+                std::uniform_real_distribution<double> turn(0.0, 6.283185307179586);
+                const auto grid = [&](double phase) {
+                    std::vector<double> m(12 * size_t(count));
+                    for (uint32_t i = 0; i < count; ++i) {
+                        const double a = turn(rng) + phase, c = std::cos(a), sn = std::sin(a);
+                        const double tx = 1.5 * size * (i % side), tz = 1.5 * size * (i / side);
+                        const double row[12] = {c, 0, sn, tx, 0, 1, 0, 0, -sn, 0, c, tz};
+                        std::copy(row, row + 12, m.begin() + 12 * size_t(i));
+                    }
+                    return m;
+                };
+                const std::vector<double> t0 = grid(0.0), t1 = grid(0.5);
+                InstanceAccel scene(Device::cuda(0));
+                const auto wall_ms = [&](const std::function<void()>& f) {
+                    const auto start = std::chrono::steady_clock::now();
+                    f();
+                    scene.synchronize();
+                    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+                };
+                scene.build({&dragon}, host_view(mesh_of.data(), count), host_view(t0.data(), count, 12));  // warm-up
+                std::vector<double> build_t, move_t;
+                for (int k = 0; k < std::max(args.repeat, 5); ++k) {
+                    build_t.push_back(wall_ms([&] { scene.build({&dragon}, host_view(mesh_of.data(), count), host_view(t0.data(), count, 12)); }));
+                    move_t.push_back(wall_ms([&] { scene.set_transforms(host_view((k % 2 ? t0 : t1).data(), count, 12)); }));
+                }
+                scene.set_transforms(host_view(t0.data(), count, 12));
+                // A 1920x1080 view down onto the grid from above one corner.
+                const double extent = 1.5 * size * side;
+                LookAt look;
+                look.eye = Vec3{float(-0.2 * extent), float(0.6 * extent), float(-0.2 * extent)};
+                look.target = Vec3{float(0.5 * extent), 0.0f, float(0.5 * extent)};
+                look.up = Vec3{0, 1, 0};
+                look.vfov_deg = 50;
+                const std::vector<Ray> rays = primary_rays(camera_from_look_at(look, 1920, 1080));
+                const uint64_t n = rays.size();
+                std::vector<float> o(3 * n), d(3 * n);
+                for (uint64_t k = 0; k < n; ++k) {
+                    std::memcpy(&o[3 * k], &rays[k].origin, 12);
+                    std::memcpy(&d[3 * k], &rays[k].dir, 12);
+                }
+                DeviceArray<float> d_o(o), d_d(d), d_t(n);
+                DeviceArray<int32_t> d_prim(n), d_inst(n);
+                RayBatch batch;
+                batch.origins = cuda_view(d_o.ptr, n, 3);
+                batch.directions = cuda_view(d_d.ptr, n, 3);
+                HitOutputs out;
+                out.t = cuda_view(d_t.ptr, n);
+                out.prim = cuda_view(d_prim.ptr, n);
+                const MutableArrayView inst = cuda_view(d_inst.ptr, n);
+                scene.closest_hit(batch, out, inst);  // warm-up
+                std::vector<double> ray_t;
+                for (int k = 0; k < std::max(args.repeat, 5); ++k) ray_t.push_back(scene.time_ms([&] { scene.closest_hit(batch, out, inst); }));
+                const double bm = median(build_t), mm = median(move_t), rm = median(ray_t);
+                std::printf("%-10s %10u %12.3f %12.3f %12.3f %12.1f\n", "instances", count, bm, mm, rm, n / rm / 1e3);
+                json += std::string(first_row ? "" : ",") + "\n    {\"mesh\": \"" + dws->name + "\", \"instances\": " +
+                        std::to_string(count) + ", \"build_wall_ms\": " + fmt("%.4f", bm) + ", \"set_transforms_wall_ms\": " +
+                        fmt("%.4f", mm) + ", \"primary_rays\": " + std::to_string(n) + ", \"closest_hit_ms\": " + fmt("%.4f", rm) + "}";
                 first_row = false;
             }
         }

@@ -9,6 +9,8 @@
 #   5 compute-sanitizer memcheck, racecheck and synccheck over the wide8 conversion and traversal
 #   6 test_cuda, and a wide8 build of procedural-10M
 #   7 closest points and signed distances, 1M and 16M points (accel_bench --points-only; issue 13)
+#   8 instances: 1K and 100K dragons (accel_bench --instances-only), and the sanitizers over the
+#     instance and signed-distance tests (stage 6 runs last)
 #   device run: scripts/device_wide8_round.sh [stages, e.g. 1235]     (carry .carry; BVHF_COMMIT=<hash>)
 # round.log and the tables land in $OUT; every other log and JSON file in $OUT/round.tgz.
 set -uo pipefail
@@ -18,7 +20,7 @@ OUT="${OUT:-$root/device-out}"
 mkdir -p "$OUT"
 out=/tmp/bvhf-round
 rm -rf "$out" && mkdir -p "$out"
-stages="${1:-1234567}"
+stages="${1:-12345786}"
 start=$(date +%s)
 deadline=$((start + ${BVHF_ROUND_S:-540}))
 build="$root/build-gpu"
@@ -40,7 +42,7 @@ optix=()
 "$root/scripts/device_configure.sh" "$build" "$out/configure.log" "${optix[@]}" || finish 1
 targets=(bvhforge test_accel)
 [[ "$stages" == *6* ]] && targets+=(test_cuda)
-[[ "$stages" == *7* ]] && targets+=(accel_bench)
+[[ "$stages" == *7* || "$stages" == *8* ]] && targets+=(accel_bench)
 [ ${#optix[@]} -gt 0 ] && [[ "$stages" == *4* ]] && targets+=(optix_bench)
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}" > "$out/build.log" 2>&1 ||
   { grep -E "error" "$out/build.log" | head -30 | say; finish 1; }
@@ -101,6 +103,25 @@ if has 5 60; then
   done
 fi
 
+if has 7 60; then
+  log "closest points and signed distances (issue 13)"
+  timeout $((deadline - $(date +%s) - 5)) "$build/bench/accel_bench" --points-only --shared "$BVHF_SHARED_DIR" \
+    --json "$out/points.json" > "$out/points.log" 2>&1
+  echo "accel_bench rc=$?" | say
+  sed -n '/^points /,$p' "$out/points.log" | say
+fi
+if has 8 45; then
+  log "instances of the dragon: top-level builds, primary rays (issue 13)"
+  timeout 120 "$build/bench/accel_bench" --instances-only --shared "$BVHF_SHARED_DIR" \
+    --json "$out/instances.json" > "$out/instances.log" 2>&1
+  echo "accel_bench rc=$?" | say
+  sed -n '/^instances /,$p' "$out/instances.log" | say
+  has 8 40 && for tool in memcheck racecheck; do
+    timeout 90 compute-sanitizer --tool "$tool" --error-exitcode 9 "$build/tests/test_accel" \
+      --gtest_filter='*InstancesOn.Hits*/cuda:*ClosestPointOn.Signs*/cuda' > "$out/sanitize-$tool-instances.log" 2>&1
+    echo "instances+signs $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool-instances.log" | tail -1)" | say
+  done
+fi
 if has 6 60; then
   log "procedural-10M: bvh2 and wide8 builds"
   for layout in bvh2 wide8; do
@@ -110,15 +131,8 @@ if has 6 60; then
   done
   log "test_cuda"
   left=$((deadline - $(date +%s) - 10))
-  timeout "$left" "$build/tests/test_cuda" > "$out/test_cuda.log" 2>&1
+  timeout "$((left < 150 ? left : 150))" "$build/tests/test_cuda" > "$out/test_cuda.log" 2>&1
   echo "test_cuda rc=$? $(grep -E '^\[  (PASSED|FAILED)' "$out/test_cuda.log" | tr '\n' ' ')" | say
   grep -E "FAILED  \]|Failure" "$out/test_cuda.log" | head -20 | say
-fi
-if has 7 60; then
-  log "closest points and signed distances (issue 13)"
-  timeout $((deadline - $(date +%s) - 5)) "$build/bench/accel_bench" --points-only --shared "$BVHF_SHARED_DIR" \
-    --json "$out/points.json" > "$out/points.log" 2>&1
-  echo "accel_bench rc=$?" | say
-  sed -n '/^points /,$p' "$out/points.log" | say
 fi
 finish 0
