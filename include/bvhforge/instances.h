@@ -46,6 +46,13 @@ public:
     /// the lower instance, then the lower triangle: the same answer on every device and tree.
     void closest_hit(const RayBatch& rays, const HitOutputs& out, const std::optional<MutableArrayView>& instance,
                      const QueryOptions& options = {});
+    /// The closest point of any instance to each point (N, 3), in world space: distance, the
+    /// point, prim and u, v of the instance's mesh's triangle as Accel::closest_point, and
+    /// `instance` (N). Exact for any affine transform (triangles are measured in world space).
+    /// Equal distances go to the lower instance, then the lower triangle. Unsigned only (a sign
+    /// throws Error); max_distance and brute_force as for an Accel.
+    void closest_point(const ArrayView& points, const PointOutputs& out, const std::optional<MutableArrayView>& instance,
+                       const PointQueryOptions& options = {});
     /// Whether each ray hits any instance in [tmin, tmax] (occluded (N) of uint8).
     void any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options = {});
 

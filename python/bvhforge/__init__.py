@@ -29,7 +29,7 @@ from ._core import Camera, Error, OutOfMemoryError, WriteError
 from . import _core
 
 __all__ = [
-    "Accel", "Instances", "InstanceHits", "AllHits", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
+    "Accel", "Instances", "InstanceHits", "InstancePoints", "AllHits", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
     "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_mesh_scene", "MeshScene", "gltf_supported", "load_camera", "save_camera",
     "look_at", "primary_rays", "procedural_scene", "load_workload_scene", "write_face_id_png", "write_ao_png",
 ]
@@ -91,6 +91,18 @@ class InstanceHits(NamedTuple):
     prim: Any
     u: Any
     v: Any
+    instance: Any
+
+
+class InstancePoints(NamedTuple):
+    """Closest points through instances: as :class:`ClosestPoints` (unsigned), and ``instance``
+    (int32, -1 where none lies within the radius)."""
+
+    distance: Any
+    prim: Any
+    u: Any
+    v: Any
+    point: Any
     instance: Any
 
 
@@ -526,6 +538,26 @@ class Instances:
         if alloc.kind == "jax":
             self._core.synchronize()
         return InstanceHits(alloc.finish(t), alloc.finish(prim), alloc.finish(u), alloc.finish(v), alloc.finish(instance))
+
+    def closest_point(self, points: Any, *, max_distance: float = _INF, brute_force: bool = False,
+                      stream: Any = None) -> "InstancePoints":
+        """The nearest point of any instance to each point, in world space and exact for any affine
+        transform: as :meth:`Accel.closest_point` (unsigned), with ``instance`` (int32, -1 where no
+        triangle lies within ``max_distance``)."""
+        n = _rows(points)
+        alloc = _arrays.Allocator(points, self.device)
+        distance, u, v = (alloc.empty((n,), _arrays.FLOAT32) for _ in range(3))
+        prim, instance = alloc.empty((n,), _arrays.INT32), alloc.empty((n,), _arrays.INT32)
+        point = alloc.empty((n, 3), _arrays.FLOAT32)
+        dev = _device_index(self.device)
+        d = lambda x, name: _arrays.descriptor(x, name, dev)  # noqa: E731
+        self._core.closest_point(d(points, "points"), d(distance, "distance"), d(prim, "prim"), d(u, "u"), d(v, "v"),
+                                 d(point, "point"), d(instance, "instance"), float(max_distance), brute_force,
+                                 _stream_of(points, stream))
+        if alloc.kind == "jax":
+            self._core.synchronize()
+        fin = alloc.finish
+        return InstancePoints(fin(distance), fin(prim), fin(u), fin(v), fin(point), fin(instance))
 
     def any_hit(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = _INF, *, test: str = "watertight",
                 brute_force: bool = False, stream: Any = None) -> Any:

@@ -599,6 +599,28 @@ NB_MODULE(_core, m) {
                 self.scene.any_hit(rays, occ, o);
             },
             "origins"_a, "directions"_a, "tmin"_a, "tmax"_a, "occluded"_a, "test"_a, "brute_force"_a, "stream"_a)
+        .def(
+            "closest_point",
+            [](PyInstances& self, nb::handle points, nb::handle distance, nb::handle prim, nb::handle u, nb::handle v,
+               nb::handle point, nb::handle instance, float max_distance, bool brute_force, uintptr_t stream) {
+                Keep keep;
+                const ArrayView p = view_of(points, "points", keep);
+                PointOutputs out;
+                out.distance = optional_view(distance, "distance", keep);
+                out.prim = optional_view(prim, "prim", keep);
+                out.u = optional_view(u, "u", keep);
+                out.v = optional_view(v, "v", keep);
+                out.point = optional_view(point, "point", keep);
+                const std::optional<MutableArrayView> ids = optional_view(instance, "instance", keep);
+                PointQueryOptions o;
+                o.max_distance = max_distance;
+                o.brute_force = brute_force;
+                nb::gil_scoped_release release;
+                self.use_stream(stream);
+                self.scene.closest_point(p, out, ids, o);
+            },
+            "points"_a, "distance"_a.none(), "prim"_a.none(), "u"_a.none(), "v"_a.none(), "point"_a.none(),
+            "instance"_a.none(), "max_distance"_a, "brute_force"_a, "stream"_a)
         .def("synchronize", [](PyInstances& self) {
             nb::gil_scoped_release release;
             self.scene.synchronize();

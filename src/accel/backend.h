@@ -95,6 +95,8 @@ public:
                                       const std::optional<MutableArrayView>& instance, const QueryOptions& options) = 0;
     virtual void instance_any_hit(const InstanceTables& tables, const RayBatch& rays, const MutableArrayView& occluded,
                                   const QueryOptions& options) = 0;
+    virtual void instance_closest_point(const InstanceTables& tables, const ArrayView& points, const PointOutputs& out,
+                                        const std::optional<MutableArrayView>& instance, const PointQueryOptions& options) = 0;
 
     // The device.
     virtual void synchronize() = 0;

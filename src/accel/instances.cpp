@@ -166,9 +166,16 @@ void InstanceAccel::set_transforms(const ArrayView& object_to_world) {
         if (!invert_affine(to_world, to_object))
             throw Error("object_to_world: instance " + std::to_string(i) + "'s transform is singular or not finite");
         core::InstanceRecord& r = records[i];
-        for (int k = 0; k < 12; ++k) r.world_to_object[k] = static_cast<float>(to_object[k]);
+        for (int k = 0; k < 12; ++k) {
+            r.world_to_object[k] = static_cast<float>(to_object[k]);
+            r.object_to_world[k] = static_cast<float>(to_world[k]);
+        }
         r.mesh = s.mesh_of[i];
-        r.pad[0] = r.pad[1] = r.pad[2] = 0;
+        // 1 / |inverse|_F <= the smallest singular value; shaved for the float transforms' rounding.
+        double frobenius = 0;
+        for (int k : {0, 1, 2, 4, 5, 6, 8, 9, 10}) frobenius += to_object[k] * to_object[k];
+        r.min_scale = static_cast<float>(0.9999 / std::sqrt(frobenius));
+        r.pad[0] = r.pad[1] = 0;
         const Aabb w = world_box(s.mesh_bounds[r.mesh], to_world);
         const float c[6] = {w.lo.x, w.lo.y, w.lo.z, w.hi.x, w.hi.y, w.hi.z};
         for (int k = 0; k < 6; ++k) {
@@ -204,6 +211,27 @@ void InstanceAccel::closest_hit(const RayBatch& rays, const HitOutputs& out, con
     if (n == 0) return;
     if (options.brute_force) ensure_id_order_tables();
     s.top.backend().instance_closest_hit(s.tables, rays, out, instance, options);
+}
+
+void InstanceAccel::closest_point(const ArrayView& points, const PointOutputs& out, const std::optional<MutableArrayView>& instance,
+                                  const PointQueryOptions& options) {
+    State& s = *state_;
+    if (!s.built) throw Error("instances: closest_point: no instances (call build first)");
+    if (!(options.max_distance >= 0.0f))
+        throw Error("closest_point: max_distance must be >= 0, got " + std::to_string(options.max_distance));
+    if (options.sign != DistanceSign::none || out.inside)
+        throw Error("instances: closest_point: signed distances through instances are not supported yet (sign must be none)");
+    check_array(points, {"points", kReal, 3}, ~0ull, s.device);
+    const uint64_t n = points.rows;
+    check_optional(out.distance, {"distance", kReal, 1}, n, s.device);
+    check_optional(out.u, {"u", kReal, 1}, n, s.device);
+    check_optional(out.v, {"v", kReal, 1}, n, s.device);
+    check_optional(out.prim, {"prim", kIndex, 1}, n, s.device);
+    check_optional(out.point, {"point", kReal, 3}, n, s.device);
+    check_optional(instance, {"instance", kIndex, 1}, n, s.device);
+    if (n == 0) return;
+    if (options.brute_force) ensure_id_order_tables();
+    s.top.backend().instance_closest_point(s.tables, points, out, instance, options);
 }
 
 void InstanceAccel::any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options) {

@@ -157,33 +157,34 @@ BVHF_HD ClosestPoint no_closest_point(float max_dist2) {
     return ClosestPoint{{0.0f, 0.0f, 0.0f}, 0.0f, 0.0f, max_dist2, kNoHit, kOnFace};
 }
 
-/// The closest point over a BVH2: children whose box is no farther than the best so far are
-/// visited, leaves at once, the nearer inner child first and the farther pushed with its distance
+/// The nearest-first loop over a BVH2 shared by every closest-point search: children whose box
+/// (its squared distance times `box_scale2`, a lower bound on what the leaf measures) is no
+/// farther than `best_d2()` are visited, leaves at once through `leaf(first, count)` (which may
+/// lower the best), the nearer inner child first and the farther pushed with its distance
 /// (skipped when popped beyond the best). Boxes as near as the best are still visited, so a tie
-/// resolves to the lowest id as in the brute force.
-template <int kStackSize>
-BVHF_HD ClosestPoint closest_point_bvh2(const TraceNode* nodes, const PackedTriangle* tris, Vec3 p, float max_dist2,
-                                        TraversalStatus& status) {
+/// resolves as in the brute force.
+template <int kStackSize, class BestFn, class LeafFn>
+BVHF_HD void nearest_first_bvh2(const TraceNode* nodes, Vec3 p, float box_scale2, BestFn&& best_d2, LeafFn&& leaf,
+                                TraversalStatus& status) {
     struct Entry {
         uint32_t node;
         float d2;
     };
     Entry stack[kStackSize];
     int sp = 0;
-    ClosestPoint best = no_closest_point(max_dist2);
     uint32_t node = 0;
     for (;;) {
         const TraceNode n = load_trace_node(nodes, node);
-        const float dl = box_distance2(p, n.l_lo_x, n.l_hi_x, n.l_lo_y, n.l_hi_y, n.l_lo_z, n.l_hi_z);
-        const float dr = box_distance2(p, n.r_lo_x, n.r_hi_x, n.r_lo_y, n.r_hi_y, n.r_lo_z, n.r_hi_z);
+        const float dl = fmul(box_scale2, box_distance2(p, n.l_lo_x, n.l_hi_x, n.l_lo_y, n.l_hi_y, n.l_lo_z, n.l_hi_z));
+        const float dr = fmul(box_scale2, box_distance2(p, n.r_lo_x, n.r_hi_x, n.r_lo_y, n.r_hi_y, n.r_lo_z, n.r_hi_z));
         const bool left_leaf = (n.left & kLeafFlag) != 0, right_leaf = (n.right & kLeafFlag) != 0;
-        if (left_leaf && dl <= best.dist2) closest_point_leaf(tris, n.left & ~kLeafFlag, n.left_count, p, best);
-        if (right_leaf && dr <= best.dist2) closest_point_leaf(tris, n.right & ~kLeafFlag, n.right_count, p, best);
-        const bool go_left = !left_leaf && dl <= best.dist2, go_right = !right_leaf && dr <= best.dist2;
+        if (left_leaf && dl <= best_d2()) leaf(n.left & ~kLeafFlag, n.left_count);
+        if (right_leaf && dr <= best_d2()) leaf(n.right & ~kLeafFlag, n.right_count);
+        const bool go_left = !left_leaf && dl <= best_d2(), go_right = !right_leaf && dr <= best_d2();
         if (go_left && go_right) {
             if (sp == kStackSize) {
                 status.stack_overflow = true;
-                return best;
+                return;
             }
             const bool right_first = dr < dl;
             stack[sp++] = Entry{right_first ? n.left : n.right, right_first ? dl : dr};
@@ -195,14 +196,25 @@ BVHF_HD ClosestPoint closest_point_bvh2(const TraceNode* nodes, const PackedTria
             continue;
         }
         for (;;) {
-            if (sp == 0) return best;
+            if (sp == 0) return;
             const Entry e = stack[--sp];
-            if (e.d2 <= best.dist2) {
+            if (e.d2 <= best_d2()) {
                 node = e.node;
                 break;
             }
         }
     }
+}
+
+/// The closest point over a BVH2 (nearest_first_bvh2 with the point-triangle leaf).
+template <int kStackSize>
+BVHF_HD ClosestPoint closest_point_bvh2(const TraceNode* nodes, const PackedTriangle* tris, Vec3 p, float max_dist2,
+                                        TraversalStatus& status) {
+    ClosestPoint best = no_closest_point(max_dist2);
+    nearest_first_bvh2<kStackSize>(
+        nodes, p, 1.0f, [&] { return best.dist2; },
+        [&](uint32_t first, uint32_t count) { closest_point_leaf(tris, first, count, p, best); }, status);
+    return best;
 }
 
 /// The oracle: every triangle in id order (tris[i].id == i).

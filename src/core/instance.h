@@ -8,17 +8,21 @@
 #include <cstdint>
 
 #include "bvhforge/bvh.h"
+#include "core/closest_point.h"
 #include "core/query.h"
 #include "core/ray_batch.h"
 
 namespace bvhforge::core {
 
-/// One instance as traversals read it (64 bytes): the row-major 3x4 world-to-object transform
-/// and the index of its mesh (bottom level).
+/// One instance as traversals read it (112 bytes): its row-major 3x4 transforms both ways, the
+/// index of its mesh (bottom level), and a lower bound on the smallest singular value of the
+/// linear part of object_to_world (world distances are at least that times object distances).
 struct InstanceRecord {
     float world_to_object[12];
+    float object_to_world[12];
     uint32_t mesh;
-    uint32_t pad[3];
+    float min_scale;
+    uint32_t pad[2];
 };
 
 /// A mesh's bottom level: its BVH2 trace nodes and packed triangles.
@@ -59,13 +63,13 @@ BVHF_HD RayData ray_in_instance(const InstanceRecord& record, const RayData& wor
                          transform_vector(record.world_to_object, world.dir), world.tmin, tmax);
 }
 
-/// Reads an instance record (four 16-byte loads on the device).
+/// Reads an instance record (seven 16-byte loads on the device).
 BVHF_HD InstanceRecord load_instance(const InstanceRecord* records, uint32_t index) {
 #if defined(__CUDA_ARCH__)
     const float4* p = reinterpret_cast<const float4*>(records + index);
     InstanceRecord r;
     float4* out = reinterpret_cast<float4*>(&r);
-    for (int k = 0; k < 4; ++k) out[k] = __ldg(p + k);
+    for (int k = 0; k < 7; ++k) out[k] = __ldg(p + k);
     return r;
 #else
     return records[index];
@@ -91,6 +95,51 @@ BVHF_HD bool occluded_in_instance(const InstanceRecord* records, uint32_t id, co
     return bottom(record.mesh, ray_in_instance(record, world, tmax));
 }
 
+// ---- closest points through instances ------------------------------------------------------
+
+/// A closest point through instances: `c` in world space (point, distance, the barycentrics of
+/// triangle c.prim of the instance's mesh), `instance` its instance (kNoHit: none within reach).
+struct InstancePoint {
+    ClosestPoint c;
+    uint32_t instance;
+};
+
+/// The order of closest points through instances: nearer wins; at equal distance the lower
+/// instance, then the lower triangle.
+BVHF_HD bool instance_point_precedes(float d2, uint32_t instance, uint32_t prim, const InstancePoint& best) {
+    return d2 < best.c.dist2 ||
+           (d2 == best.c.dist2 && (instance < best.instance || (instance == best.instance && prim < best.c.prim)));
+}
+
+/// Triangles [first, first + count) of an instance's mesh against the best so far, each measured
+/// exactly in world space (its vertices carried there), so any affine transform gives world
+/// distances, not object-space ones.
+BVHF_HD void closest_point_leaf_in_world(const PackedTriangle* tris, uint32_t first, uint32_t count, const InstanceRecord& r,
+                                         uint32_t instance, Vec3 p, InstancePoint& best) {
+    for (uint32_t k = 0; k < count; ++k) {
+        const PackedTriangle t = load_packed_triangle(tris, first + k);
+        const PointOnTriangle q = closest_point_on_triangle(p, transform_point(r.object_to_world, t.v0),
+                                                            transform_point(r.object_to_world, t.v1),
+                                                            transform_point(r.object_to_world, t.v2));
+        if (instance_point_precedes(q.dist2, instance, t.id, best))
+            best = InstancePoint{ClosestPoint{q.point, q.u, q.v, q.dist2, t.id, q.feature}, instance};
+    }
+}
+
+/// The closest point of the world point p on instance `id`: its mesh's tree is searched from p
+/// in the object frame, a box pruned when min_scale^2 times its object-space distance exceeds
+/// the best world distance (a lower bound for any affine transform); triangles are measured in
+/// world space.
+template <int kStack>
+BVHF_HD void closest_point_in_instance(const InstanceRecord* records, const BottomLevel* meshes, uint32_t id, Vec3 p,
+                                       InstancePoint& best, TraversalStatus& st) {
+    const InstanceRecord r = load_instance(records, id);
+    const BottomLevel m = meshes[r.mesh];
+    nearest_first_bvh2<kStack>(
+        m.nodes, transform_point(r.world_to_object, p), fmul(r.min_scale, r.min_scale), [&] { return best.c.dist2; },
+        [&](uint32_t first, uint32_t count) { closest_point_leaf_in_world(m.tris, first, count, r, id, p, best); }, st);
+}
+
 /// Instances through the top-level BVH2 (`top_nodes`, `top_prims`: the box primitives of the top
 /// level, whose ids are instance ids) and the meshes' BVH2s.
 template <int kStack, TestKind kTest>
@@ -113,6 +162,19 @@ struct InstanceQuery {
         };
         float tmax = r.tmax;
         traverse_bvh2<kStack, false>(top_nodes, r, tmax, leaf, st);
+        return best;
+    }
+
+    /// The closest point to p over every instance within sqrt(max_dist2) (world units).
+    BVHF_HD InstancePoint closest_point(Vec3 p, float max_dist2, TraversalStatus& st) const {
+        InstancePoint best{no_closest_point(max_dist2), kNoHit};
+        nearest_first_bvh2<kStack>(
+            top_nodes, p, 1.0f, [&] { return best.c.dist2; },
+            [&](uint32_t first, uint32_t count) {
+                for (uint32_t s = first; s < first + count; ++s)
+                    closest_point_in_instance<kStack>(instances, meshes, top_prims[s].id, p, best, st);
+            },
+            st);
         return best;
     }
 
@@ -146,6 +208,15 @@ struct BruteForceInstanceQuery {
             return BruteForceQuery<kTest>{meshes[mesh].tris, triangle_counts[mesh]}.closest(local, st).hit;
         };
         for (uint32_t id = 0; id < instance_count; ++id) closest_in_instance(instances, id, r, best, bottom);
+        return best;
+    }
+
+    BVHF_HD InstancePoint closest_point(Vec3 p, float max_dist2, TraversalStatus&) const {
+        InstancePoint best{no_closest_point(max_dist2), kNoHit};
+        for (uint32_t id = 0; id < instance_count; ++id) {
+            const InstanceRecord r = load_instance(instances, id);
+            closest_point_leaf_in_world(meshes[r.mesh].tris, 0, triangle_counts[r.mesh], r, id, p, best);
+        }
         return best;
     }
 
@@ -200,6 +271,16 @@ BVHF_HD void closest_instance_hit_of_ray(const Query& query, const RaySource& ra
     if (ray_is_traceable(r)) h = query.closest(make_ray_data(r), status);
     store_hit(out, i, Hit{h.t, h.u, h.v, h.prim});
     if (instance.present()) store_id(instance, i, h.instance);
+}
+
+/// The closest point of point i of a batch through instances (`instance` column as above).
+template <class Query>
+BVHF_HD void closest_instance_point_of_point(const Query& query, const Strided& points, const PointSink& out,
+                                             const StridedOut& instance, uint64_t i, float max_dist2, TraversalStatus& st) {
+    const Vec3 p = load_vec3(points, i);
+    const InstancePoint c = point_in_range(p) ? query.closest_point(p, max_dist2, st) : InstancePoint{no_closest_point(max_dist2), kNoHit};
+    store_closest_point(out, i, c.c, false);
+    if (instance.present()) store_id(instance, i, c.c.prim == kNoHit ? kNoHit : c.instance);
 }
 
 /// Whether ray i of a batch is blocked by any instance.

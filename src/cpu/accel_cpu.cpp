@@ -202,6 +202,11 @@ public:
         instance_any_hit_cpu(instance_view(t), rays, occluded, o);
     }
 
+    void instance_closest_point(const InstanceTables& t, const ArrayView& points, const PointOutputs& out,
+                                const std::optional<MutableArrayView>& instance, const PointQueryOptions& o) override {
+        instance_closest_point_cpu(instance_view(t), points, out, instance, o);
+    }
+
     void render(const Camera& camera, const RenderOptions& o, const FrameOutputs& out) override {
         const auto ptr = [](const std::optional<MutableArrayView>& v) { return v ? v->data : nullptr; };
         const FramePointers p{static_cast<int32_t*>(ptr(out.face_ids)), static_cast<float*>(ptr(out.t)),

@@ -118,6 +118,19 @@ void instance_any_hit_cpu(const core::InstanceView& view, const RayBatch& rays, 
     });
 }
 
+void instance_closest_point_cpu(const core::InstanceView& view, const ArrayView& points, const PointOutputs& out,
+                                const std::optional<MutableArrayView>& instance, const PointQueryOptions& options) {
+    const core::Strided src = detail::strided(points);
+    const core::PointSink sink = detail::point_sink(out);
+    const core::StridedOut ids = instance ? detail::strided(*instance) : core::StridedOut{};
+    const float max_dist2 = core::fmul(options.max_distance, options.max_distance);
+    core::with_instance_query(view, TriangleTest::watertight, options.brute_force, [&](auto query) {
+        for_each_ray("instances: closest_point", query, points.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
+            core::closest_instance_point_of_point(q, src, sink, ids, i, max_dist2, st);
+        });
+    });
+}
+
 void closest_hit_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const RayBatch& rays, const HitOutputs& out,
                                  TriangleTest test) {
     const core::RaySource src = detail::ray_source(rays);

@@ -56,6 +56,8 @@ void instance_closest_hit_cpu(const core::InstanceView& view, const RayBatch& ra
                               const std::optional<MutableArrayView>& instance, const QueryOptions& options);
 void instance_any_hit_cpu(const core::InstanceView& view, const RayBatch& rays, const MutableArrayView& occluded,
                           const QueryOptions& options);
+void instance_closest_point_cpu(const core::InstanceView& view, const ArrayView& points, const PointOutputs& out,
+                                const std::optional<MutableArrayView>& instance, const PointQueryOptions& options);
 
 /// Host arrays of Ray and Hit (tests and tools of the CPU layer).
 void closest_hit_cpu(const Bvh& bvh, std::span<const Ray> rays, std::span<Hit> hits,

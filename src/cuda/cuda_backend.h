@@ -99,6 +99,8 @@ public:
                               const std::optional<MutableArrayView>& instance, const QueryOptions& options) override;
     void instance_any_hit(const InstanceTables& tables, const RayBatch& rays, const MutableArrayView& occluded,
                           const QueryOptions& options) override;
+    void instance_closest_point(const InstanceTables& tables, const ArrayView& points, const PointOutputs& out,
+                                const std::optional<MutableArrayView>& instance, const PointQueryOptions& options) override;
     /// The two-level tables on the device (uploaded when their generation changes), as a query reads them.
     core::InstanceView instance_view(const InstanceTables& tables);
     void synchronize() override;

@@ -248,6 +248,17 @@ __global__ void __launch_bounds__(kRayBlock) instance_any_kernel(Query query, co
     if (status.stack_overflow) atomicOr(flags, 1u);
 }
 
+template <class Query>
+__global__ void __launch_bounds__(kRayBlock) instance_point_kernel(Query query, core::Strided points, uint64_t count,
+                                                                   float max_dist2, core::PointSink out,
+                                                                   core::StridedOut instance, uint32_t* flags) {
+    const uint64_t k = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x;
+    if (k >= count) return;
+    core::TraversalStatus status;
+    core::closest_instance_point_of_point(query, points, out, instance, k, max_dist2, status);
+    if (status.stack_overflow) atomicOr(flags, 1u);
+}
+
 /// Calls fn(query) with the query for this tree (or brute force) and test.
 template <class Fn>
 void with_query(CudaBackend& s, TriangleTest test, bool brute_force, Fn&& fn) {
@@ -466,6 +477,32 @@ void CudaBackend::instance_any_hit(const InstanceTables& tables, const RayBatch&
                query, src, count, occ, flags.get());
     });
     finish_output(occluded, docc);
+}
+
+void CudaBackend::instance_closest_point(const InstanceTables& tables, const ArrayView& points, const PointOutputs& out,
+                                         const std::optional<MutableArrayView>& instance, const PointQueryOptions& options) {
+    DeviceGuard guard(device_id);
+    const core::InstanceView view = instance_view(tables);
+    const ArrayView dpoints = device_input(points, ray_staging[0]);
+    PointOutputs dout;
+    std::optional<MutableArrayView> PointOutputs::*fields[5] = {&PointOutputs::distance, &PointOutputs::prim, &PointOutputs::u,
+                                                                &PointOutputs::v, &PointOutputs::point};
+    for (int f = 0; f < 5; ++f) {
+        if (out.*fields[f]) dout.*fields[f] = device_output(*(out.*fields[f]), result_staging[f]);
+    }
+    const std::optional<MutableArrayView> dinstance =
+        instance ? std::optional<MutableArrayView>(device_output(*instance, result_staging[5])) : std::nullopt;
+    const uint64_t count = points.rows;
+    const float max_dist2 = core::fmul(options.max_distance, options.max_distance);
+    const core::StridedOut ids = dinstance ? detail::strided(*dinstance) : core::StridedOut{};
+    core::with_instance_query(view, TriangleTest::watertight, options.brute_force, [&](auto query) {
+        launch("instances: closest_point", blocks_for(count, kRayBlock), kRayBlock, stream_, instance_point_kernel<decltype(query)>,
+               query, detail::strided(dpoints), count, max_dist2, detail::point_sink(dout), ids, flags.get());
+    });
+    for (int f = 0; f < 5; ++f) {
+        if (out.*fields[f]) finish_output(*(out.*fields[f]), *(dout.*fields[f]));
+    }
+    if (instance) finish_output(*instance, *dinstance);
 }
 
 void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& options, int32_t* d_face_ids, float* d_t,

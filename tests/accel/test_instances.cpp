@@ -93,6 +93,25 @@ size_t differences(const Answers& a, const Answers& b) {
     return n;
 }
 
+/// The instances as one world-space mesh (vertices moved in double precision); the first
+/// triangle of each instance goes to *first_triangle when given.
+Mesh flattened(const std::vector<Mesh>& meshes, const std::vector<uint32_t>& mesh_of, const std::vector<double>& transforms,
+               std::vector<uint32_t>* first_triangle) {
+    Mesh flat;
+    for (size_t i = 0; i < mesh_of.size(); ++i) {
+        const Mesh& m = meshes[mesh_of[i]];
+        const double* t = &transforms[12 * i];
+        const auto base = static_cast<uint32_t>(flat.vertices.size());
+        if (first_triangle) first_triangle->push_back(static_cast<uint32_t>(flat.triangles.size()));
+        for (const Vec3& v : m.vertices)
+            flat.vertices.push_back(Vec3{float(t[0] * v.x + t[1] * v.y + t[2] * v.z + t[3]),
+                                         float(t[4] * v.x + t[5] * v.y + t[6] * v.z + t[7]),
+                                         float(t[8] * v.x + t[9] * v.y + t[10] * v.z + t[11])});
+        for (const TriangleIndices& tri : m.triangles) flat.triangles.push_back({base + tri.v0, base + tri.v1, base + tri.v2});
+    }
+    return flat;
+}
+
 /// Two meshes: an icosphere and a torus (closed), and a random soup (open, many small triangles).
 std::vector<Mesh> test_meshes() {
     return {bvhf_test::icosphere(3).mesh, bvhf_test::torus(32, 16, 0.7, 0.25).mesh, bvhf_test::random_soup(2000, 9, 0.08f)};
@@ -132,20 +151,9 @@ TEST_P(InstancesOn, HitsEqualTheTwoLevelBruteForceAndTheFlattenedScene) {
     EXPECT_GT(hits, o.size() / 4);
 
     // The scene flattened: every instance's vertices moved to world space (double precision).
-    Mesh flat;
-    std::vector<uint32_t> first_triangle(n);
-    for (size_t i = 0; i < n; ++i) {
-        const Mesh& m = meshes[mesh_of[i]];
-        const double* t = &transforms[12 * i];
-        const auto base = static_cast<uint32_t>(flat.vertices.size());
-        first_triangle[i] = static_cast<uint32_t>(flat.triangles.size());
-        for (const Vec3& v : m.vertices)
-            flat.vertices.push_back(Vec3{float(t[0] * v.x + t[1] * v.y + t[2] * v.z + t[3]), float(t[4] * v.x + t[5] * v.y + t[6] * v.z + t[7]),
-                                         float(t[8] * v.x + t[9] * v.y + t[10] * v.z + t[11])});
-        for (const TriangleIndices& tri : m.triangles) flat.triangles.push_back({base + tri.v0, base + tri.v1, base + tri.v2});
-    }
+    std::vector<uint32_t> first_triangle;
     Accel world(Device::cpu());
-    world.build(flat);
+    world.build(flattened(meshes, mesh_of, transforms, &first_triangle));
     std::vector<Ray> rays(o.size());
     for (size_t k = 0; k < o.size(); ++k) rays[k] = Ray{o[k], 0.0f, d[k], INFINITY};
     const std::vector<Hit> expected = world.closest_hit(rays);
@@ -242,4 +250,75 @@ TEST_P(InstancesOn, BadArgumentsAreRefusedNamingTheInstance) {
         expect_error([&] { scene.build({&on_cpu}, host_view(mesh_of.data(), 2), host_view(transforms.data(), 2, 12)); },
                      "meshes[0]: on cpu");
     }
+}
+
+TEST_P(InstancesOn, ClosestPointsEqualTheBruteForceAndTheFlattenedScene) {
+    // Non-uniform scales and mirrors: world distances are not object distances, so the search
+    // must measure in world space.
+    const std::vector<Mesh> meshes = test_meshes();
+    std::vector<Accel> accels;
+    for (const Mesh& m : meshes) {
+        accels.emplace_back(GetParam());
+        accels.back().build(m);
+    }
+    const size_t n = 40;
+    std::vector<uint32_t> mesh_of(n);
+    for (size_t i = 0; i < n; ++i) mesh_of[i] = static_cast<uint32_t>(i % 3);
+    const std::vector<double> transforms = random_transforms(n, 8);
+    InstanceAccel scene(GetParam());
+    scene.build({&accels[0], &accels[1], &accels[2]}, host_view(mesh_of.data(), n), host_view(transforms.data(), n, 12));
+    std::mt19937 rng(6);
+    std::uniform_real_distribution<float> u(-7.0f, 7.0f);
+    std::vector<Vec3> pts(1000);
+    for (Vec3& p : pts) p = Vec3{u(rng), u(rng), u(rng)};
+    const auto query = [&](InstanceAccel& s, bool brute, float max_distance) {
+        const size_t k = pts.size();
+        Answers a;
+        a.t.resize(k), a.u.resize(k), a.v.resize(k), a.prim.resize(k), a.instance.resize(k);
+        PointOutputs out;
+        out.distance = host_view(a.t.data(), k), out.u = host_view(a.u.data(), k), out.v = host_view(a.v.data(), k);
+        out.prim = host_view(a.prim.data(), k);
+        PointQueryOptions o;
+        o.brute_force = brute;
+        o.max_distance = max_distance;
+        s.closest_point(host_view(&pts[0].x, k, 3), out, host_view(a.instance.data(), k), o);
+        a.occluded.assign(k, 0);
+        return a;
+    };
+    const Answers got = query(scene, false, INFINITY), brute = query(scene, true, INFINITY);
+    EXPECT_EQ(differences(got, brute), 0u) << "of " << pts.size() << " points, against the two-level brute force";
+    const Answers near = query(scene, false, 0.5f), near_brute = query(scene, true, 0.5f);
+    EXPECT_EQ(differences(near, near_brute), 0u) << "within a radius";
+
+    // The flattened scene's brute force: the same distances up to the rounding of the vertices
+    // (which may break the many ties at shared vertices differently, so triangles are not compared).
+    Mesh flat;
+    Accel world(Device::cpu());
+    world.build(flattened(meshes, mesh_of, transforms, nullptr));
+    PointQueryOptions brute_force;
+    brute_force.brute_force = true;
+    const std::vector<PointHit> expected = world.closest_point(pts, brute_force);
+    size_t far = 0;
+    for (size_t k = 0; k < pts.size(); ++k) {
+        if (std::fabs(got.t[k] - expected[k].distance) > 1e-5f * (1 + expected[k].distance)) ++far;
+    }
+    EXPECT_EQ(far, 0u) << "points at another distance than in the flattened scene";
+
+    if (GetParam().is_cuda()) {
+        std::vector<Accel> cpu_accels;
+        for (const Mesh& m : meshes) {
+            cpu_accels.emplace_back(Device::cpu());
+            cpu_accels.back().build(m);
+        }
+        InstanceAccel cpu_scene(Device::cpu());
+        cpu_scene.build({&cpu_accels[0], &cpu_accels[1], &cpu_accels[2]}, host_view(mesh_of.data(), n),
+                        host_view(transforms.data(), n, 12));
+        EXPECT_EQ(differences(got, query(cpu_scene, false, INFINITY)), 0u) << "GPU against CPU";
+    }
+    PointQueryOptions signed_;
+    signed_.sign = DistanceSign::ray_parity;
+    std::vector<float> dist(pts.size());
+    PointOutputs out;
+    out.distance = host_view(dist.data(), dist.size());
+    EXPECT_THROW(scene.closest_point(host_view(&pts[0].x, pts.size(), 3), out, std::nullopt, signed_), Error);
 }

@@ -198,6 +198,17 @@ def test_instances_equal_brute_force_and_the_flattened_scene(device, grid):
     assert any(name.startswith("top level") for name in scene.phases)
     fresh = bvhforge.Instances(meshes, mesh, transforms).closest_hit(origins, directions)
     assert all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(scene.closest_hit(origins, directions), fresh))
+    # Closest points through the instances: the two-level brute force bit for bit, and the
+    # flattened scene's distances.
+    points = rng.uniform(-4, 4, (500, 3)).astype(np.float32)
+    near = scene.closest_point(points)
+    assert all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(near, scene.closest_point(points, brute_force=True)))
+    flat_moved = bvhforge.Accel(np.concatenate([(v if mesh[i] == 0 else box_v).astype(np.float64) @ transforms[i, :, :3].T
+                                                + transforms[i, :, 3] for i in range(n)]).astype(np.float32),
+                                np.concatenate(parts_f), device="cpu")
+    assert np.allclose(np.asarray(near.distance), np.asarray(flat_moved.closest_point(points, brute_force=True).distance),
+                       rtol=1e-5, atol=1e-6)
+    assert (np.asarray(near.instance) >= 0).all()
     bad = transforms.copy()
     bad[3] = 0
     with pytest.raises(bvhforge.Error, match="instance 3"):
