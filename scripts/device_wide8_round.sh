@@ -3,8 +3,8 @@
 # stage skipped once the time budget (BVHF_ROUND_S seconds, default 540) would be overrun:
 #   1 build (sm_90; the OptiX peer too where .carry/optix/include holds the OptiX 9.0 headers)
 #   2 the wide8 and CUDA tests of test_accel
-#   3 the standard workload with the bvh2 and wide8 layouts (H-PLOC trees) in one run, and the
-#     frame schedules through wide8 on Sponza, San Francisco and dragon9
+#   3 the standard workload with the bvh2 and wide8 layouts (H-PLOC trees) in one run
+#   9 the frame schedules through wide8 on Sponza, San Francisco and dragon9
 #   4 OptiX 9.0 on the same card and scenes
 #   5 compute-sanitizer memcheck, racecheck and synccheck over the wide8 conversion and traversal
 #   6 test_cuda, and a wide8 build of procedural-10M
@@ -20,7 +20,7 @@ OUT="${OUT:-$root/device-out}"
 mkdir -p "$OUT"
 out=/tmp/bvhf-round
 rm -rf "$out" && mkdir -p "$out"
-stages="${1:-12345786}"
+stages="${1:-123945786}"
 start=$(date +%s)
 deadline=$((start + ${BVHF_ROUND_S:-540}))
 build="$root/build-gpu"
@@ -72,7 +72,7 @@ if has 3 150; then
   done
 fi
 
-if has 3 100; then
+if has 9 100; then
   log "frame schedules (item 3) through wide8: persistent threads, separate AO pass"
   for schedule in persistent separate-ao sorted-ao; do
     timeout 100 "$cli" bench sponza sanfrancisco dragon9 --device cuda --builder hploc --layout wide8 --builds 2 --frames 10 \
