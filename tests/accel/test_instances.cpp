@@ -112,6 +112,19 @@ Mesh flattened(const std::vector<Mesh>& meshes, const std::vector<uint32_t>& mes
     return flat;
 }
 
+/// An Accel per mesh on `device`, and the pointers InstanceAccel::build takes.
+struct BuiltMeshes {
+    std::vector<Accel> accels;
+    std::vector<const Accel*> refs;
+    BuiltMeshes(const std::vector<Mesh>& meshes, const Device& device) {
+        for (const Mesh& m : meshes) {
+            accels.emplace_back(device);
+            accels.back().build(m);
+        }
+        for (const Accel& a : accels) refs.push_back(&a);
+    }
+};
+
 /// Two meshes: an icosphere and a torus (closed), and a random soup (open, many small triangles).
 std::vector<Mesh> test_meshes() {
     return {bvhf_test::icosphere(3).mesh, bvhf_test::torus(32, 16, 0.7, 0.25).mesh, bvhf_test::random_soup(2000, 9, 0.08f)};
@@ -123,12 +136,8 @@ INSTANTIATE_TEST_SUITE_P(Devices, InstancesOn, testing::ValuesIn(devices_under_t
 
 TEST_P(InstancesOn, HitsEqualTheTwoLevelBruteForceAndTheFlattenedScene) {
     const std::vector<Mesh> meshes = test_meshes();
-    std::vector<Accel> accels;
-    for (const Mesh& m : meshes) {
-        accels.emplace_back(GetParam());
-        accels.back().build(m);
-    }
-    const std::vector<const Accel*> refs = {&accels[0], &accels[1], &accels[2]};
+    const BuiltMeshes built(meshes, GetParam());
+    const std::vector<const Accel*>& refs = built.refs;
     const size_t n = 60;
     std::vector<uint32_t> mesh_of(n);
     for (size_t i = 0; i < n; ++i) mesh_of[i] = i % 7 == 0 ? 2 : static_cast<uint32_t>(i % 2);  // reused meshes
@@ -172,14 +181,9 @@ TEST_P(InstancesOn, HitsEqualTheTwoLevelBruteForceAndTheFlattenedScene) {
 
     // A GPU gives the CPU's answers.
     if (GetParam().is_cuda()) {
-        std::vector<Accel> cpu_accels;
-        for (const Mesh& m : meshes) {
-            cpu_accels.emplace_back(Device::cpu());
-            cpu_accels.back().build(m);
-        }
+        const BuiltMeshes on_cpu(meshes, Device::cpu());
         InstanceAccel cpu_scene(Device::cpu());
-        cpu_scene.build({&cpu_accels[0], &cpu_accels[1], &cpu_accels[2]}, host_view(mesh_of.data(), n),
-                        host_view(transforms.data(), n, 12));
+        cpu_scene.build(on_cpu.refs, host_view(mesh_of.data(), n), host_view(transforms.data(), n, 12));
         EXPECT_EQ(differences(got, trace(cpu_scene, o, d, false)), 0u) << "GPU against CPU";
     }
 }
@@ -256,17 +260,13 @@ TEST_P(InstancesOn, ClosestPointsEqualTheBruteForceAndTheFlattenedScene) {
     // Non-uniform scales and mirrors: world distances are not object distances, so the search
     // must measure in world space.
     const std::vector<Mesh> meshes = test_meshes();
-    std::vector<Accel> accels;
-    for (const Mesh& m : meshes) {
-        accels.emplace_back(GetParam());
-        accels.back().build(m);
-    }
+    const BuiltMeshes built(meshes, GetParam());
     const size_t n = 40;
     std::vector<uint32_t> mesh_of(n);
     for (size_t i = 0; i < n; ++i) mesh_of[i] = static_cast<uint32_t>(i % 3);
     const std::vector<double> transforms = random_transforms(n, 8);
     InstanceAccel scene(GetParam());
-    scene.build({&accels[0], &accels[1], &accels[2]}, host_view(mesh_of.data(), n), host_view(transforms.data(), n, 12));
+    scene.build(built.refs, host_view(mesh_of.data(), n), host_view(transforms.data(), n, 12));
     std::mt19937 rng(6);
     std::uniform_real_distribution<float> u(-7.0f, 7.0f);
     std::vector<Vec3> pts(1000);
@@ -305,14 +305,9 @@ TEST_P(InstancesOn, ClosestPointsEqualTheBruteForceAndTheFlattenedScene) {
     EXPECT_EQ(far, 0u) << "points at another distance than in the flattened scene";
 
     if (GetParam().is_cuda()) {
-        std::vector<Accel> cpu_accels;
-        for (const Mesh& m : meshes) {
-            cpu_accels.emplace_back(Device::cpu());
-            cpu_accels.back().build(m);
-        }
+        const BuiltMeshes on_cpu(meshes, Device::cpu());
         InstanceAccel cpu_scene(Device::cpu());
-        cpu_scene.build({&cpu_accels[0], &cpu_accels[1], &cpu_accels[2]}, host_view(mesh_of.data(), n),
-                        host_view(transforms.data(), n, 12));
+        cpu_scene.build(on_cpu.refs, host_view(mesh_of.data(), n), host_view(transforms.data(), n, 12));
         EXPECT_EQ(differences(got, query(cpu_scene, false, INFINITY)), 0u) << "GPU against CPU";
     }
     PointQueryOptions signed_;

@@ -15,6 +15,7 @@
 
 #include "bvhforge/error.h"
 #include "bvhforge/tools/mesh_io.h"
+#include "io/base64.h"
 #include "io/io_test_helpers.h"
 #include "support/test_support.h"
 
@@ -46,20 +47,6 @@ using Json = nlohmann::json;
 
 constexpr int kFloat = 5126, kUByte = 5121, kUShort = 5123, kUInt = 5125, kShort = 5122;
 
-std::string base64(const std::string& bytes) {
-    static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (size_t i = 0; i < bytes.size(); i += 3) {
-        uint32_t v = uint32_t(uint8_t(bytes[i])) << 16;
-        if (i + 1 < bytes.size()) v |= uint32_t(uint8_t(bytes[i + 1])) << 8;
-        if (i + 2 < bytes.size()) v |= uint8_t(bytes[i + 2]);
-        out += digits[(v >> 18) & 63];
-        out += digits[(v >> 12) & 63];
-        out += i + 1 < bytes.size() ? digits[(v >> 6) & 63] : '=';
-        out += i + 2 < bytes.size() ? digits[v & 63] : '=';
-    }
-    return out;
-}
 
 template <class T>
 std::string bytes_of(const std::vector<T>& values) {
