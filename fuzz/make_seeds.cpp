@@ -106,7 +106,7 @@ std::vector<std::string> valid_gltfs() {
 "scenes": [{"nodes": [0, 2]}], "scene": 0})";
     std::vector<std::string> out;
     out.push_back(R"({"asset": {"version": "2.0"}, "buffers": [{"byteLength": 60, "uri": "data:application/octet-stream;base64,)" +
-                  base64(blob) + ""}],\n" + body);
+                  base64(blob) + "\"}],\n" + body);
     std::string json = R"({"asset": {"version": "2.0"}, "buffers": [{"byteLength": 60}],)" + body;
     while (json.size() % 4) json += ' ';
     std::string glb;
