@@ -5,7 +5,9 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     bvhf_fuzz::expect_success_or_error([&] {
-        const bvhforge::MeshScene scene = bvhforge::io::parse_gltf(bvhf_fuzz::as_text(data, size), "fuzz.gltf");
+        bvhforge::LoadOptions limit;
+        limit.max_decompressed_bytes = 64u << 20;  // declared sizes within the fuzzer's memory
+        const bvhforge::MeshScene scene = bvhforge::io::parse_gltf(bvhf_fuzz::as_text(data, size), "fuzz.gltf", limit);
         for (const bvhforge::Mesh& mesh : scene.meshes) bvhf_fuzz::check_mesh(mesh);
         for (const bvhforge::MeshInstance& instance : scene.instances)
             if (instance.mesh >= scene.meshes.size()) __builtin_trap();

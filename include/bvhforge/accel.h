@@ -119,7 +119,8 @@ enum class DistanceSign {
                     ///< meshes, vertices welded by position; wrong near holes, flipped faces and
                     ///< non-manifold edges, where ray_parity is the robust choice. The normals
                     ///< (84 bytes a triangle) are made on the host at the first such query and
-                    ///< kept until the geometry changes
+                    ///< kept until the geometry changes. A point with no triangle within
+                    ///< max_distance has no closest feature: the ray_parity vote decides there
 };
 
 /// How a closest-point query runs.

@@ -30,7 +30,8 @@ public:
 
     /// Instance i places meshes[mesh[i]] by object_to_world[i]. `meshes`: built Accels on this
     /// device, referenced, not copied: each must outlive this InstanceAccel, and after one is
-    /// rebuilt or refitted, build() must be called again. `mesh` (N) of int32, int64 or uint32;
+    /// rebuilt or refitted, build() must be called again (a query after a rebuild throws Error;
+    /// after a refit, the top level's boxes are stale until then). A failed build leaves none. `mesh` (N) of int32, int64 or uint32;
     /// `object_to_world` (N, 12) of float32 or float64, each row a row-major 3x4 affine
     /// transform (x' = m0 x + m1 y + m2 z + m3, ...), invertible and finite. Host arrays on
     /// either device. The wide8 layout of a mesh is traced through its BVH2 here (made once).
@@ -73,6 +74,8 @@ public:
 
 private:
     void ensure_id_order_tables();
+    /// Throws Error when there are no instances, or a mesh's tree is not the one build() took.
+    void check_meshes_unchanged(const char* what);
     std::unique_ptr<State> state_;
 };
 

@@ -500,11 +500,13 @@ class Instances:
     def build(self, meshes: Sequence[Accel], mesh: Any, transforms: Any, *, builder: str = "hploc",
               stream: Any = None) -> None:
         """Places the meshes anew (see the class)."""
-        self._meshes = list(meshes)
+        meshes = list(meshes)
         ids = np.ascontiguousarray(np.asarray(mesh), dtype=np.int64).reshape(-1)
-        self._core.build([m._core for m in self._meshes], _arrays.descriptor(ids, "mesh", 0),
+        self._meshes = []  # a failed build leaves no instances, and holds no meshes
+        self._core.build([m._core for m in meshes], _arrays.descriptor(ids, "mesh", 0),
                          _arrays.descriptor(_transform_rows(transforms), "transforms", 0), builder,
                          _arrays.as_stream(stream) if stream is not None else 0)
+        self._meshes = meshes
 
     def set_transforms(self, transforms: Any, *, stream: Any = None) -> None:
         """New transforms for the same instances; only the top level is rebuilt."""

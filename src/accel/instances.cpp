@@ -28,6 +28,7 @@ struct InstanceAccel::State {
     InstanceTables tables;
     BuildOptions top_options;
     std::vector<Phase> phases;
+    uint64_t generation_base = 0;
     bool built = false;
 };
 
@@ -107,7 +108,11 @@ double InstanceAccel::time_ms(const std::function<void()>& work) { return state_
 void InstanceAccel::build(const std::vector<const Accel*>& meshes, const ArrayView& mesh, const ArrayView& object_to_world,
                           const BuildOptions& top_level) {
     State& s = *state_;
+    // A failed build leaves no instances (and no pointers into the earlier meshes).
     s.built = false;
+    s.meshes.clear();
+    s.mesh_of.clear();
+    s.tables = InstanceTables{};
     if (meshes.empty()) throw Error("instances: no meshes");
     if (meshes.size() > 0xFFFFFFFEull) throw Error("instances: too many meshes");
     check_array(mesh, {"mesh", kIndex, 1}, ~0ull, s.device);
@@ -191,16 +196,30 @@ void InstanceAccel::set_transforms(const ArrayView& object_to_world) {
     uint32_t top_depth = 0;
     s.top.backend().bottom_level(false, &top_depth);
     s.tables.depth_bound = std::max(s.tables.depth_bound, top_depth);
-    ++s.tables.generation;
+    s.tables.generation = ++s.generation_base;
     s.phases = {Phase{"instance boxes (host)", host_ms}};
     for (const Phase& p : s.top.last_phases()) s.phases.push_back(Phase{"top level: " + p.name, p.ms});
     s.built = true;
 }
 
+void InstanceAccel::check_meshes_unchanged(const char* what) {
+    State& s = *state_;
+    if (!s.built) throw Error(std::string("instances: ") + what + ": no instances (call build first)");
+    for (size_t m = 0; m < s.meshes.size(); ++m) {
+        Accel::Backend& b = const_cast<Accel*>(s.meshes[m])->backend();
+        uint32_t depth = 0;
+        const core::BottomLevel now = b.built() ? b.bottom_level(false, &depth) : core::BottomLevel{nullptr, nullptr};
+        if (now.nodes != s.tables.meshes[m].nodes || now.tris != s.tables.meshes[m].tris || depth > s.tables.depth_bound ||
+            b.num_triangles() != s.tables.triangle_counts[m])
+            throw Error(std::string("instances: ") + what + ": meshes[" + std::to_string(m) +
+                        "] was rebuilt since build() (call build again)");
+    }
+}
+
 void InstanceAccel::closest_hit(const RayBatch& rays, const HitOutputs& out, const std::optional<MutableArrayView>& instance,
                                 const QueryOptions& options) {
     State& s = *state_;
-    if (!s.built) throw Error("instances: closest_hit: no instances (call build first)");
+    check_meshes_unchanged("closest_hit");
     check_rays(rays, s.device);
     const uint64_t n = rays.origins.rows;
     check_optional(out.t, {"t", kReal, 1}, n, s.device);
@@ -216,7 +235,7 @@ void InstanceAccel::closest_hit(const RayBatch& rays, const HitOutputs& out, con
 void InstanceAccel::closest_point(const ArrayView& points, const PointOutputs& out, const std::optional<MutableArrayView>& instance,
                                   const PointQueryOptions& options) {
     State& s = *state_;
-    if (!s.built) throw Error("instances: closest_point: no instances (call build first)");
+    check_meshes_unchanged("closest_point");
     if (!(options.max_distance >= 0.0f))
         throw Error("closest_point: max_distance must be >= 0, got " + std::to_string(options.max_distance));
     if (options.sign != DistanceSign::none || out.inside)
@@ -236,7 +255,7 @@ void InstanceAccel::closest_point(const ArrayView& points, const PointOutputs& o
 
 void InstanceAccel::any_hit(const RayBatch& rays, const MutableArrayView& occluded, const QueryOptions& options) {
     State& s = *state_;
-    if (!s.built) throw Error("instances: any_hit: no instances (call build first)");
+    check_meshes_unchanged("any_hit");
     check_rays(rays, s.device);
     const uint64_t n = rays.origins.rows;
     check_array(occluded, {"occluded", {ScalarType::uint8}, 1}, n, s.device);
@@ -252,7 +271,7 @@ void InstanceAccel::ensure_id_order_tables() {
         uint32_t depth = 0;
         s.tables.id_order.push_back(const_cast<Accel*>(a)->backend().bottom_level(true, &depth));
     }
-    ++s.tables.generation;
+    s.tables.generation = ++s.generation_base;
 }
 
 }  // namespace bvhforge

@@ -329,7 +329,8 @@ enum class SignRule : uint32_t { none, ray_parity, pseudo_normal };
 template <class Query>
 BVHF_HD bool inside_by_rule(SignRule rule, const Query& query, const TrianglePseudoNormals* normals, Vec3 p,
                             const ClosestPoint& c, TraversalStatus& status) {
-    if (rule == SignRule::pseudo_normal) return inside_by_pseudo_normal(normals, p, c);
+    // Beyond max_distance there is no closest feature to judge by: the parity vote decides.
+    if (rule == SignRule::pseudo_normal && c.prim != kNoHit) return inside_by_pseudo_normal(normals, p, c);
     return inside_by_parity(query, p, status);
 }
 

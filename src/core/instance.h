@@ -126,17 +126,43 @@ BVHF_HD void closest_point_leaf_in_world(const PackedTriangle* tris, uint32_t fi
     }
 }
 
+/// An absolute bound on how far rounding moves a world distance measured through instance r
+/// near p: the object-frame point W p + t carries about an ulp of |W| |p| + |t| (large when a
+/// big translation cancels), which the object-to-world map scales by up to |M|; the world
+/// triangles and p carry an ulp of |p|. 2^-18 of those magnitudes (infinity norms) covers both.
+BVHF_HD float instance_rounding_slack(const InstanceRecord& r, Vec3 p) {
+    const auto row_norm = [](const float* m) {
+        float n = 0.0f;
+        for (int row = 0; row < 3; ++row)
+            n = fmax_nn(n, fadd(fadd(fabs_(m[4 * row]), fabs_(m[4 * row + 1])), fabs_(m[4 * row + 2])));
+        return n;
+    };
+    const float size = fmax_nn(fmax_nn(fabs_(p.x), fabs_(p.y)), fabs_(p.z));
+    const float shift = fmax_nn(fmax_nn(fabs_(r.world_to_object[3]), fabs_(r.world_to_object[7])), fabs_(r.world_to_object[11]));
+    const float object = fadd(fmul(row_norm(r.world_to_object), size), shift);
+    return fmul(1.0f / 262144.0f, fadd(size, fmul(row_norm(r.object_to_world), object)));
+}
+
 /// The closest point of the world point p on instance `id`: its mesh's tree is searched from p
 /// in the object frame, a box pruned when min_scale^2 times its object-space distance exceeds
-/// the best world distance (a lower bound for any affine transform); triangles are measured in
-/// world space.
+/// the best world distance grown by the rounding slack (a lower bound for any affine
+/// transform, so the tree finds what the brute force finds); triangles are measured in world
+/// space.
 template <int kStack>
 BVHF_HD void closest_point_in_instance(const InstanceRecord* records, const BottomLevel* meshes, uint32_t id, Vec3 p,
                                        InstancePoint& best, TraversalStatus& st) {
     const InstanceRecord r = load_instance(records, id);
     const BottomLevel m = meshes[r.mesh];
+    const float slack = instance_rounding_slack(r, p);
+    const float scale2 = fmin_nn(fmul(r.min_scale, r.min_scale), 3.4028234663852886e38f);  // no inf * 0
+    const auto bound = [&] {
+        const float b = best.c.dist2;
+        if (!(b < bits_float(0x7f800000u))) return b;
+        const float d = fadd(fmul(fsqrt(b), 1.0f + 1.0f / 262144.0f), slack);
+        return fmul(d, d);
+    };
     nearest_first_bvh2<kStack>(
-        m.nodes, transform_point(r.world_to_object, p), fmul(r.min_scale, r.min_scale), [&] { return best.c.dist2; },
+        m.nodes, transform_point(r.world_to_object, p), scale2, bound,
         [&](uint32_t first, uint32_t count) { closest_point_leaf_in_world(m.tris, first, count, r, id, p, best); }, st);
 }
 

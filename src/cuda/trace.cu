@@ -400,11 +400,17 @@ core::BottomLevel CudaBackend::bottom_level(bool id_order_wanted, uint32_t* dept
     DeviceGuard guard(device_id);
     require_tree();
     *depth = traversal_depth_bound(true);
+    // What is made here is made on this mesh's stream; the instances' queries run on the top
+    // level's, so it is complete before the pointer is handed out.
     if (id_order_wanted) {
         ensure_id_order();
+        BVHF_CUDA_CHECK(stream_synchronize(stream_));
         return core::BottomLevel{nullptr, id_order.get()};
     }
-    ensure_trace();  // a wide8 tree's BVH2 trace nodes, made once
+    if (!trace_current) {
+        ensure_trace();  // a wide8 tree's BVH2 trace nodes, made once
+        BVHF_CUDA_CHECK(stream_synchronize(stream_));
+    }
     return core::BottomLevel{trace.get(), triangles.get()};
 }
 

@@ -37,7 +37,7 @@ bool is_glb(std::string_view bytes) { return bytes.size() >= 4 && bytes.substr(0
 
 #if !BVHF_HAVE_GLTF
 
-MeshScene parse_gltf(std::string_view, const std::string& path) {
+MeshScene parse_gltf(std::string_view, const std::string& path, const LoadOptions&) {
     throw Error(located(path, 0, "this build of bvhforge reads no glTF: it was built without tinygltf, nlohmann-json "
                                  "and meshoptimizer (scripts/install-deps.sh installs them; then reconfigure)"));
 }
@@ -196,7 +196,13 @@ uint64_t number_of(const tinygltf::Value& object, const char* key, uint64_t othe
 
 /// Decodes every EXT_meshopt_compression buffer view into its buffer (the fallback buffers are
 /// first grown to their declared sizes).
-void decode_meshopt(tinygltf::Model& model, const std::vector<uint64_t>& fallback_sizes, const std::string& path) {
+void decode_meshopt(tinygltf::Model& model, const std::vector<uint64_t>& fallback_sizes, const std::string& path,
+                    uint64_t max_bytes) {
+    uint64_t total = 0;
+    for (uint64_t size : fallback_sizes) total += size;
+    if (total > max_bytes)
+        fail(path, "glTF: the meshopt fallback buffers declare " + std::to_string(total) + " bytes, beyond the limit of " +
+                       std::to_string(max_bytes) + " (LoadOptions::max_decompressed_bytes)");
     for (size_t i = 0; i < fallback_sizes.size() && i < model.buffers.size(); ++i)
         if (fallback_sizes[i]) model.buffers[i].data.assign(fallback_sizes[i], 0);
     std::vector<unsigned char> decoded;
@@ -224,6 +230,9 @@ void decode_meshopt(tinygltf::Model& model, const std::vector<uint64_t>& fallbac
         if (!attributes && mode != "TRIANGLES" && mode != "INDICES") fail(path, what + ": unknown mode '" + mode + "'");
         if (attributes ? (stride == 0 || stride % 4 || stride > 256) : (stride != 2 && stride != 4))
             fail(path, what + ": byteStride " + std::to_string(stride) + " is not allowed in mode " + mode);
+        if (mode == "TRIANGLES" && count % 3 != 0)
+            fail(path, what + ": " + std::to_string(count) + " indices in mode TRIANGLES, not a multiple of 3");
+        if (!attributes && filter != "NONE") fail(path, what + ": filter " + filter + " in mode " + mode + " (ATTRIBUTES only)");
         if (view.buffer < 0 || static_cast<size_t>(view.buffer) >= model.buffers.size()) fail(path, what + ": no buffer");
         std::vector<unsigned char>& dst = model.buffers[view.buffer].data;
         const uint64_t size = count * stride;
@@ -255,7 +264,7 @@ void decode_meshopt(tinygltf::Model& model, const std::vector<uint64_t>& fallbac
 /// Component values of accessor `index` as doubles (normalised integers mapped as the spec says),
 /// `components` per element, with sparse substitution applied.
 std::vector<double> read_accessor(const tinygltf::Model& model, int index, int components, const std::string& path,
-                                  const std::string& what) {
+                                  const std::string& what, uint64_t max_bytes) {
     if (index < 0 || static_cast<size_t>(index) >= model.accessors.size())
         fail(path, what + ": accessor " + std::to_string(index) + " does not exist");
     const tinygltf::Accessor& a = model.accessors[index];
@@ -281,8 +290,9 @@ std::vector<double> read_accessor(const tinygltf::Model& model, int index, int c
         }
         return 0;
     };
-    // The bytes of buffer view `view_index` from `offset`, holding `n` elements `stride` apart.
-    auto view_bytes = [&](int view_index, uint64_t offset, uint64_t n, uint64_t elem, uint64_t* stride,
+    // The bytes of buffer view `view_index` from `offset`, holding `n` elements `stride` apart
+    // (the view's byteStride, or with `packed`, as sparse data is, the element size).
+    auto view_bytes = [&](int view_index, int64_t offset, uint64_t n, uint64_t elem, bool packed, uint64_t* stride,
                           const std::string& whose) -> const unsigned char* {
         if (view_index < 0 || static_cast<size_t>(view_index) >= model.bufferViews.size())
             fail(path, whose + ": buffer view " + std::to_string(view_index) + " does not exist");
@@ -290,19 +300,29 @@ std::vector<double> read_accessor(const tinygltf::Model& model, int index, int c
         if (view.buffer < 0 || static_cast<size_t>(view.buffer) >= model.buffers.size())
             fail(path, whose + ": buffer view " + std::to_string(view_index) + " names no buffer");
         const std::vector<unsigned char>& data = model.buffers[view.buffer].data;
-        *stride = view.byteStride ? view.byteStride : elem;
-        const uint64_t needed = n == 0 ? 0 : offset + (n - 1) * *stride + elem;
-        if (view.byteOffset > data.size() || view.byteLength > data.size() - view.byteOffset || needed > view.byteLength)
+        *stride = view.byteStride && !packed ? view.byteStride : elem;
+        const uint64_t length = view.byteLength;
+        // Every step checked on its own, so no sum or product can wrap around.
+        const bool fits = offset >= 0 && view.byteOffset <= data.size() && length <= data.size() - view.byteOffset &&
+                          (n == 0 || (elem <= length && uint64_t(offset) <= length - elem &&
+                                      (n - 1) <= (length - elem - uint64_t(offset)) / *stride));
+        if (!fits)
             fail(path, whose + ": " + std::to_string(n) + " elements of " + std::to_string(elem) + " bytes at offset " +
                            std::to_string(offset) + " run past buffer view " + std::to_string(view_index) + " (" +
-                           std::to_string(view.byteLength) + " bytes) or its buffer");
+                           std::to_string(length) + " bytes) or its buffer");
         return data.data() + view.byteOffset + offset;
     };
 
+    // Without a view the elements are zeros (then sparse): bounded by the load limit, as the
+    // inflated size of a compressed file is.
+    if (a.bufferView < 0 && count * element_size > max_bytes)
+        fail(path, name + ": " + std::to_string(count) + " elements without a buffer view exceed the limit of " +
+                       std::to_string(max_bytes) + " bytes (LoadOptions::max_decompressed_bytes)");
     std::vector<double> values(count * components, 0.0);
     if (a.bufferView >= 0) {
         uint64_t stride = 0;
-        const unsigned char* base = view_bytes(a.bufferView, a.byteOffset, count, element_size, &stride, name);
+        const unsigned char* base = view_bytes(a.bufferView, static_cast<int64_t>(a.byteOffset), count, element_size, false,
+                                               &stride, name);
         for (uint64_t i = 0; i < count; ++i)
             for (int c = 0; c < components; ++c) values[i * components + c] = decode(base + i * stride + uint64_t(c) * component_size);
     }
@@ -311,10 +331,10 @@ std::vector<double> read_accessor(const tinygltf::Model& model, int index, int c
         const int index_size = tinygltf::GetComponentSizeInBytes(a.sparse.indices.componentType);
         if (index_size != 1 && index_size != 2 && index_size != 4) fail(path, name + ": sparse indices of an unknown type");
         uint64_t index_stride = 0, value_stride = 0;
-        const unsigned char* idx = view_bytes(a.sparse.indices.bufferView, a.sparse.indices.byteOffset, n,
-                                              index_size, &index_stride, name + " (sparse indices)");
-        const unsigned char* val = view_bytes(a.sparse.values.bufferView, a.sparse.values.byteOffset, n,
-                                              element_size, &value_stride, name + " (sparse values)");
+        const unsigned char* idx = view_bytes(a.sparse.indices.bufferView, a.sparse.indices.byteOffset, n, index_size, true,
+                                              &index_stride, name + " (sparse indices)");
+        const unsigned char* val = view_bytes(a.sparse.values.bufferView, a.sparse.values.byteOffset, n, element_size, true,
+                                              &value_stride, name + " (sparse values)");
         for (uint64_t k = 0; k < n; ++k) {
             uint32_t target = 0;
             std::memcpy(&target, idx + k * index_size, index_size);  // little-endian, as read_u32
@@ -328,7 +348,7 @@ std::vector<double> read_accessor(const tinygltf::Model& model, int index, int c
 }
 
 /// The triangle primitives of one glTF mesh as one Mesh (vertices of each primitive appended).
-Mesh read_mesh(const tinygltf::Model& model, size_t mesh_index, const std::string& path) {
+Mesh read_mesh(const tinygltf::Model& model, size_t mesh_index, const std::string& path, uint64_t max_bytes) {
     Mesh mesh;
     const tinygltf::Mesh& source = model.meshes[mesh_index];
     for (size_t p = 0; p < source.primitives.size(); ++p) {
@@ -339,7 +359,7 @@ Mesh read_mesh(const tinygltf::Model& model, size_t mesh_index, const std::strin
             continue;  // points and lines bound no triangles
         const auto position = primitive.attributes.find("POSITION");
         if (position == primitive.attributes.end()) continue;  // the spec lets a primitive have none
-        const std::vector<double> xyz = read_accessor(model, position->second, 3, path, what + " POSITION");
+        const std::vector<double> xyz = read_accessor(model, position->second, 3, path, what + " POSITION", max_bytes);
         const uint64_t vertex_count = xyz.size() / 3;
         std::vector<uint64_t> order;
         if (primitive.indices >= 0) {
@@ -348,7 +368,7 @@ Mesh read_mesh(const tinygltf::Model& model, size_t mesh_index, const std::strin
             if (type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
                 type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT && type != -1)
                 fail(path, what + ": indices of component type " + std::to_string(type) + " (unsigned integers only)");
-            const std::vector<double> indices = read_accessor(model, primitive.indices, 1, path, what + " indices");
+            const std::vector<double> indices = read_accessor(model, primitive.indices, 1, path, what + " indices", max_bytes);
             order.resize(indices.size());
             for (size_t i = 0; i < indices.size(); ++i) {
                 order[i] = static_cast<uint64_t>(indices[i]);
@@ -430,7 +450,7 @@ Affine local_transform(const tinygltf::Node& node, size_t index, const std::stri
     return m;
 }
 
-MeshScene scene_of(const tinygltf::Model& model, const std::string& path) {
+MeshScene scene_of(const tinygltf::Model& model, const std::string& path, uint64_t max_bytes) {
     MeshScene scene;
     // Roots: the default scene's nodes, else the first scene's, else every node no other names.
     std::vector<int> roots;
@@ -471,7 +491,7 @@ MeshScene scene_of(const tinygltf::Model& model, const std::string& path) {
                 fail(path, "glTF node " + std::to_string(pending.node) + ": mesh " + std::to_string(node.mesh) + " does not exist");
             if (mesh_slot[node.mesh] < 0) {
                 mesh_slot[node.mesh] = static_cast<int>(scene.meshes.size());
-                scene.meshes.push_back(read_mesh(model, node.mesh, path));
+                scene.meshes.push_back(read_mesh(model, node.mesh, path, max_bytes));
                 scene.meshes.back().name = path + "#mesh" + std::to_string(node.mesh);
             }
             scene.instances.push_back({static_cast<uint32_t>(mesh_slot[node.mesh]), world, node.name});
@@ -481,7 +501,7 @@ MeshScene scene_of(const tinygltf::Model& model, const std::string& path) {
     return scene;
 }
 
-MeshScene parse_gltf_document(std::string_view bytes, const std::string& path) {
+MeshScene parse_gltf_document(std::string_view bytes, const std::string& path, uint64_t max_bytes) {
     const bool binary = is_glb(bytes);
     GlbChunks chunks;
     if (binary) chunks = split_glb(bytes, path);
@@ -512,15 +532,15 @@ MeshScene parse_gltf_document(std::string_view bytes, const std::string& path) {
         while (!error.empty() && (error.back() == '\n' || error.back() == ' ')) error.pop_back();
         fail(path, "glTF: " + (error.empty() ? std::string("tinygltf could not load the file") : error));
     }
-    decode_meshopt(model, fallback_sizes, path);
-    return scene_of(model, path);
+    decode_meshopt(model, fallback_sizes, path, max_bytes);
+    return scene_of(model, path, max_bytes);
 }
 
 }  // namespace
 
-MeshScene parse_gltf(std::string_view bytes, const std::string& path) {
+MeshScene parse_gltf(std::string_view bytes, const std::string& path, const LoadOptions& options) {
     try {
-        return parse_gltf_document(bytes, path);
+        return parse_gltf_document(bytes, path, options.max_decompressed_bytes);
     } catch (const Error&) {
         throw;
     } catch (const std::bad_alloc&) {

@@ -60,7 +60,9 @@ Mesh parse_ply(std::string_view bytes, const std::string& path);
 /// True when the bytes start with the GLB magic ("glTF").
 bool is_glb(std::string_view bytes);
 /// glTF 2.0, JSON (external buffers are read relative to the folder of `path`) or GLB. The meshes
-/// are named "<path>#mesh<glTF index>". Throws Error naming the file and the glTF object.
-MeshScene parse_gltf(std::string_view bytes, const std::string& path);
+/// are named "<path>#mesh<glTF index>". Throws Error naming the file and the glTF object; sizes
+/// the file declares but does not hold (meshopt fallback buffers, accessors without a view) are
+/// bounded by options.max_decompressed_bytes.
+MeshScene parse_gltf(std::string_view bytes, const std::string& path, const LoadOptions& options = {});
 
 }  // namespace bvhforge::io

@@ -47,7 +47,7 @@ MeshFormat detect_format(std::string_view bytes, std::string_view path) {
     throw Error(located(path, 0, "unknown mesh format (neither PLY, which starts with a 'ply' line, glTF nor OBJ)"));
 }
 
-MeshScene parse_content(std::string_view bytes, const std::string& path) {
+MeshScene parse_content(std::string_view bytes, const std::string& path, const LoadOptions& options) {
     if (bytes.empty()) throw Error(located(path, 0, "empty file"));
     const MeshFormat format = detect_format(bytes, path);
     if (format != MeshFormat::Gltf) io::reject_wide_encoding(bytes, path);
@@ -55,7 +55,7 @@ MeshScene parse_content(std::string_view bytes, const std::string& path) {
     switch (format) {
         case MeshFormat::Ply: scene.meshes.push_back(io::parse_ply(bytes, path)); break;
         case MeshFormat::Obj: scene.meshes.push_back(io::parse_obj(bytes, path)); break;
-        case MeshFormat::Gltf: scene = io::parse_gltf(bytes, path); break;
+        case MeshFormat::Gltf: scene = io::parse_gltf(bytes, path, options); break;
         case MeshFormat::Unknown:
         case MeshFormat::Undecided: unknown_format(path);
     }
@@ -71,9 +71,9 @@ MeshScene parse_content(std::string_view bytes, const std::string& path) {
 }
 
 /// parse_content, with running out of memory reported against the file.
-MeshScene parse_content_or_out_of_memory(std::string_view bytes, const std::string& path) {
+MeshScene parse_content_or_out_of_memory(std::string_view bytes, const std::string& path, const LoadOptions& options) {
     try {
-        return parse_content(bytes, path);
+        return parse_content(bytes, path, options);
     } catch (const std::bad_alloc&) {
         throw OutOfMemory(located(path, 0, "out of memory parsing " + std::to_string(bytes.size()) + " bytes of mesh data"));
     } catch (const std::length_error&) {
@@ -104,17 +104,17 @@ void check_mesh_head(std::string_view head, const std::string& path) {
 Mesh load_mesh_from_memory(std::string_view file_bytes, const std::string& path, const LoadOptions& options) {
     if (!is_gzip(file_bytes)) {
         check_mesh_head(file_bytes.substr(0, kSniffBytes), path);
-        return single_mesh(parse_content_or_out_of_memory(file_bytes, path), path);
+        return single_mesh(parse_content_or_out_of_memory(file_bytes, path, options), path);
     }
     const std::string bytes = gunzip(file_bytes, path, options, [&](std::string_view head) { check_mesh_head(head, path); });
-    return single_mesh(parse_content_or_out_of_memory(bytes, path), path);
+    return single_mesh(parse_content_or_out_of_memory(bytes, path, options), path);
 }
 
 }  // namespace io
 
 MeshScene load_mesh_scene(const std::string& path, const LoadOptions& options) {
     const std::string bytes = io::read_file_bytes(path, options, [&](std::string_view head) { io::check_mesh_head(head, path); });
-    return parse_content_or_out_of_memory(bytes, path);
+    return parse_content_or_out_of_memory(bytes, path, options);
 }
 
 Mesh load_mesh(const std::string& path, const LoadOptions& options) { return single_mesh(load_mesh_scene(path, options), path); }

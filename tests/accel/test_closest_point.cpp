@@ -363,6 +363,18 @@ TEST_P(ClosestPointOn, SignsAreExactNextToVerticesEdgesAndConcaveParts) {
             EXPECT_GT(inside, count / 10) << c.name;
         }
     }
+    // Beyond max_distance a point has no closest feature: the parity vote signs it (-inf inside).
+    {
+        Accel accel(GetParam());
+        accel.build(cube);
+        PointQueryOptions options;
+        options.sign = DistanceSign::pseudo_normal;
+        options.max_distance = 0.1f;
+        const PointHit centre = accel.closest_point(std::vector<Vec3>{{0, 0, 0}}, options)[0];
+        EXPECT_EQ(centre.inside, 1);
+        EXPECT_EQ(centre.distance, -INFINITY);
+        EXPECT_EQ(centre.prim, kNoHit);
+    }
     // Pseudo-normals follow the geometry: after a refit that moves the cube by 5 in x, the
     // signs move with it.
     Accel accel(GetParam());

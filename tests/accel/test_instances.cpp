@@ -248,6 +248,16 @@ TEST_P(InstancesOn, BadArgumentsAreRefusedNamingTheInstance) {
     transforms = random_transforms(2, 5);
     scene.build({&sphere}, host_view(mesh_of.data(), 2), host_view(transforms.data(), 2, 12));
     expect_error([&] { scene.set_transforms(host_view(transforms.data(), 1, 12)); }, "1 rows, expected 2");
+    // A failed build leaves no instances; a mesh rebuilt since build() is refused, not traced.
+    mesh_of[1] = 9;
+    expect_error([&] { scene.build({&sphere}, host_view(mesh_of.data(), 2), host_view(transforms.data(), 2, 12)); },
+                 "names mesh 9");
+    expect_error([&] { scene.closest_hit(rays, out, std::nullopt); }, "call build first");
+    expect_error([&] { scene.set_transforms(host_view(transforms.data(), 2, 12)); }, "before build");
+    mesh_of[1] = 0;
+    scene.build({&sphere}, host_view(mesh_of.data(), 2), host_view(transforms.data(), 2, 12));
+    sphere.build(bvhf_test::icosphere(2).mesh);
+    expect_error([&] { scene.closest_hit(rays, out, std::nullopt); }, "meshes[0] was rebuilt");
     if (GetParam().is_cuda()) {
         Accel on_cpu(Device::cpu());
         on_cpu.build(bvhf_test::icosphere(1).mesh);
@@ -316,4 +326,44 @@ TEST_P(InstancesOn, ClosestPointsEqualTheBruteForceAndTheFlattenedScene) {
     PointOutputs out;
     out.distance = host_view(dist.data(), dist.size());
     EXPECT_THROW(scene.closest_point(host_view(&pts[0].x, pts.size(), 3), out, std::nullopt, signed_), Error);
+}
+
+TEST_P(InstancesOn, FarTranslationsKeepTheTreeEqualToTheBruteForce) {
+    // A mesh of size 0.02 turned and moved 1e4 away: the object-frame point W p + t loses to
+    // cancellation what the box test's relative slack does not cover without the absolute one.
+    Mesh small = bvhf_test::icosphere(2).mesh;
+    for (Vec3& v : small.vertices) v = Vec3{0.01f * v.x, 0.01f * v.y, 0.01f * v.z};
+    Accel mesh(GetParam());
+    mesh.build(small);
+    const size_t n = 8;
+    std::vector<uint32_t> mesh_of(n, 0);
+    std::vector<double> transforms;
+    for (size_t i = 0; i < n; ++i) {
+        const double a = 0.7 + 0.1 * i, c = std::cos(a), s = std::sin(a);
+        const double row[12] = {c, -s, 0, 1e4 + 0.05 * i, s, c, 0, -1e4, 0, 0, 1, 3e3};
+        transforms.insert(transforms.end(), row, row + 12);
+    }
+    InstanceAccel scene(GetParam());
+    scene.build({&mesh}, host_view(mesh_of.data(), n), host_view(transforms.data(), n, 12));
+    std::mt19937 rng(2);
+    std::uniform_real_distribution<float> u(-0.05f, 0.45f);
+    std::vector<Vec3> pts(4000);
+    for (Vec3& p : pts) p = Vec3{1e4f + u(rng), -1e4f + 0.2f * u(rng), 3e3f + 0.2f * u(rng)};
+    const auto query = [&](bool brute) {
+        std::vector<float> dist(pts.size());
+        std::vector<int32_t> prim(pts.size()), inst(pts.size());
+        PointOutputs out;
+        out.distance = host_view(dist.data(), dist.size());
+        out.prim = host_view(prim.data(), prim.size());
+        PointQueryOptions o;
+        o.brute_force = brute;
+        scene.closest_point(host_view(&pts[0].x, pts.size(), 3), out, host_view(inst.data(), inst.size()), o);
+        return std::make_tuple(dist, prim, inst);
+    };
+    const auto tree = query(false), brute = query(true);
+    size_t differ = 0;
+    for (size_t k = 0; k < pts.size(); ++k)
+        differ += std::get<0>(tree)[k] != std::get<0>(brute)[k] || std::get<1>(tree)[k] != std::get<1>(brute)[k] ||
+                  std::get<2>(tree)[k] != std::get<2>(brute)[k];
+    EXPECT_EQ(differ, 0u) << "of " << pts.size() << " points";
 }

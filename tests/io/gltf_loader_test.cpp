@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -355,6 +356,29 @@ TEST(GltfLoader, MeshoptCompressedBuffersDecodeToTheOriginalData) {
     std::memcpy(&json_size, corrupt.data() + 12, 4);
     corrupt[20 + json_size + 8] = '\x7f';  // the vertex codec's header byte (0xa0 is its version 0)
     expect_load_error(write_gltf("gltf", "corrupt.glb", corrupt), {"buffer view 0", "corrupt compressed data"});
+
+    // Index counts not a multiple of 3 in mode TRIANGLES (meshoptimizer only asserts it), a
+    // filter outside ATTRIBUTES mode, and fallback buffers larger than the load limit.
+    const auto with = [&](const std::function<void(Json&)>& change) {
+        Json buffers = Json::array({{{"byteLength", g.blob().size()}},
+                                    {{"byteLength", vbytes + ibytes}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}}});
+        Json saved = doc;
+        change(doc);
+        const std::string bytes = g.glb(buffers);
+        doc = saved;
+        return bytes;
+    };
+    expect_load_error(write_gltf("gltf", "count.glb", with([&](Json& d) {
+                          d["bufferViews"][1]["extensions"]["EXT_meshopt_compression"]["count"] = tri.size() - 2;
+                      })),
+                      {"buffer view 1", "not a multiple of 3"});
+    expect_load_error(write_gltf("gltf", "filter.glb", with([&](Json& d) {
+                          d["bufferViews"][1]["extensions"]["EXT_meshopt_compression"]["filter"] = "OCTAHEDRAL";
+                      })),
+                      {"buffer view 1", "ATTRIBUTES only"});
+    bvhforge::LoadOptions small;
+    small.max_decompressed_bytes = 1000;
+    expect_load_error_with(write_gltf("gltf", "big.glb", glb), small, {"fallback buffers declare", "limit"});
 }
 
 /// A one-triangle document to break in one place.
@@ -405,6 +429,26 @@ TEST(GltfLoader, MalformedDocumentsFailNamingTheObject) {
         Gltf g = one_triangle();
         g.doc()["meshes"][0]["primitives"][0]["mode"] = 1;  // lines
         expect_load_error(write_gltf("gltf-bad", "lines.gltf", g.embedded()), {"no triangles"});
+    }
+    {
+        Gltf g = one_triangle();
+        g.doc()["accessors"][0]["byteOffset"] = 18446744073709547520ull;  // 2^64 - 4096: must not wrap around
+        expect_load_error(write_gltf("gltf-bad", "offset.gltf", g.embedded()), {"accessor 0", "run past buffer view 0"});
+    }
+    {
+        Gltf g = one_triangle();  // a sparse accessor with a negative offset into its indices
+        g.doc()["accessors"][0]["sparse"] = {{"count", 1},
+                                             {"indices", {{"bufferView", 1}, {"componentType", kUShort}, {"byteOffset", -100}}},
+                                             {"values", {{"bufferView", 0}}}};
+        expect_load_error(write_gltf("gltf-bad", "sparse.gltf", g.embedded()), {"sparse indices", "run past"});
+    }
+    {
+        Gltf g = one_triangle();  // no view, 2^30 zero positions: beyond a 1 MiB limit
+        g.doc()["accessors"][0].erase("bufferView");
+        g.doc()["accessors"][0]["count"] = 1u << 30;
+        bvhforge::LoadOptions small;
+        small.max_decompressed_bytes = 1u << 20;
+        expect_load_error_with(write_gltf("gltf-bad", "viewless.gltf", g.embedded()), small, {"without a buffer view", "limit"});
     }
     {
         Gltf g = one_triangle();
