@@ -198,10 +198,7 @@ void Accel::closest_hit(const RayBatch& rays, const HitOutputs& out, const Query
     require_queryable(*backend_, "closest_hit", options.brute_force);
     check_rays(rays, device_);
     const uint64_t n = rays.origins.rows;
-    check_optional(out.t, {"t", kReal, 1}, n, device_);
-    check_optional(out.u, {"u", kReal, 1}, n, device_);
-    check_optional(out.v, {"v", kReal, 1}, n, device_);
-    check_optional(out.prim, {"prim", kIndex, 1}, n, device_);
+    check_hit_outputs(out, n, device_);
     if (n == 0) return;
     backend_->closest_hit(rays, out, options);
 }
@@ -249,17 +246,8 @@ std::vector<uint8_t> Accel::any_hit(std::span<const Ray> rays, const QueryOption
 void Accel::closest_point(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options) {
     if (!options.brute_force) require_built(*backend_, "closest_point");
     else if (backend_->num_triangles() == 0) throw Error("closest_point: no geometry (call build first)");
-    if (!(options.max_distance >= 0.0f)) {
-        throw Error("closest_point: max_distance must be >= 0, got " + std::to_string(options.max_distance));
-    }
-    check_array(points, {"points", kReal, 3}, ~0ull, device_);
+    check_point_query(points, out, options, device_);
     const uint64_t n = points.rows;
-    check_optional(out.distance, {"distance", kReal, 1}, n, device_);
-    check_optional(out.u, {"u", kReal, 1}, n, device_);
-    check_optional(out.v, {"v", kReal, 1}, n, device_);
-    check_optional(out.prim, {"prim", kIndex, 1}, n, device_);
-    check_optional(out.point, {"point", kReal, 3}, n, device_);
-    check_optional(out.inside, {"inside", {ScalarType::uint8}, 1}, n, device_);
     if (out.inside && options.sign == DistanceSign::none) {
         throw Error("closest_point: the inside output needs a sign (PointQueryOptions::sign = ray_parity or pseudo_normal)");
     }

@@ -85,4 +85,29 @@ inline void check_rays(const RayBatch& rays, const Device& device) {
     if (!rays.tmax && std::isnan(rays.tmax_value)) throw Error("tmax: NaN");
 }
 
+/// The closest-hit outputs for n rays: t, u, v real, prim an index type, each (N) where given.
+inline void check_hit_outputs(const HitOutputs& out, uint64_t n, const Device& device) {
+    check_optional(out.t, {"t", kReal, 1}, n, device);
+    check_optional(out.u, {"u", kReal, 1}, n, device);
+    check_optional(out.v, {"v", kReal, 1}, n, device);
+    check_optional(out.prim, {"prim", kIndex, 1}, n, device);
+}
+
+/// A closest-point query: max_distance >= 0, points (N, 3) real, and the outputs, each (N) where
+/// given (point (N, 3), inside uint8).
+inline void check_point_query(const ArrayView& points, const PointOutputs& out, const PointQueryOptions& options,
+                              const Device& device) {
+    if (!(options.max_distance >= 0.0f)) {
+        throw Error("closest_point: max_distance must be >= 0, got " + std::to_string(options.max_distance));
+    }
+    check_array(points, {"points", kReal, 3}, ~0ull, device);
+    const uint64_t n = points.rows;
+    check_optional(out.distance, {"distance", kReal, 1}, n, device);
+    check_optional(out.u, {"u", kReal, 1}, n, device);
+    check_optional(out.v, {"v", kReal, 1}, n, device);
+    check_optional(out.prim, {"prim", kIndex, 1}, n, device);
+    check_optional(out.point, {"point", kReal, 3}, n, device);
+    check_optional(out.inside, {"inside", {ScalarType::uint8}, 1}, n, device);
+}
+
 }  // namespace bvhforge::argument_checks

@@ -222,10 +222,7 @@ void InstanceAccel::closest_hit(const RayBatch& rays, const HitOutputs& out, con
     check_meshes_unchanged("closest_hit");
     check_rays(rays, s.device);
     const uint64_t n = rays.origins.rows;
-    check_optional(out.t, {"t", kReal, 1}, n, s.device);
-    check_optional(out.u, {"u", kReal, 1}, n, s.device);
-    check_optional(out.v, {"v", kReal, 1}, n, s.device);
-    check_optional(out.prim, {"prim", kIndex, 1}, n, s.device);
+    check_hit_outputs(out, n, s.device);
     check_optional(instance, {"instance", kIndex, 1}, n, s.device);
     if (n == 0) return;
     if (options.brute_force) ensure_id_order_tables();
@@ -236,17 +233,10 @@ void InstanceAccel::closest_point(const ArrayView& points, const PointOutputs& o
                                   const PointQueryOptions& options) {
     State& s = *state_;
     check_meshes_unchanged("closest_point");
-    if (!(options.max_distance >= 0.0f))
-        throw Error("closest_point: max_distance must be >= 0, got " + std::to_string(options.max_distance));
     if (options.sign != DistanceSign::none || out.inside)
         throw Error("instances: closest_point: signed distances through instances are not supported yet (sign must be none)");
-    check_array(points, {"points", kReal, 3}, ~0ull, s.device);
+    check_point_query(points, out, options, s.device);
     const uint64_t n = points.rows;
-    check_optional(out.distance, {"distance", kReal, 1}, n, s.device);
-    check_optional(out.u, {"u", kReal, 1}, n, s.device);
-    check_optional(out.v, {"v", kReal, 1}, n, s.device);
-    check_optional(out.prim, {"prim", kIndex, 1}, n, s.device);
-    check_optional(out.point, {"point", kReal, 3}, n, s.device);
     check_optional(instance, {"instance", kIndex, 1}, n, s.device);
     if (n == 0) return;
     if (options.brute_force) ensure_id_order_tables();
