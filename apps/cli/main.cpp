@@ -35,8 +35,9 @@ common options:
   --sah-bins N, --max-leaf N binned-SAH builder settings (defaults 32, 8)
   --hploc-kernel K           GPU H-PLOC kernel variant for comparisons: standard (default),
                              shared-counter, key64, block256
-  --layout auto|bvh2|wide8   what rays traverse: the binary tree, or the compressed 8-wide
-                             BVH made from it (auto: bvh2 until wide8 is measured on GPUs)
+  --layout auto|bvh2|wide8|simd8  what rays traverse: the binary tree, the compressed 8-wide
+                             BVH made from it, or the CPU's SIMD 8-wide BVH (auto: simd8 on
+                             the CPU, bvh2 on GPUs until wide8 is measured there)
   --frame-tile WxH           GPU pixels per thread block of the frame kernel (default 16x8)
   --frame-schedule S         GPU frame schedule: fused (default), persistent, separate-ao, sorted-ao
   --test watertight|moller-trumbore   triangle test (default watertight)

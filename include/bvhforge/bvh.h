@@ -40,14 +40,16 @@ enum class HplocKernel {
 
 /// The layout ray queries traverse, made from the BVH2 at the end of each build.
 enum class TraceLayout {
-    automatic,  ///< bvh2 for now: wide8 becomes the GPU's default once measured faster there
-                ///< (docs/performance.md, issue 12)
+    automatic,  ///< the CPU: simd8 (bvh2 in a build without Highway); the GPU: bvh2 for now, wide8
+                ///< once measured faster there (docs/performance.md, issues 12 and 15)
     bvh2,       ///< the binary tree, one 64-byte node per inner node (Aila and Laine 2009)
     wide8,      ///< the compressed 8-wide BVH (Ylitie, Karras and Laine 2017): 80-byte nodes with
                 ///< 8-bit child boxes, leaves of up to 3 triangles; needs leaves of at most 24
+    simd8,      ///< the CPU's 8-wide BVH (as Embree's BVH8): float child boxes tested 8 at once and
+                ///< leaves of triangles in blocks of 8, traced with SIMD (SSE4, AVX2, AVX-512);
+                ///< CPU only, in builds with Google Highway
 };
-
-/// Names as the CLI and Python spell them: "auto", "bvh2", "wide8".
+/// Names as the CLI and Python spell them: "auto", "bvh2", "wide8", "simd8".
 const char* trace_layout_name(TraceLayout layout);
 TraceLayout parse_trace_layout(const std::string& name);  ///< throws Error for an unknown name
 
@@ -92,14 +94,10 @@ struct BuildOptions {
 
 /// The layout a tree whose largest leaf holds `largest_leaf` triangles gets on that device:
 /// `automatic` as documented above, and bvh2 for trees whose leaves wide8 cannot take. An
-/// explicit wide8 stays wide8 (the conversion then refuses such leaves with an Error).
-inline TraceLayout resolved_trace_layout(const BuildOptions& o, bool gpu, uint32_t largest_leaf) {
-    if (o.layout != TraceLayout::automatic) return o.layout;
-    (void)gpu;  // wide8 on the GPU, once its GPU round has shown it faster (issue 12)
-    (void)largest_leaf;
-    return TraceLayout::bvh2;
-}
-
+/// explicit layout stays what it is (a build refuses the ones the device or the tree cannot take).
+TraceLayout resolved_trace_layout(const BuildOptions& o, bool gpu, uint32_t largest_leaf);
+/// Whether this build of the library can trace the simd8 layout (it was built with Highway).
+bool simd8_supported();
 /// The largest leaf a build with these options can make (LBVH and H-PLOC: one triangle).
 inline uint32_t largest_leaf_bound(const BuildOptions& o) { return o.builder == Builder::sah ? o.max_leaf_size : 1u; }
 

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "bvhforge/camera.h"
+#include "bvhforge/mesh.h"
 #include "bvhforge/types.h"
 
 namespace bvhforge {
@@ -59,6 +60,14 @@ Frame make_frame(const Camera& camera, bool with_ao);
 /// The camera's primary rays (pixel (i, j) at j * width + i), t in [1e-6, FLT_MAX], exactly the
 /// rays the frame traces.
 std::vector<Ray> primary_rays(const Camera& camera);
+
+/// The AO rays the frame traces from its primary hits, exactly (docs/conventions.md, "Ambient
+/// occlusion"): for each pixel of `frame` with a hit (face_ids and t of a frame of this camera over
+/// `mesh`), in pixel order, its `samples` rays in sample order, t in [1e-4, FLT_MAX]. `pixel[k]` is
+/// the pixel of ray k when given. For peers and tools that trace the course's rays themselves.
+/// Throws Error for a frame of another size or a face id outside the mesh.
+std::vector<Ray> ao_rays(const Camera& camera, const Frame& frame, const Mesh& mesh, uint32_t samples,
+                         std::vector<uint32_t>* pixel = nullptr);
 
 /// Throws Error for a camera that cannot give a true frame: a viewport that is empty or larger than
 /// 2^32 pixels, focal lengths that are not finite and positive, a principal point that is not

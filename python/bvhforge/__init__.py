@@ -30,7 +30,7 @@ from . import _core
 
 __all__ = [
     "Accel", "Instances", "InstanceHits", "InstancePoints", "AllHits", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
-    "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_mesh_scene", "MeshScene", "gltf_supported", "load_camera", "save_camera",
+    "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_mesh_scene", "MeshScene", "gltf_supported", "simd8_supported", "load_camera", "save_camera", "ao_rays",
     "look_at", "primary_rays", "procedural_scene", "load_workload_scene", "write_face_id_png", "write_ao_png",
 ]
 __version__ = "0.2.0"
@@ -163,9 +163,10 @@ class Accel:
     morton_bits, morton_layout, sah_bins, max_leaf_size, hploc_kernel:
         builder settings (see the C++ bvhforge::BuildOptions).
     layout:
-        what rays traverse: "auto" (the default, "bvh2" for now), "bvh2" (the
-        binary tree) or "wide8" (the compressed 8-wide BVH of Ylitie et al. 2017). Hits are the
-        same either way; ``Accel.layout`` says which one is traced.
+        what rays traverse: "auto" (the default: "simd8" on the CPU, "bvh2" on the GPU for now),
+        "bvh2" (the binary tree), "wide8" (the compressed 8-wide BVH of Ylitie et al. 2017) or
+        "simd8" (the CPU's 8-wide BVH, traced with SIMD instructions; CPU only). Hits are the
+        same bit for bit whichever is traced; ``Accel.layout`` says which one is.
 
     The build waits for its input check (so bad input raises here), not for the build itself.
     """
@@ -448,7 +449,7 @@ class Accel:
 
     @property
     def layout(self) -> str:
-        """The layout rays traverse: "bvh2" or "wide8"."""
+        """The layout rays traverse: "bvh2", "wide8" or "simd8"."""
         return self._core.layout
 
     def __repr__(self) -> str:
@@ -688,6 +689,11 @@ def load_mesh_scene(path: str, max_decompressed_bytes: int = 4 << 30) -> MeshSce
     return MeshScene(meshes, mesh, transforms, names)
 
 
+def simd8_supported() -> bool:
+    """Whether this build traces the CPU's SIMD layout "simd8" (it was built with Google Highway)."""
+    return _core.simd8_supported()
+
+
 def gltf_supported() -> bool:
     """Whether this build reads glTF files (it was built with tinygltf and meshoptimizer)."""
     return _core.gltf_supported()
@@ -712,6 +718,18 @@ def primary_rays(camera: Camera) -> Tuple[np.ndarray, np.ndarray]:
     """The camera's rays through each pixel centre (pixel (i, j) at row j * W + i): origins and
     directions (W * H, 3) float32, exactly the rays the frame traces."""
     return _core.primary_rays(camera)
+
+
+def ao_rays(camera: Camera, frame: "Frame", vertices: Any, faces: Any, samples: int = 8
+            ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ambient-occlusion rays a frame traces from its primary hits, exactly (the course's
+    sampling): origins and directions (n, 3) float32 and each ray's pixel (n,) uint32, a hit
+    pixel's `samples` rays in a row, t from 1e-4. `frame` is :meth:`Accel.render`'s for this camera
+    over this mesh. For tracing the course's rays with another library."""
+    return _core.ao_rays(camera, np.ascontiguousarray(_host(frame.face_ids), dtype=np.int32).reshape(-1),
+                         np.ascontiguousarray(_host(frame.t), dtype=np.float32).reshape(-1),
+                         np.ascontiguousarray(vertices, dtype=np.float32), np.ascontiguousarray(faces, dtype=np.uint32),
+                         samples)
 
 
 def procedural_scene(triangles: int = 300_000, seed: int = 1) -> Tuple[np.ndarray, np.ndarray, Optional[Camera]]:

@@ -668,6 +668,35 @@ NB_MODULE(_core, m) {
         const size_t n = rays.size();
         return nb::make_tuple(numpy_array(std::move(o), {n, 3}), numpy_array(std::move(d), {n, 3}));
     });
+    m.def(
+        "ao_rays",
+        [](const Camera& camera, nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> face_ids,
+           nb::ndarray<const float, nb::ndim<1>, nb::c_contig, nb::device::cpu> t,
+           nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu> vertices,
+           nb::ndarray<const uint32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu> faces, uint32_t samples) {
+            if (vertices.shape(1) != 3 || faces.shape(1) != 3) throw Error("ao_rays: vertices and faces must be (N, 3)");
+            Frame frame;
+            frame.width = camera.width;
+            frame.height = camera.height;
+            frame.face_ids.assign(face_ids.data(), face_ids.data() + face_ids.shape(0));
+            frame.t.assign(t.data(), t.data() + t.shape(0));
+            Mesh mesh;
+            mesh.vertices.resize(vertices.shape(0));
+            mesh.triangles.resize(faces.shape(0));
+            std::memcpy(mesh.vertices.data(), vertices.data(), mesh.vertices.size() * sizeof(Vec3));
+            std::memcpy(mesh.triangles.data(), faces.data(), mesh.triangles.size() * sizeof(TriangleIndices));
+            std::vector<uint32_t> pixel;
+            const std::vector<Ray> rays = ao_rays(camera, frame, mesh, samples, &pixel);
+            std::vector<float> o(3 * rays.size()), d(3 * rays.size());
+            for (size_t k = 0; k < rays.size(); ++k) {
+                o[3 * k] = rays[k].origin.x, o[3 * k + 1] = rays[k].origin.y, o[3 * k + 2] = rays[k].origin.z;
+                d[3 * k] = rays[k].dir.x, d[3 * k + 1] = rays[k].dir.y, d[3 * k + 2] = rays[k].dir.z;
+            }
+            const size_t n = rays.size();
+            return nb::make_tuple(numpy_array(std::move(o), {n, 3}), numpy_array(std::move(d), {n, 3}),
+                                  numpy_array(std::move(pixel), {n}));
+        },
+        "camera"_a, "face_ids"_a, "t"_a, "vertices"_a, "faces"_a, "samples"_a);
 
     const auto mesh_arrays = [](Mesh&& mesh) {
         std::vector<float> v(3 * mesh.vertices.size());
@@ -707,6 +736,7 @@ NB_MODULE(_core, m) {
         },
         "path"_a, "max_decompressed_bytes"_a = LoadOptions{}.max_decompressed_bytes);
     m.def("gltf_supported", &gltf_supported);
+    m.def("simd8_supported", &simd8_supported);
     m.def(
         "procedural_scene",
         [mesh_arrays](uint64_t triangles, uint32_t seed) {

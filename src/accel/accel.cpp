@@ -27,6 +27,12 @@ void check_build_options(const BuildOptions& o, const Device& device) {
     if (o.layout == TraceLayout::wide8 && largest_leaf_bound(o) > kWide8MaxLeaf) {
         throw Error(wide8_leaf_message("max_leaf_size is " + std::to_string(o.max_leaf_size)));
     }
+    if (o.layout == TraceLayout::simd8 && !device.is_cpu()) {
+        throw Error("the simd8 layout is the CPU's (SIMD traversal); a CUDA device traces bvh2 or wide8");
+    }
+    if (o.layout == TraceLayout::simd8 && !simd8_supported()) {
+        throw Error("the simd8 layout needs a build of bvhforge with Google Highway (libhwy-dev); this one traces bvh2");
+    }
     if (o.hploc_kernel != HplocKernel::standard && (o.builder != Builder::hploc || device.is_cpu())) {
         throw Error(std::string("hploc_kernel ") + hploc_kernel_name(o.hploc_kernel) +
                     " is a GPU H-PLOC kernel variant (builder hploc on a CUDA device)");

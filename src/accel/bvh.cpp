@@ -1,9 +1,11 @@
-// The names of builders and kernel variants, and phase sums (bvhforge/bvh.h).
+// The names of builders, kernel variants and layouts, the layout each device traces, and phase
+// sums (bvhforge/bvh.h).
 #include <string>
 #include <vector>
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/error.h"
+#include "cpu/simd8.h"
 
 namespace bvhforge {
 
@@ -44,16 +46,26 @@ const char* trace_layout_name(TraceLayout layout) {
         case TraceLayout::automatic: return "auto";
         case TraceLayout::bvh2: return "bvh2";
         case TraceLayout::wide8: return "wide8";
+        case TraceLayout::simd8: return "simd8";
     }
     return "?";
 }
 
 TraceLayout parse_trace_layout(const std::string& name) {
-    for (TraceLayout l : {TraceLayout::automatic, TraceLayout::bvh2, TraceLayout::wide8}) {
+    for (TraceLayout l : {TraceLayout::automatic, TraceLayout::bvh2, TraceLayout::wide8, TraceLayout::simd8}) {
         if (name == trace_layout_name(l)) return l;
     }
-    throw Error("unknown trace layout '" + name + "' (expected auto, bvh2 or wide8)");
+    throw Error("unknown trace layout '" + name + "' (expected auto, bvh2, wide8 or simd8)");
 }
+
+TraceLayout resolved_trace_layout(const BuildOptions& o, bool gpu, uint32_t largest_leaf) {
+    if (o.layout != TraceLayout::automatic) return o.layout;
+    (void)largest_leaf;
+    if (gpu) return TraceLayout::bvh2;  // wide8 on the GPU, once its GPU round has shown it faster (issue 12)
+    return cpu::simd8_available() ? TraceLayout::simd8 : TraceLayout::bvh2;
+}
+
+bool simd8_supported() { return cpu::simd8_available(); }
 
 std::string wide8_leaf_message(const std::string& found) {
     return "the wide8 layout takes leaves of at most " + std::to_string(kWide8MaxLeaf) + " triangles; " + found +

@@ -1,4 +1,4 @@
-// The frame's cameras and primary rays, the same on every device.
+// The frame's cameras, primary rays and AO rays, the same on every device.
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -75,6 +75,37 @@ std::vector<Ray> primary_rays(const Camera& camera) {
         for (uint32_t i = 0; i < camera.width; ++i) {
             rays[size_t(j) * camera.width + i] =
                 Ray{camera.centre, core::kPrimaryTmin, core::primary_ray_direction(camera, i, uint32_t(j)), core::kFltMax};
+        }
+    }
+    return rays;
+}
+
+std::vector<Ray> ao_rays(const Camera& camera, const Frame& frame, const Mesh& mesh, uint32_t samples,
+                         std::vector<uint32_t>* pixel) {
+    check_camera(camera);
+    const size_t pixels = size_t(camera.width) * camera.height;
+    if (frame.width != camera.width || frame.height != camera.height || frame.face_ids.size() != pixels ||
+        frame.t.size() != pixels) {
+        throw Error("ao_rays: the frame is not one of this camera's " + std::to_string(camera.width) + " x " +
+                    std::to_string(camera.height) + " pixels");
+    }
+    std::vector<Ray> rays;
+    if (pixel) pixel->clear();
+    for (size_t p = 0; p < pixels; ++p) {
+        const int32_t face = frame.face_ids[p];
+        if (face < 0) continue;
+        if (static_cast<size_t>(face) >= mesh.triangles.size()) {
+            throw Error("ao_rays: pixel " + std::to_string(p) + " has face id " + std::to_string(face) + ", the mesh " +
+                        std::to_string(mesh.triangles.size()) + " triangles");
+        }
+        const TriangleIndices& t = mesh.triangles[face];
+        const uint32_t i = uint32_t(p % camera.width), j = uint32_t(p / camera.width);
+        const core::AoFrame f = core::ao_frame(camera.centre, core::primary_ray_direction(camera, i, j), frame.t[p],
+                                               mesh.vertices[t.v0], mesh.vertices[t.v1], mesh.vertices[t.v2]);
+        const uint32_t seed = core::ao_seed(uint32_t(p), frame.t[p]);
+        for (uint32_t s = 0; s < samples; ++s) {
+            rays.push_back(Ray{f.origin, core::kAoTmin, core::ao_sample_direction(f, seed, s), core::kFltMax});
+            if (pixel) pixel->push_back(uint32_t(p));
         }
     }
     return rays;

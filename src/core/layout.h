@@ -1,5 +1,5 @@
 // The memory layouts queries read, private to the library: the traversal node, the packed
-// triangle, the wide node and the compressed wide node. Both backends store them alike, so a tree built on one device traces on the other.
+// triangle, the wide node, the compressed wide node and the CPU's SIMD wide node and triangle block. Both backends store them alike, so a tree built on one device traces on the other.
 #pragma once
 
 #include <cstdint>
@@ -65,5 +65,31 @@ struct alignas(16) CompressedWideNode {
     uint8_t qhi_x[kWidth], qhi_y[kWidth], qhi_z[kWidth];
 };
 static_assert(sizeof(CompressedWideNode) == 80, "CompressedWideNode must stay 80 bytes");
+
+/// One node of the CPU's 8-wide BVH (TraceLayout::simd8; src/cpu/simd8_traverse.cpp), 256 bytes:
+/// the child boxes as structure of arrays, so that one SIMD instruction per plane tests all eight
+/// (the node of Embree's BVH8 and tinybvh's BVH8_CPU). An empty slot has the box lo = +inf,
+/// hi = -inf, which no ray enters, and child kEmpty. A leaf child holds `count` triangles in
+/// blocks first_block.. of 8 (the last one partly filled).
+struct alignas(64) Simd8Node {
+    static constexpr uint32_t kWidth = 8;
+    static constexpr uint32_t kEmpty = 0xFFFFFFFFu;
+    float lo[3][kWidth];     ///< [axis][child]
+    float hi[3][kWidth];
+    uint32_t child[kWidth];  ///< inner: node index; leaf: kLeafFlag | first block; empty: kEmpty
+    uint32_t count[kWidth];  ///< triangles of a leaf child, 0 for the others
+};
+static_assert(sizeof(Simd8Node) == 256, "Simd8Node must stay 256 bytes");
+
+/// Eight triangles of one leaf as structure of arrays, so that one SIMD triangle test takes all of
+/// them, 384 bytes. Lanes past the leaf's count repeat nothing and are masked off by the traversal.
+struct alignas(64) TriangleBlock {
+    static constexpr uint32_t kLanes = 8;
+    float v[3][3][kLanes];    ///< [vertex][axis][lane]
+    uint32_t id[kLanes];      ///< original triangle ids
+    uint32_t slot[kLanes];    ///< slots in the BVH2's packed triangles (what hits report)
+    uint32_t pad[kLanes];
+};
+static_assert(sizeof(TriangleBlock) == 384, "TriangleBlock must stay 384 bytes");
 
 }  // namespace bvhforge

@@ -70,6 +70,13 @@ BVHF_HD bool slabs_overlap(float tn_x, float tf_x, float tn_y, float tf_y, float
     return t0 <= t1;
 }
 
+/// Whether a box the ray enters at t_entry (as slabs_overlap returned it) may still hold a hit no
+/// farther than a lowered tmax: slabs_overlap's own test redone for the new tmax, whose far end
+/// carries the same slack. Pruning a pushed subtree by anything stricter would drop triangles the
+/// box test keeps: coplanar ones hit at one t but computed a few ulp apart, which brute force
+/// orders by those ulp.
+BVHF_HD bool entry_within(float t_entry, float tmax) { return t_entry <= tmax + fabs_(tmax) * kSlabSlack; }
+
 /// Slab test of the box [lo, hi] against the ray on [tmin, tmax]. On a hit, t_entry is the
 /// (conservative) entry distance. A ray lying in a slab's plane (0 * inf = NaN) counts as inside:
 /// the NaN is ignored by the max / min. A ray that never enters a slab gets +inf or -inf there,

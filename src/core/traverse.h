@@ -2,8 +2,8 @@
 // queries on the CPU and the GPU, over the 64-byte TraceNode layout (Aila and Laine 2009): one
 // fetch gives both children's boxes. Leaf children are intersected as soon as their box is hit;
 // of two inner children the nearer is entered and the farther pushed with its entry distance, so a
-// popped node whose entry lies beyond the best hit so far is skipped. Each push is one level
-// deeper, so a stack of `kStackSize` entries never overflows on a tree of depth <= kStackSize.
+// popped node whose entry lies beyond the best hit so far (core::entry_within) is skipped. Each
+// push is one level deeper, so a stack of `kStackSize` entries never overflows on a tree of depth <= kStackSize.
 #pragma once
 
 #include <cstdint>
@@ -73,17 +73,17 @@ BVHF_HD bool traverse_bvh2(const TraceNode* nodes, const RayData& ray, float& tm
         if (hit_left && left_leaf && hit_right && right_leaf && t_right < t_left) {
             if (leaf(n.right & ~kLeafFlag, n.right_count, tmax)) return true;
             hit_right = false;
-            hit_left = t_left <= tmax;
+            hit_left = entry_within(t_left, tmax);
         }
         if (hit_left && left_leaf) {
             if (leaf(n.left & ~kLeafFlag, n.left_count, tmax)) return true;
             hit_left = false;
-            hit_right = hit_right && t_right <= tmax;
+            hit_right = hit_right && entry_within(t_right, tmax);
         }
         if (hit_right && right_leaf) {
             if (leaf(n.right & ~kLeafFlag, n.right_count, tmax)) return true;
             hit_right = false;
-            hit_left = hit_left && t_left <= tmax;
+            hit_left = hit_left && entry_within(t_left, tmax);
         }
         if (hit_left && hit_right) {
             const bool right_first = t_right < t_left;
@@ -103,7 +103,7 @@ BVHF_HD bool traverse_bvh2(const TraceNode* nodes, const RayData& ray, float& tm
         for (;;) {
             if (sp == 0) return false;
             const Entry e = stack[--sp];
-            if (kAnyHit || e.t <= tmax) {
+            if (kAnyHit || entry_within(e.t, tmax)) {
                 node = e.node;
                 break;
             }

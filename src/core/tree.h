@@ -20,6 +20,14 @@ struct CwBvh {
     bool empty() const { return nodes.empty(); }
 };
 
+/// The CPU's SIMD 8-wide BVH of a tree (Simd8Node, src/cpu/simd8_build.cpp): nodes[0] is the root.
+struct Simd8Bvh {
+    std::vector<Simd8Node> nodes;
+    std::vector<TriangleBlock> blocks;
+    uint32_t depth = 0;  ///< wide levels below the root
+    bool empty() const { return nodes.empty(); }
+};
+
 /// A built tree. nodes[0] is the root; leaf slot s holds triangles[s] (original id prim_ids[s]);
 /// trace[k] is the traversal node of inner node k.
 struct Bvh : BvhTree {
@@ -27,6 +35,7 @@ struct Bvh : BvhTree {
     std::vector<TraceNode> trace;  ///< the layout queries traverse, derived from nodes
     std::vector<Phase> phases;     ///< per-phase times of the build that made it
     CwBvh wide8;                   ///< made when the build's layout is wide8; queries then trace it
+    Simd8Bvh simd8;                ///< made on the CPU when the layout is simd8; queries then trace it
 
     uint32_t num_prims() const { return static_cast<uint32_t>(prim_ids.size()); }
     double build_ms() const;  ///< sum of the phases

@@ -17,6 +17,7 @@
 #include "cpu/parallel.h"
 #include "cpu/query_cpu.h"
 #include "cpu/render_cpu.h"
+#include "cpu/simd8.h"
 #include "accel/tree_report.h"
 #include "cpu/wide_cpu.h"
 #include "util/timer.h"
@@ -124,7 +125,10 @@ public:
 
     bool built() const override { return built_; }
     const BuildOptions& options() const override { return options_; }
-    TraceLayout traced_layout() const override { return bvh_.wide8.empty() ? TraceLayout::bvh2 : TraceLayout::wide8; }
+    TraceLayout traced_layout() const override {
+        if (!bvh_.simd8.empty()) return TraceLayout::simd8;
+        return bvh_.wide8.empty() ? TraceLayout::bvh2 : TraceLayout::wide8;
+    }
     std::vector<Phase> phases() override { return bvh_.phases; }
 
     void upload(const Bvh& tree) override {
@@ -232,10 +236,11 @@ public:
                bvh_.triangles.capacity() * sizeof(PackedTriangle) + bvh_.trace.capacity() * sizeof(TraceNode) +
                id_order_.capacity() * sizeof(PackedTriangle) + parents_.capacity() * sizeof(uint32_t) +
                bvh_.wide8.nodes.capacity() * sizeof(CompressedWideNode) +
-               bvh_.wide8.triangles.capacity() * sizeof(PackedTriangle);
+               bvh_.wide8.triangles.capacity() * sizeof(PackedTriangle) + simd8_bytes();
     }
 
     size_t trace_bytes() const override {
+        if (!bvh_.simd8.empty()) return simd8_bytes() + bvh_.triangles.capacity() * sizeof(PackedTriangle);
         if (!bvh_.wide8.empty()) {
             return bvh_.wide8.nodes.capacity() * sizeof(CompressedWideNode) + bvh_.wide8.triangles.capacity() * sizeof(PackedTriangle);
         }
@@ -265,13 +270,27 @@ private:
         pseudo_normals_.clear();
     }
 
-    /// The wide8 tree of the current BVH2 when the options ask for that layout, timed as a phase.
+    /// The wide8 or simd8 tree of the current BVH2 when the options ask for that layout, timed as
+    /// a phase. An automatic simd8 that the tree cannot take (deeper than its stack) stays bvh2.
     void make_trace_layout() {
         bvh_.wide8 = CwBvh{};
-        if (resolved_trace_layout(options_, false, largest_leaf(bvh_)) != TraceLayout::wide8) return;
+        bvh_.simd8 = Simd8Bvh{};
+        const TraceLayout layout = resolved_trace_layout(options_, false, largest_leaf(bvh_));
         PhaseTimer timer(bvh_.phases);
-        bvh_.wide8 = build_cwbvh(bvh_);
-        timer.end("wide8");
+        if (layout == TraceLayout::wide8) {
+            bvh_.wide8 = build_cwbvh(bvh_);
+            timer.end("wide8");
+        } else if (layout == TraceLayout::simd8) {
+            try {
+                bvh_.simd8 = cpu::build_simd8(bvh_);
+            } catch (const Error&) {
+                if (options_.layout == TraceLayout::simd8) throw;
+            }
+            timer.end("simd8");
+        }
+    }
+    size_t simd8_bytes() const {
+        return bvh_.simd8.nodes.capacity() * sizeof(Simd8Node) + bvh_.simd8.blocks.capacity() * sizeof(TriangleBlock);
     }
 
     /// The tree was replaced (built, uploaded, collapsed): what was derived from the old one goes,

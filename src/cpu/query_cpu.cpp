@@ -32,7 +32,7 @@ void for_each_ray(const char* what, const Query& query, uint64_t count, PerRay&&
 void closest_hit_cpu(const Bvh& bvh, const RayBatch& rays, const HitOutputs& out, TriangleTest test) {
     const core::RaySource src = detail::ray_source(rays);
     const core::HitSink sink = detail::hit_sink(out);
-    core::with_tree_query(host_trace_tree(bvh), test, [&](auto query) {
+    cpu::with_host_query(bvh, test, [&](auto query) {
         for_each_ray("closest_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
             core::closest_hit_of_ray(q, src, sink, i, st);
         });
@@ -44,7 +44,7 @@ void any_hit_cpu(const Bvh& bvh, const RayBatch& rays, const MutableArrayView& o
     const core::RaySource src = detail::ray_source(rays);
     const core::StridedOut occ = detail::strided(occluded);
     const core::Strided skip = detail::strided(ignore);
-    core::with_tree_query(host_trace_tree(bvh), test, [&](auto query) {
+    cpu::with_host_query(bvh, test, [&](auto query) {
         for_each_ray("any_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
             core::any_hit_of_ray(q, src, occ, skip, i, st);
         });
@@ -62,7 +62,7 @@ uint64_t all_hits_cpu(const Bvh& bvh, const std::vector<PackedTriangle>* id_orde
         });
     };
     if (id_order) core::with_brute_force_query(id_order->data(), static_cast<uint32_t>(id_order->size()), test, run);
-    else core::with_tree_query(host_trace_tree(bvh), test, run);
+    else cpu::with_host_query(bvh, test, run);
     return more.load();
 }
 

@@ -12,6 +12,7 @@
 #include "core/instance.h"
 #include "core/dispatch.h"
 #include "core/tree.h"
+#include "cpu/simd8.h"
 
 namespace bvhforge {
 
@@ -25,6 +26,22 @@ inline core::TraceTree host_trace_tree(const Bvh& bvh) {
     }
     return t;
 }
+
+namespace cpu {
+/// Calls fn(query) with the query over the layout the host tree traces: simd8 where it has one,
+/// else its wide8 or BVH2 layout.
+template <class Fn>
+void with_host_query(const Bvh& bvh, TriangleTest test, Fn&& fn) {
+    if (bvh.simd8.empty()) {
+        core::with_tree_query(host_trace_tree(bvh), test, fn);
+    } else if (test == TriangleTest::watertight) {
+        fn(Simd8Query<core::TestKind::watertight>{&bvh.simd8, bvh.triangles.data(), {bvh.trace.data(), bvh.triangles.data()}});
+    } else {
+        fn(Simd8Query<core::TestKind::moller_trumbore>{&bvh.simd8, bvh.triangles.data(),
+                                                       {bvh.trace.data(), bvh.triangles.data()}});
+    }
+}
+}  // namespace cpu
 
 /// Closest hit per ray with t in [tmin, tmax]; equal t resolves to the lowest triangle id, so the
 /// result is independent of the tree. `tris` non-null: brute force over triangles in id order.

@@ -75,7 +75,7 @@ Frame host_frame(const Camera& camera, bool with_ao, FramePointers& out) {
 }  // namespace
 
 void render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options, const FramePointers& out) {
-    core::with_tree_query(host_trace_tree(bvh), options.test,
+    cpu::with_host_query(bvh, options.test,
                           [&](auto query) { render_with(query, camera, options.ao_samples, out); });
 }
 

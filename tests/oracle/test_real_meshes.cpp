@@ -1,6 +1,6 @@
 // Real meshes against the brute-force oracle: at every pixel the BVH frame's closest hit
 // (triangle id and t) and AO value equal the brute-force frame's exactly, for every builder and both
-// triangle tests. gnome uses the course camera at full resolution; the others automatic cameras
+// triangle tests, through the BVH2 and the CPU's simd8 layout. gnome uses the course camera at full resolution; the others automatic cameras
 // at a reduced resolution (brute force over 0.27M triangles is slow).
 #include <gtest/gtest.h>
 
@@ -61,16 +61,23 @@ void check_scene(const RealScene& rs) {
         for (const BuildOptions& o : bvhf_test::every_cpu_builder()) {
             const std::string what = std::string(rs.name) + " / " + builder_name(o.builder) +
                                      std::to_string(int(o.morton)) + " / " + triangle_test_name(test);
-            const Frame frame = render_cpu(build_bvh_cpu(mesh, o), camera, ro);
-            size_t face_diff = 0, t_diff = 0, ao_diff = 0;
-            for (size_t p = 0; p < pixels; ++p) {
-                face_diff += frame.face_ids[p] != oracle.face_ids[p];
-                t_diff += std::memcmp(&frame.t[p], &oracle.t[p], sizeof(float)) != 0;
-                ao_diff += std::memcmp(&frame.ao[p], &oracle.ao[p], sizeof(float)) != 0;
+            Bvh bvh = build_bvh_cpu(mesh, o);
+            // The BVH2, then the CPU's SIMD layout made from it (where the build has Highway).
+            for (const bool simd8 : {false, true}) {
+                if (simd8 && !cpu::simd8_available()) continue;
+                if (simd8) bvh.simd8 = cpu::build_simd8(bvh);
+                const Frame frame = render_cpu(bvh, camera, ro);
+                size_t face_diff = 0, t_diff = 0, ao_diff = 0;
+                for (size_t p = 0; p < pixels; ++p) {
+                    face_diff += frame.face_ids[p] != oracle.face_ids[p];
+                    t_diff += std::memcmp(&frame.t[p], &oracle.t[p], sizeof(float)) != 0;
+                    ao_diff += std::memcmp(&frame.ao[p], &oracle.ao[p], sizeof(float)) != 0;
+                }
+                const std::string layout = simd8 ? " / simd8" : " / bvh2";
+                EXPECT_EQ(face_diff, 0u) << what << layout << ": face ids differ";
+                EXPECT_EQ(t_diff, 0u) << what << layout << ": hit distances differ";
+                EXPECT_EQ(ao_diff, 0u) << what << layout << ": AO values differ";
             }
-            EXPECT_EQ(face_diff, 0u) << what << ": face ids differ";
-            EXPECT_EQ(t_diff, 0u) << what << ": hit distances differ";
-            EXPECT_EQ(ao_diff, 0u) << what << ": AO values differ";
         }
     }
 }

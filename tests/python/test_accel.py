@@ -57,9 +57,13 @@ def test_every_builder_answers_alike(device, grid, builder):
     assert same_hits(bvhforge.Accel(v, f, device=device, builder=builder).closest_hit(o, d), brute(v, f, o, d))
 
 
-@pytest.mark.parametrize("layout", ["bvh2", "wide8"])
-def test_both_layouts_answer_as_brute_force(device, grid, layout):
+@pytest.mark.parametrize("layout", ["bvh2", "wide8", "simd8"])
+def test_every_layout_answers_as_brute_force(device, grid, layout):
     v, f = grid
+    if layout == "simd8" and (device != "cpu" or not bvhforge.simd8_supported()):
+        with pytest.raises(bvhforge.Error, match="simd8"):
+            bvhforge.Accel(v, f, device=device, layout=layout)
+        return
     o, d = random_rays(2000, 4)
     accel = bvhforge.Accel(v, f, device=device, layout=layout)
     assert accel.layout == layout
@@ -67,7 +71,9 @@ def test_both_layouts_answer_as_brute_force(device, grid, layout):
     assert same_hits(hits, brute(v, f, o, d))
     oracle = bvhforge.Accel(v, f, device="cpu").any_hit(o, d, ignore=hits.prim, brute_force=True)
     assert np.array_equal(np.asarray(accel.any_hit(o, d, ignore=hits.prim)), np.asarray(oracle))
-    assert bvhforge.Accel(v, f, device=device).layout == "bvh2"  # the default until wide8 is measured on GPUs
+    # The defaults: simd8 on the CPU (where built), bvh2 on the GPU until wide8 is measured there.
+    default = "simd8" if device == "cpu" and bvhforge.simd8_supported() else "bvh2"
+    assert bvhforge.Accel(v, f, device=device).layout == default
 
 
 def numpy_point_triangle_distance(p, a, b, c, samples: int = 60):

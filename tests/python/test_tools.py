@@ -123,3 +123,25 @@ def test_workload_scenes_load_with_their_cameras(shared_dir):
     accel = bvhforge.Accel(v, f)
     cam.width, cam.height, cam.cx, cam.cy, cam.fx, cam.fy = 192, 108, cam.cx / 10, cam.cy / 10, cam.fx / 10, cam.fy / 10
     assert (accel.render(cam, ao_samples=0).face_ids >= 0).mean() > 0.05
+
+
+def test_ao_rays_are_the_frames_own():
+    # Traced with any_hit (brute force, so no tree is trusted), the AO rays give the frame's AO bit
+    # for bit: they are the rays the frame traced.
+    v, f, cam = bvhforge.procedural_scene(3000, 5)
+    cam.width, cam.height = 48, 27
+    cam.cx, cam.cy, cam.fx, cam.fy = cam.cx * 0.025, cam.cy * 0.025, cam.fx * 0.025, cam.fy * 0.025
+    accel = bvhforge.Accel(v, f, device="cpu")
+    frame = accel.render(cam)
+    o, d, pixel = bvhforge.ao_rays(cam, frame, v, f, samples=8)
+    hit = np.asarray(frame.face_ids).reshape(-1) >= 0
+    assert hit.sum() > 100 and len(o) == 8 * hit.sum()
+    assert np.array_equal(np.unique(pixel), np.nonzero(hit)[0])
+    face = np.asarray(frame.face_ids).reshape(-1)[pixel]
+    occluded = np.asarray(accel.any_hit(o, d, 1e-4, ignore=face.astype(np.int32), brute_force=True)).astype(np.float32)
+    hits = np.bincount(pixel, weights=occluded, minlength=hit.size).astype(np.float32)
+    ao = np.where(hit, np.float32(1) - hits / np.float32(8), np.float32(1)).astype(np.float32)
+    assert np.asarray(frame.ao).reshape(-1).tobytes() == ao.tobytes()
+    assert (ao < 1).sum() > 10, "the scene must occlude something"
+    with pytest.raises(bvhforge.Error, match="ao_rays"):
+        bvhforge.ao_rays(bvhforge.look_at((0, 0, 1), (0, 0, 0), width=40, height=32), frame, v, f)

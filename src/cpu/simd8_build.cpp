@@ -1,0 +1,238 @@
+// The simd8 tree of a BVH2 (src/cpu/simd8.h) and its validator.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "bvhforge/error.h"
+#include "core/math/vec.h"
+#include "cpu/simd8.h"
+
+namespace bvhforge::cpu {
+namespace {
+
+constexpr uint32_t kWidth = Simd8Node::kWidth;
+constexpr uint32_t kLanes = TriangleBlock::kLanes;
+
+/// Triangles under each BVH2 node, children before parents (explicit post-order stack).
+std::vector<uint32_t> subtree_triangles(const Bvh& bvh) {
+    std::vector<uint32_t> count(bvh.nodes.size(), 0);
+    std::vector<std::pair<uint32_t, bool>> stack{{0u, false}};
+    while (!stack.empty()) {
+        const auto [k, children_done] = stack.back();
+        stack.pop_back();
+        const BvhNode& n = bvh.nodes[k];
+        if (n.is_leaf()) {
+            count[k] = n.leaf_count();
+        } else if (children_done) {
+            count[k] = count[n.left()] + count[n.right()];
+        } else {
+            stack.push_back({k, true});
+            stack.push_back({n.right(), false});
+            stack.push_back({n.left(), false});
+        }
+    }
+    return count;
+}
+
+/// Whether BVH2 node k becomes one leaf child of a wide node rather than being opened.
+bool closed(const Bvh& bvh, const std::vector<uint32_t>& count, uint32_t k) {
+    return bvh.nodes[k].is_leaf() || count[k] <= kSimd8LeafTriangles;
+}
+
+/// The BVH2 nodes that become the children of the wide node made from inner node `source`: the
+/// open child of largest surface area is replaced by its two children until there are 8 (the
+/// first such child on ties, order kept). Returns how many.
+uint32_t plan_children(const Bvh& bvh, const std::vector<uint32_t>& count, uint32_t source, uint32_t* out) {
+    if (bvh.nodes[source].is_leaf()) {
+        out[0] = source;  // a tree that is one leaf: a root holding just it
+        return 1;
+    }
+    out[0] = bvh.nodes[source].left();
+    out[1] = bvh.nodes[source].right();
+    uint32_t n = 2;
+    while (n < kWidth) {
+        int best = -1;
+        float best_area = -1.0f;
+        for (uint32_t j = 0; j < n; ++j) {
+            if (closed(bvh, count, out[j])) continue;
+            const float area = core::surface_area(bvh.nodes[out[j]].bounds);
+            if (area > best_area) {
+                best_area = area;
+                best = static_cast<int>(j);
+            }
+        }
+        if (best < 0) break;
+        const BvhNode opened = bvh.nodes[out[best]];
+        for (uint32_t j = n; j > static_cast<uint32_t>(best) + 1; --j) out[j] = out[j - 1];
+        out[best] = opened.left();
+        out[best + 1] = opened.right();
+        ++n;
+    }
+    return n;
+}
+
+/// Appends the triangles of BVH2 subtree `k` (leaves left to right) to `blocks`, from a fresh block.
+void append_leaf(const Bvh& bvh, uint32_t k, std::vector<TriangleBlock>& blocks) {
+    uint32_t lane = kLanes;
+    std::vector<uint32_t> stack{k};
+    while (!stack.empty()) {
+        const BvhNode n = bvh.nodes[stack.back()];
+        stack.pop_back();
+        if (!n.is_leaf()) {
+            stack.push_back(n.right());
+            stack.push_back(n.left());
+            continue;
+        }
+        for (uint32_t s = n.first_slot(); s < n.first_slot() + n.leaf_count(); ++s) {
+            if (lane == kLanes) {
+                blocks.emplace_back();
+                TriangleBlock& b = blocks.back();
+                for (auto& vertex : b.v)
+                    for (auto& axis : vertex) std::fill(std::begin(axis), std::end(axis), 0.0f);
+                std::fill(std::begin(b.id), std::end(b.id), kNoHit);
+                std::fill(std::begin(b.slot), std::end(b.slot), 0u);
+                std::fill(std::begin(b.pad), std::end(b.pad), 0u);
+                lane = 0;
+            }
+            TriangleBlock& b = blocks.back();
+            const PackedTriangle& t = bvh.triangles[s];
+            const Vec3 v[3] = {t.v0, t.v1, t.v2};
+            for (int c = 0; c < 3; ++c) {
+                b.v[c][0][lane] = v[c].x;
+                b.v[c][1][lane] = v[c].y;
+                b.v[c][2][lane] = v[c].z;
+            }
+            b.id[lane] = t.id;
+            b.slot[lane] = s;
+            ++lane;
+        }
+    }
+}
+
+Simd8Node empty_node() {
+    Simd8Node w;
+    const float inf = std::numeric_limits<float>::infinity();
+    for (uint32_t a = 0; a < 3; ++a) {
+        std::fill(std::begin(w.lo[a]), std::end(w.lo[a]), inf);
+        std::fill(std::begin(w.hi[a]), std::end(w.hi[a]), -inf);
+    }
+    std::fill(std::begin(w.child), std::end(w.child), Simd8Node::kEmpty);
+    std::fill(std::begin(w.count), std::end(w.count), 0u);
+    return w;
+}
+
+}  // namespace
+
+Simd8Bvh build_simd8(const Bvh& bvh) {
+    if (bvh.nodes.empty()) throw Error("simd8: empty BVH");
+    const std::vector<uint32_t> count = subtree_triangles(bvh);
+    Simd8Bvh out;
+    out.nodes.reserve(bvh.nodes.size() / 4 + 1);
+    out.blocks.reserve(bvh.triangles.size() / 4 + 1);
+    // Depth first, a node's inner children made contiguous when the node is: wide node k comes
+    // from BVH2 node source, `depth` levels below the root.
+    struct Pending {
+        uint32_t wide, source, depth;
+    };
+    std::vector<Pending> stack{{0u, 0u, 0u}};
+    out.nodes.push_back(empty_node());
+    uint32_t chosen[kWidth];
+    while (!stack.empty()) {
+        const Pending p = stack.back();
+        stack.pop_back();
+        out.depth = std::max(out.depth, p.depth);
+        if (p.depth > kSimd8MaxDepth) {
+            throw Error("simd8: the tree is more than " + std::to_string(kSimd8MaxDepth) +
+                        " wide levels deep (use the bvh2 layout)");
+        }
+        const uint32_t n = plan_children(bvh, count, p.source, chosen);
+        Simd8Node w = empty_node();
+        uint32_t inner = 0;
+        for (uint32_t j = 0; j < n; ++j) inner += closed(bvh, count, chosen[j]) ? 0u : 1u;
+        uint32_t next_inner = static_cast<uint32_t>(out.nodes.size());
+        for (uint32_t j = 0; j < n; ++j) {
+            const BvhNode& c = bvh.nodes[chosen[j]];
+            for (uint32_t a = 0; a < 3; ++a) {
+                w.lo[a][j] = core::get(c.bounds.lo, static_cast<int>(a));
+                w.hi[a][j] = core::get(c.bounds.hi, static_cast<int>(a));
+            }
+            if (closed(bvh, count, chosen[j])) {
+                w.child[j] = kLeafFlag | static_cast<uint32_t>(out.blocks.size());
+                w.count[j] = count[chosen[j]];
+                append_leaf(bvh, chosen[j], out.blocks);
+            } else {
+                w.child[j] = next_inner++;
+            }
+        }
+        out.nodes[p.wide] = w;
+        out.nodes.resize(out.nodes.size() + inner);
+        // Pushed in reverse, so the first inner child is made next (depth first, left to right).
+        for (uint32_t j = n; j-- > 0;) {
+            if (w.child[j] != Simd8Node::kEmpty && !(w.child[j] & kLeafFlag)) {
+                stack.push_back({w.child[j], chosen[j], p.depth + 1});
+            }
+        }
+    }
+    return out;
+}
+
+void validate_simd8(const Simd8Bvh& wide, const Bvh& bvh) {
+    const auto fail = [](const std::string& what) { throw Error("simd8 validation: " + what); };
+    if (wide.nodes.empty()) fail("no nodes");
+    std::vector<uint8_t> slot_seen(bvh.triangles.size(), 0), node_seen(wide.nodes.size(), 0);
+    struct Visit {
+        uint32_t node, depth;
+        Aabb box;
+    };
+    std::vector<Visit> stack{{0u, 0u, bvh.nodes[0].bounds}};
+    uint32_t deepest = 0;
+    const auto inside = [](const Aabb& inner, const Aabb& outer) {
+        return inner.lo.x >= outer.lo.x && inner.lo.y >= outer.lo.y && inner.lo.z >= outer.lo.z &&
+               inner.hi.x <= outer.hi.x && inner.hi.y <= outer.hi.y && inner.hi.z <= outer.hi.z;
+    };
+    while (!stack.empty()) {
+        const Visit v = stack.back();
+        stack.pop_back();
+        if (v.node >= wide.nodes.size()) fail("node index " + std::to_string(v.node) + " out of range");
+        if (node_seen[v.node]++) fail("node " + std::to_string(v.node) + " reached twice");
+        deepest = std::max(deepest, v.depth);
+        const Simd8Node& w = wide.nodes[v.node];
+        for (uint32_t j = 0; j < kWidth; ++j) {
+            if (w.child[j] == Simd8Node::kEmpty) continue;
+            const Aabb box{{w.lo[0][j], w.lo[1][j], w.lo[2][j]}, {w.hi[0][j], w.hi[1][j], w.hi[2][j]}};
+            const std::string where = "node " + std::to_string(v.node) + " child " + std::to_string(j);
+            if (!inside(box, v.box)) fail(where + ": box outside its parent's");
+            if (!(w.child[j] & kLeafFlag)) {
+                stack.push_back({w.child[j], v.depth + 1, box});
+                continue;
+            }
+            const uint32_t first = w.child[j] & ~kLeafFlag;
+            const uint32_t blocks = (w.count[j] + kLanes - 1) / kLanes;
+            if (w.count[j] == 0 || first + blocks > wide.blocks.size()) fail(where + ": leaf blocks out of range");
+            for (uint32_t t = 0; t < w.count[j]; ++t) {
+                const TriangleBlock& b = wide.blocks[first + t / kLanes];
+                const uint32_t lane = t % kLanes, s = b.slot[lane];
+                if (s >= bvh.triangles.size()) fail(where + ": slot out of range");
+                if (slot_seen[s]++) fail("slot " + std::to_string(s) + " in two leaves");
+                const PackedTriangle& tri = bvh.triangles[s];
+                const Vec3 vs[3] = {tri.v0, tri.v1, tri.v2};
+                for (int c = 0; c < 3; ++c) {
+                    const Vec3 p{b.v[c][0][lane], b.v[c][1][lane], b.v[c][2][lane]};
+                    if (p.x != vs[c].x || p.y != vs[c].y || p.z != vs[c].z || b.id[lane] != tri.id) fail(where + ": triangle " + std::to_string(s) + " differs");
+                    if (!inside(Aabb{p, p}, box)) fail(where + ": triangle " + std::to_string(s) + " outside its box");
+                }
+            }
+        }
+    }
+    for (size_t s = 0; s < slot_seen.size(); ++s) {
+        if (!slot_seen[s]) fail("slot " + std::to_string(s) + " in no leaf");
+    }
+    for (size_t k = 0; k < node_seen.size(); ++k) {
+        if (!node_seen[k]) fail("node " + std::to_string(k) + " never reached");
+    }
+    if (deepest != wide.depth) fail("depth " + std::to_string(deepest) + " recorded as " + std::to_string(wide.depth));
+}
+
+}  // namespace bvhforge::cpu

@@ -1,0 +1,427 @@
+// Ray traversal of the simd8 tree (src/cpu/simd8.h) with Google Highway: this file is compiled
+// once per instruction set Highway targets (hwy/foreach_target.h) and the widest one the CPU runs
+// is chosen at the first call (HWY_DYNAMIC_DISPATCH). Vectors hold up to 8 floats: one AVX2 or
+// AVX-512VL register per plane of a node, two SSE4 registers.
+//
+// Both triangle tests are those of core/intersect/, lane by lane: the same IEEE operations in the
+// same order (no FMA: the host code is compiled with -ffp-contract=off and only Mul, Add and Sub
+// are used), the rare lanes that need the watertight test's double-precision fallback handed to
+// the scalar test itself. The box test is core/ray.h's, with the same slack. A hit is kept by
+// core::hit_precedes, so the closest hit does not depend on the order leaves are visited in: it
+// is the BVH2 traversal's and the brute-force oracle's.
+#include "cpu/simd8.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "bvhforge/error.h"
+#include "core/intersect/moller_trumbore.h"
+#include "core/intersect/watertight.h"
+#include "core/ray.h"
+#include "core/traverse.h"
+
+#if BVHF_HAVE_HWY
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "cpu/simd8_traverse.cpp"
+#include "hwy/foreach_target.h"  // IWYU pragma: keep
+#include "hwy/highway.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace bvhforge::cpu {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+using D = hn::CappedTag<float, 8>;
+using V = hn::Vec<D>;
+using M = hn::Mask<D>;
+constexpr size_t kN = hn::MaxLanes(D());  // 4 (SSE4) or 8 (AVX2, AVX-512)
+constexpr uint32_t kWidth = Simd8Node::kWidth;
+constexpr uint32_t kLanes = TriangleBlock::kLanes;
+constexpr uint32_t kStackSize = 7 * kSimd8MaxDepth + 8;
+
+/// One stack entry: a node or a leaf (kLeafFlag | first block, with its triangle count), and the
+/// distance at which the ray enters its box.
+struct Entry {
+    uint32_t ref, count;
+    float t;
+};
+
+/// The ray's values broadcast to every lane, made once per ray.
+struct RayLanes {
+    V ox, oy, oz, ix, iy, iz, tmin, slack;
+    int near_x, near_y, near_z;  ///< 1: the slab is entered through hi (core::RayData::neg_*)
+};
+
+HWY_INLINE RayLanes ray_lanes(const core::RayData& r) {
+    const D d;
+    return RayLanes{hn::Set(d, r.origin.x), hn::Set(d, r.origin.y), hn::Set(d, r.origin.z), hn::Set(d, r.inv_dir.x),
+                    hn::Set(d, r.inv_dir.y), hn::Set(d, r.inv_dir.z), hn::Set(d, r.tmin), hn::Set(d, core::kSlabSlack),
+                    r.neg_x ? 1 : 0,          r.neg_y ? 1 : 0,          r.neg_z ? 1 : 0};
+}
+
+/// core::max_ignoring_nan and min_ignoring_nan: a NaN in the first operand yields the second.
+HWY_INLINE V max_ignoring_nan(V maybe_nan, V b) { return hn::IfThenElse(hn::Gt(maybe_nan, b), maybe_nan, b); }
+HWY_INLINE V min_ignoring_nan(V maybe_nan, V b) { return hn::IfThenElse(hn::Lt(maybe_nan, b), maybe_nan, b); }
+
+/// Bits of the mask, lane k at bit k.
+HWY_INLINE uint32_t mask_bits(M m) {
+    uint8_t bytes[8] = {};
+    hn::StoreMaskBits(D(), m, bytes);
+    return bytes[0];
+}
+
+/// core::intersect_box for the node's 8 children at once: bit j of the result says child j is
+/// entered, at t_entry[j].
+HWY_INLINE uint32_t intersect_children(const Simd8Node& node, const RayLanes& r, float tmax, float* t_entry) {
+    const D d;
+    const V vtmax = hn::Set(d, tmax);
+    const float* lo_x = node.lo[0];
+    const float* hi_x = node.hi[0];
+    const float* lo_y = node.lo[1];
+    const float* hi_y = node.hi[1];
+    const float* lo_z = node.lo[2];
+    const float* hi_z = node.hi[2];
+    const float* nx = r.near_x ? hi_x : lo_x;
+    const float* fx = r.near_x ? lo_x : hi_x;
+    const float* ny = r.near_y ? hi_y : lo_y;
+    const float* fy = r.near_y ? lo_y : hi_y;
+    const float* nz = r.near_z ? hi_z : lo_z;
+    const float* fz = r.near_z ? lo_z : hi_z;
+    uint32_t bits = 0;
+    for (size_t c = 0; c < kWidth; c += kN) {
+        const V tn_x = hn::Mul(hn::Sub(hn::Load(d, nx + c), r.ox), r.ix);
+        const V tf_x = hn::Mul(hn::Sub(hn::Load(d, fx + c), r.ox), r.ix);
+        const V tn_y = hn::Mul(hn::Sub(hn::Load(d, ny + c), r.oy), r.iy);
+        const V tf_y = hn::Mul(hn::Sub(hn::Load(d, fy + c), r.oy), r.iy);
+        const V tn_z = hn::Mul(hn::Sub(hn::Load(d, nz + c), r.oz), r.iz);
+        const V tf_z = hn::Mul(hn::Sub(hn::Load(d, fz + c), r.oz), r.iz);
+        V t0 = max_ignoring_nan(tn_z, max_ignoring_nan(tn_y, max_ignoring_nan(tn_x, r.tmin)));
+        V t1 = min_ignoring_nan(tf_z, min_ignoring_nan(tf_y, min_ignoring_nan(tf_x, vtmax)));
+        t0 = hn::Sub(t0, hn::Mul(hn::Abs(t0), r.slack));
+        t1 = hn::Add(t1, hn::Mul(hn::Abs(t1), r.slack));
+        hn::Store(t0, d, t_entry + c);
+        bits |= mask_bits(hn::Le(t0, t1)) << c;
+    }
+    return bits;
+}
+
+/// Lane hits of one block: bit k says lane k is hit at t[k] with barycentrics (u[k], v[k]).
+struct BlockHits {
+    uint32_t bits;
+    alignas(32) float t[kLanes], u[kLanes], v[kLanes];
+};
+
+/// core::intersect_watertight on the block's first `count` lanes.
+HWY_INLINE void watertight_block(const TriangleBlock& b, uint32_t count, const core::RayData& r, float tmax,
+                                 BlockHits& out) {
+    const D d;
+    const int kx = r.woop.kx, ky = r.woop.ky, kz = r.woop.kz;
+    const V o_kx = hn::Set(d, core::get(r.origin, kx)), o_ky = hn::Set(d, core::get(r.origin, ky)),
+            o_kz = hn::Set(d, core::get(r.origin, kz));
+    const V sx = hn::Set(d, r.woop.sx), sy = hn::Set(d, r.woop.sy), sz = hn::Set(d, r.woop.sz);
+    const V zero = hn::Zero(d), vtmin = hn::Set(d, r.tmin), vtmax = hn::Set(d, tmax);
+    const bool tmin_nonnegative = r.tmin >= 0.0f;
+    uint32_t bits = 0, fallback = 0;
+    for (size_t c = 0; c < kLanes; c += kN) {
+        const V a_kz = hn::Sub(hn::Load(d, b.v[0][kz] + c), o_kz);
+        const V b_kz = hn::Sub(hn::Load(d, b.v[1][kz] + c), o_kz);
+        const V c_kz = hn::Sub(hn::Load(d, b.v[2][kz] + c), o_kz);
+        const V ax = hn::Sub(hn::Sub(hn::Load(d, b.v[0][kx] + c), o_kx), hn::Mul(sx, a_kz));
+        const V ay = hn::Sub(hn::Sub(hn::Load(d, b.v[0][ky] + c), o_ky), hn::Mul(sy, a_kz));
+        const V bx = hn::Sub(hn::Sub(hn::Load(d, b.v[1][kx] + c), o_kx), hn::Mul(sx, b_kz));
+        const V by = hn::Sub(hn::Sub(hn::Load(d, b.v[1][ky] + c), o_ky), hn::Mul(sy, b_kz));
+        const V cx = hn::Sub(hn::Sub(hn::Load(d, b.v[2][kx] + c), o_kx), hn::Mul(sx, c_kz));
+        const V cy = hn::Sub(hn::Sub(hn::Load(d, b.v[2][ky] + c), o_ky), hn::Mul(sy, c_kz));
+        const V u = hn::Sub(hn::Mul(cx, by), hn::Mul(cy, bx));
+        const V v = hn::Sub(hn::Mul(ax, cy), hn::Mul(ay, cx));
+        const V w = hn::Sub(hn::Mul(bx, ay), hn::Mul(by, ax));
+        const M any_zero = hn::Or(hn::Or(hn::Eq(u, zero), hn::Eq(v, zero)), hn::Eq(w, zero));
+        const M negative = hn::Or(hn::Or(hn::Lt(u, zero), hn::Lt(v, zero)), hn::Lt(w, zero));
+        const M positive = hn::Or(hn::Or(hn::Gt(u, zero), hn::Gt(v, zero)), hn::Gt(w, zero));
+        const V det = hn::Add(hn::Add(u, v), w);
+        const V az = hn::Mul(sz, a_kz), bz = hn::Mul(sz, b_kz), cz = hn::Mul(sz, c_kz);
+        const V t_scaled = hn::Add(hn::Add(hn::Mul(u, az), hn::Mul(v, bz)), hn::Mul(w, cz));
+        const V inv_det = hn::Div(hn::Set(d, 1.0f), det);
+        const V t = hn::Mul(t_scaled, inv_det);
+        M ok = hn::AndNot(hn::And(negative, positive), hn::Ne(det, zero));
+        if (tmin_nonnegative) {
+            const M behind = hn::Or(hn::And(hn::Lt(t_scaled, zero), hn::Gt(det, zero)),
+                                    hn::And(hn::Gt(t_scaled, zero), hn::Lt(det, zero)));
+            ok = hn::AndNot(behind, ok);
+        }
+        ok = hn::And(ok, hn::And(hn::Ge(t, vtmin), hn::Le(t, vtmax)));
+        hn::Store(t, d, out.t + c);
+        hn::Store(hn::Mul(v, inv_det), d, out.u + c);
+        hn::Store(hn::Mul(w, inv_det), d, out.v + c);
+        bits |= mask_bits(ok) << c;
+        fallback |= mask_bits(any_zero) << c;
+    }
+    const uint32_t live = (1u << count) - 1u;
+    bits &= live;
+    fallback &= live;
+    // An edge function of exactly zero: the scalar test, with its double-precision recomputation.
+    while (fallback) {
+        const uint32_t k = static_cast<uint32_t>(__builtin_ctz(fallback));
+        fallback &= fallback - 1;
+        const Vec3 v0{b.v[0][0][k], b.v[0][1][k], b.v[0][2][k]};
+        const Vec3 v1{b.v[1][0][k], b.v[1][1][k], b.v[1][2][k]};
+        const Vec3 v2{b.v[2][0][k], b.v[2][1][k], b.v[2][2][k]};
+        core::TriangleHit h;
+        if (core::intersect_watertight(r.origin, r.woop, v0, v1, v2, r.tmin, tmax, h)) {
+            bits |= 1u << k;
+            out.t[k] = h.t;
+            out.u[k] = h.u;
+            out.v[k] = h.v;
+        } else {
+            bits &= ~(1u << k);
+        }
+    }
+    out.bits = bits;
+}
+
+/// core::intersect_moller_trumbore on the block's first `count` lanes.
+HWY_INLINE void moller_trumbore_block(const TriangleBlock& b, uint32_t count, const core::RayData& r, float tmax,
+                                      BlockHits& out) {
+    const D d;
+    const V dx = hn::Set(d, r.dir.x), dy = hn::Set(d, r.dir.y), dz = hn::Set(d, r.dir.z);
+    const V ox = hn::Set(d, r.origin.x), oy = hn::Set(d, r.origin.y), oz = hn::Set(d, r.origin.z);
+    const V zero = hn::Zero(d), one = hn::Set(d, 1.0f), eps = hn::Set(d, 1e-8f);
+    const V vtmin = hn::Set(d, r.tmin), vtmax = hn::Set(d, tmax);
+    uint32_t bits = 0;
+    for (size_t c = 0; c < kLanes; c += kN) {
+        const V v0x = hn::Load(d, b.v[0][0] + c), v0y = hn::Load(d, b.v[0][1] + c), v0z = hn::Load(d, b.v[0][2] + c);
+        const V e1x = hn::Sub(hn::Load(d, b.v[1][0] + c), v0x), e1y = hn::Sub(hn::Load(d, b.v[1][1] + c), v0y),
+                e1z = hn::Sub(hn::Load(d, b.v[1][2] + c), v0z);
+        const V e2x = hn::Sub(hn::Load(d, b.v[2][0] + c), v0x), e2y = hn::Sub(hn::Load(d, b.v[2][1] + c), v0y),
+                e2z = hn::Sub(hn::Load(d, b.v[2][2] + c), v0z);
+        // pvec = cross(dir, e2), det = dot(e1, pvec) (core/math/vec.h, summed left to right)
+        const V px = hn::Sub(hn::Mul(dy, e2z), hn::Mul(dz, e2y));
+        const V py = hn::Sub(hn::Mul(dz, e2x), hn::Mul(dx, e2z));
+        const V pz = hn::Sub(hn::Mul(dx, e2y), hn::Mul(dy, e2x));
+        const V det = hn::Add(hn::Add(hn::Mul(e1x, px), hn::Mul(e1y, py)), hn::Mul(e1z, pz));
+        const V inv_det = hn::Div(one, det);
+        const V sx = hn::Sub(ox, v0x), sy = hn::Sub(oy, v0y), sz = hn::Sub(oz, v0z);
+        const V u = hn::Mul(hn::Add(hn::Add(hn::Mul(sx, px), hn::Mul(sy, py)), hn::Mul(sz, pz)), inv_det);
+        // qvec = cross(s, e1)
+        const V qx = hn::Sub(hn::Mul(sy, e1z), hn::Mul(sz, e1y));
+        const V qy = hn::Sub(hn::Mul(sz, e1x), hn::Mul(sx, e1z));
+        const V qz = hn::Sub(hn::Mul(sx, e1y), hn::Mul(sy, e1x));
+        const V v = hn::Mul(hn::Add(hn::Add(hn::Mul(dx, qx), hn::Mul(dy, qy)), hn::Mul(dz, qz)), inv_det);
+        const V t = hn::Mul(hn::Add(hn::Add(hn::Mul(e2x, qx), hn::Mul(e2y, qy)), hn::Mul(e2z, qz)), inv_det);
+        const M reject = hn::Or(hn::Or(hn::Le(hn::Abs(det), eps), hn::Or(hn::Lt(u, zero), hn::Gt(u, one))),
+                                hn::Or(hn::Lt(v, zero), hn::Gt(hn::Add(u, v), one)));
+        const M ok = hn::AndNot(reject, hn::And(hn::Ge(t, vtmin), hn::Le(t, vtmax)));
+        hn::Store(t, d, out.t + c);
+        hn::Store(u, d, out.u + c);
+        hn::Store(v, d, out.v + c);
+        bits |= mask_bits(ok) << c;
+    }
+    out.bits = bits & ((1u << count) - 1u);
+}
+
+template <core::TestKind kTest>
+HWY_INLINE void intersect_block(const TriangleBlock& b, uint32_t count, const core::RayData& r, float tmax,
+                                BlockHits& out) {
+    if constexpr (kTest == core::TestKind::watertight) watertight_block(b, count, r, tmax, out);
+    else moller_trumbore_block(b, count, r, tmax, out);
+}
+
+/// Orders entries by entry distance, nearest first (insertion sort: at most 8).
+HWY_INLINE void sort_by_distance(Entry* e, uint32_t n) {
+    for (uint32_t i = 1; i < n; ++i) {
+        const Entry x = e[i];
+        uint32_t j = i;
+        for (; j > 0 && e[j - 1].t > x.t; --j) e[j] = e[j - 1];
+        e[j] = x;
+    }
+}
+
+/// The closest hit: children visited nearest first, subtrees entered beyond the best hit skipped.
+template <core::TestKind kTest>
+core::SlotHit closest_hit(const Simd8Bvh& wide, const core::RayData& ray, core::TraversalStatus& status) {
+    const RayLanes lanes = ray_lanes(ray);
+    const Simd8Node* nodes = wide.nodes.data();
+    const TriangleBlock* blocks = wide.blocks.data();
+    core::SlotHit best{Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
+    float tmax = ray.tmax;
+    Entry stack[kStackSize];
+    uint32_t sp = 0;
+    Entry cur{0u, 0u, 0.0f};
+    alignas(32) float t_entry[kWidth];
+    BlockHits hits;
+    for (;;) {
+        if (!(cur.ref & kLeafFlag)) {
+            const Simd8Node& node = nodes[cur.ref];
+            uint32_t bits = intersect_children(node, lanes, tmax, t_entry);
+            if (bits != 0) {
+                Entry found[kWidth];
+                uint32_t n = 0;
+                while (bits) {
+                    const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
+                    bits &= bits - 1;
+                    found[n++] = Entry{node.child[j], node.count[j], t_entry[j]};
+                }
+                if (n > 1) {
+                    sort_by_distance(found, n);
+                    if (sp + n - 1 > kStackSize) {
+                        status.stack_overflow = true;
+                        return best;
+                    }
+                    for (uint32_t k = n; k-- > 1;) stack[sp++] = found[k];
+                }
+                cur = found[0];
+                continue;
+            }
+        } else {
+            const uint32_t first = cur.ref & ~kLeafFlag;
+            for (uint32_t done = 0; done < cur.count; done += kLanes) {
+                const TriangleBlock& b = blocks[first + done / kLanes];
+                const uint32_t count = cur.count - done < kLanes ? cur.count - done : kLanes;
+                intersect_block<kTest>(b, count, ray, tmax, hits);
+                while (hits.bits) {
+                    const uint32_t k = static_cast<uint32_t>(__builtin_ctz(hits.bits));
+                    hits.bits &= hits.bits - 1;
+                    if (hits.t[k] <= tmax && core::hit_precedes(hits.t[k], b.id[k], best.hit.t, best.hit.prim)) {
+                        best = core::SlotHit{Hit{hits.t[k], hits.u[k], hits.v[k], b.id[k]}, b.slot[k]};
+                        tmax = hits.t[k];
+                    }
+                }
+            }
+        }
+        // The next entry whose box the ray enters no farther than the best hit.
+        for (;;) {
+            if (sp == 0) return best;
+            cur = stack[--sp];
+            if (core::entry_within(cur.t, tmax)) break;
+        }
+    }
+}
+
+/// Whether any triangle but `ignore` is hit: leaf children tested as soon as they are found.
+template <core::TestKind kTest>
+bool any_hit(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::TraversalStatus& status) {
+    const RayLanes lanes = ray_lanes(ray);
+    const Simd8Node* nodes = wide.nodes.data();
+    const TriangleBlock* blocks = wide.blocks.data();
+    const float tmax = ray.tmax;
+    uint32_t stack[kStackSize];
+    uint32_t sp = 0;
+    uint32_t cur = 0;
+    alignas(32) float t_entry[kWidth];
+    BlockHits hits;
+    for (;;) {
+        const Simd8Node& node = nodes[cur];
+        uint32_t bits = intersect_children(node, lanes, tmax, t_entry);
+        if (sp + kWidth > kStackSize) {
+            status.stack_overflow = true;
+            return false;
+        }
+        while (bits) {
+            const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
+            bits &= bits - 1;
+            if (!(node.child[j] & kLeafFlag)) {
+                stack[sp++] = node.child[j];
+                continue;
+            }
+            const uint32_t first = node.child[j] & ~kLeafFlag, total = node.count[j];
+            for (uint32_t done = 0; done < total; done += kLanes) {
+                const TriangleBlock& b = blocks[first + done / kLanes];
+                intersect_block<kTest>(b, total - done < kLanes ? total - done : kLanes, ray, tmax, hits);
+                while (hits.bits) {
+                    const uint32_t k = static_cast<uint32_t>(__builtin_ctz(hits.bits));
+                    hits.bits &= hits.bits - 1;
+                    if (b.id[k] != ignore) return true;
+                }
+            }
+        }
+        if (sp == 0) return false;
+        cur = stack[--sp];
+    }
+}
+
+core::SlotHit closest_watertight(const Simd8Bvh& w, const core::RayData& r, core::TraversalStatus& s) {
+    return closest_hit<core::TestKind::watertight>(w, r, s);
+}
+core::SlotHit closest_moller_trumbore(const Simd8Bvh& w, const core::RayData& r, core::TraversalStatus& s) {
+    return closest_hit<core::TestKind::moller_trumbore>(w, r, s);
+}
+bool any_watertight(const Simd8Bvh& w, const core::RayData& r, uint32_t ignore, core::TraversalStatus& s) {
+    return any_hit<core::TestKind::watertight>(w, r, ignore, s);
+}
+bool any_moller_trumbore(const Simd8Bvh& w, const core::RayData& r, uint32_t ignore, core::TraversalStatus& s) {
+    return any_hit<core::TestKind::moller_trumbore>(w, r, ignore, s);
+}
+const char* target_name() { return hwy::TargetName(HWY_TARGET); }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace bvhforge::cpu
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace bvhforge::cpu {
+
+HWY_EXPORT(closest_watertight);
+HWY_EXPORT(closest_moller_trumbore);
+HWY_EXPORT(any_watertight);
+HWY_EXPORT(any_moller_trumbore);
+HWY_EXPORT(target_name);
+
+bool simd8_available() { return true; }
+const char* simd8_target() { return HWY_DYNAMIC_DISPATCH(target_name)(); }
+
+std::vector<std::string> simd8_targets() {
+    std::vector<std::string> names;
+    for (const int64_t t : hwy::SupportedAndGeneratedTargets()) names.emplace_back(hwy::TargetName(t));
+    return names;
+}
+
+void simd8_use_target(const std::string& name) {
+    if (name.empty()) {
+        hwy::SetSupportedTargetsForTest(0);
+        return;
+    }
+    for (const int64_t t : hwy::SupportedAndGeneratedTargets()) {
+        if (name == hwy::TargetName(t)) {
+            hwy::SetSupportedTargetsForTest(t);
+            return;
+        }
+    }
+    throw Error("simd8: instruction set '" + name + "' is not one this CPU runs and the library was built for");
+}
+
+core::SlotHit simd8_closest_hit(const Simd8Bvh& wide, const core::RayData& ray, TriangleTest test,
+                                core::TraversalStatus& status) {
+    return test == TriangleTest::watertight ? HWY_DYNAMIC_DISPATCH(closest_watertight)(wide, ray, status)
+                                            : HWY_DYNAMIC_DISPATCH(closest_moller_trumbore)(wide, ray, status);
+}
+
+bool simd8_any_hit(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, TriangleTest test,
+                   core::TraversalStatus& status) {
+    return test == TriangleTest::watertight ? HWY_DYNAMIC_DISPATCH(any_watertight)(wide, ray, ignore, status)
+                                            : HWY_DYNAMIC_DISPATCH(any_moller_trumbore)(wide, ray, ignore, status);
+}
+
+}  // namespace bvhforge::cpu
+#endif  // HWY_ONCE
+
+#else  // no Highway: the layout is not offered (resolved_trace_layout keeps bvh2)
+
+namespace bvhforge::cpu {
+
+bool simd8_available() { return false; }
+const char* simd8_target() { return "none"; }
+std::vector<std::string> simd8_targets() { return {}; }
+void simd8_use_target(const std::string& name) {
+    if (!name.empty()) throw Error("the simd8 layout needs a build of bvhforge with Google Highway (libhwy-dev)");
+}
+
+core::SlotHit simd8_closest_hit(const Simd8Bvh&, const core::RayData&, TriangleTest, core::TraversalStatus&) {
+    throw Error("the simd8 layout needs a build of bvhforge with Google Highway (libhwy-dev)");
+}
+bool simd8_any_hit(const Simd8Bvh&, const core::RayData&, uint32_t, TriangleTest, core::TraversalStatus&) {
+    throw Error("the simd8 layout needs a build of bvhforge with Google Highway (libhwy-dev)");
+}
+
+}  // namespace bvhforge::cpu
+#endif  // BVHF_HAVE_HWY

@@ -1,0 +1,238 @@
+// The CPU's SIMD 8-wide layout (src/cpu/simd8.h): its trees validate for every builder and leaf
+// size, and every instruction set the library was built for (Highway's targets this CPU runs)
+// answers closest-hit and any-hit queries exactly as brute force does, bit for bit, on the
+// adversarial corpus and on rays made to hit edges and vertices (the watertight test's
+// double-precision fallback).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "bvhforge/error.h"
+#include "core/math/vec.h"
+#include "core/ray.h"
+#include "cpu/builders_cpu.h"
+#include "cpu/query_cpu.h"
+#include "cpu/simd8.h"
+#include "cpu/wide_cpu.h"
+#include "support/synthetic.h"
+
+using namespace bvhforge;
+
+namespace {
+
+#define SIMD8_OR_SKIP() \
+    if (!cpu::simd8_available()) GTEST_SKIP() << "this build has no simd8 layout (no Highway)"
+
+/// Restricts the traversal to one instruction set for a scope.
+struct TargetScope {
+    explicit TargetScope(const std::string& name) { cpu::simd8_use_target(name); }
+    ~TargetScope() { cpu::simd8_use_target(""); }
+};
+
+/// Random rays around the unit cube, some axis-parallel, some short, some starting inside.
+std::vector<Ray> random_rays(uint32_t n, uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(-0.5f, 1.5f), in(0.0f, 1.0f);
+    std::vector<Ray> rays;
+    for (uint32_t k = 0; k < n; ++k) {
+        const Vec3 o{u(rng), u(rng), u(rng)};
+        Vec3 d = core::normalize(Vec3{in(rng), in(rng), in(rng)} - o);
+        if (k % 7 == 0) d = Vec3{0, 0, o.z < 0.5f ? 1.0f : -1.0f};
+        if (k % 11 == 0) d = Vec3{o.x < 0.5f ? 1.0f : -1.0f, -0.0f, 0};  // -0.0: enters through hi
+        rays.push_back(Ray{o, k % 13 == 0 ? -0.25f : 0.0f, d, k % 5 == 0 ? 0.7f : 1e30f});
+    }
+    return rays;
+}
+
+/// Rays aimed exactly at vertices and edge midpoints of the mesh, from random origins: they
+/// strike shared edges, where an edge function is zero.
+std::vector<Ray> feature_rays(const Mesh& mesh, uint32_t n, uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(-1.0f, 2.0f);
+    std::vector<Ray> rays;
+    for (uint32_t k = 0; k < n && !mesh.triangles.empty(); ++k) {
+        const TriangleIndices& t = mesh.triangles[rng() % mesh.triangles.size()];
+        const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1];
+        const Vec3 target = k % 2 ? a : (a + b) * 0.5f;
+        const Vec3 o = k % 3 ? Vec3{u(rng), u(rng), u(rng)} : Vec3{target.x, target.y, target.z - 2.0f};
+        rays.push_back(Ray{o, 0.0f, target - o, 1e30f});
+    }
+    return rays;
+}
+
+/// Exactly equal hit records (prim, t, u, v bits) and occlusion flags.
+void expect_identical(const std::vector<Hit>& a, const std::vector<Hit>& b, const std::string& what) {
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) {
+        ASSERT_EQ(a[i].prim, b[i].prim) << what << " ray " << i;
+        if (a[i].prim != kNoHit) ASSERT_EQ(std::memcmp(&a[i], &b[i], sizeof(Hit)), 0) << what << " ray " << i;
+    }
+}
+
+/// Whether the ray's segment up to `before` misses the box of triangle `id`, so that a traversal
+/// may rightly skip it: pruning by boxes is exact geometry, while a brute-force hit can lie
+/// outside its triangle's box by rounding (Moller-Trumbore next to an edge) or carry a t that is
+/// off by more than the box test's slack (a sliver almost in the ray's plane).
+bool box_excludes(const Mesh& mesh, const Ray& ray, uint32_t id, float before) {
+    const TriangleIndices& t = mesh.triangles[id];
+    Aabb box = core::empty_aabb();
+    for (uint32_t v : {t.v0, t.v1, t.v2}) box = core::merge(box, Aabb{mesh.vertices[v], mesh.vertices[v]});
+    float entry;
+    return !core::intersect_box(box, core::make_ray_data(ray), before, entry);
+}
+
+/// Every hit equal to brute force's bit for bit, except where the brute-force hit's triangle box
+/// is not on the ray before the reported hit (box_excludes); those must be rare.
+void expect_as_brute_force(const Mesh& mesh, const std::vector<Ray>& rays, const std::vector<Hit>& hits,
+                           const std::vector<Hit>& oracle, const std::string& what) {
+    size_t excused = 0;
+    for (size_t i = 0; i < rays.size(); ++i) {
+        if (hits[i].prim == oracle[i].prim &&
+            (hits[i].prim == kNoHit || std::memcmp(&hits[i], &oracle[i], sizeof(Hit)) == 0)) {
+            continue;
+        }
+        ASSERT_NE(oracle[i].prim, kNoHit) << what << " ray " << i << ": a hit brute force does not find";
+        ASSERT_TRUE(box_excludes(mesh, rays[i], oracle[i].prim, hits[i].prim == kNoHit ? rays[i].tmax : hits[i].t))
+            << what << " ray " << i << ": triangle " << hits[i].prim << " instead of " << oracle[i].prim;
+        ++excused;
+    }
+    EXPECT_LE(excused, rays.size() / 500) << what;
+}
+
+}  // namespace
+
+TEST(Simd8, TreesValidateForEveryBuilderAndLeafSize) {
+    SIMD8_OR_SKIP();
+    for (const auto& scene : bvhf_test::adversarial_corpus()) {
+        for (const BuildOptions& o : bvhf_test::every_cpu_builder()) {
+            const Bvh bvh = build_bvh_cpu(scene.mesh, o);
+            const Simd8Bvh wide = cpu::build_simd8(bvh);
+            EXPECT_NO_THROW(cpu::validate_simd8(wide, bvh)) << scene.name << " / " << builder_name(o.builder);
+        }
+        // Big BVH2 leaves (the SAH builder's, collapsed ones) take several blocks.
+        for (uint32_t leaf : {1u, 13u, 64u}) {
+            const Bvh bvh = collapse_leaves(build_bvh_cpu(scene.mesh), leaf);
+            EXPECT_NO_THROW(cpu::validate_simd8(cpu::build_simd8(bvh), bvh)) << scene.name << " leaf " << leaf;
+        }
+    }
+}
+
+TEST(Simd8, ValidatorCatchesCorruption) {
+    SIMD8_OR_SKIP();
+    const Bvh bvh = build_bvh_cpu(bvhf_test::random_soup(500, 3));
+    const Simd8Bvh good = cpu::build_simd8(bvh);
+    ASSERT_GT(good.nodes.size(), 2u);
+    Simd8Bvh bad = good;
+    bad.nodes[1].hi[0][0] = bad.nodes[1].lo[0][0] - 1.0f;  // a box that holds nothing it should
+    EXPECT_THROW(cpu::validate_simd8(bad, bvh), Error);
+    bad = good;
+    bad.blocks[0].slot[0] = bad.blocks[0].slot[1];  // one triangle twice, another never
+    EXPECT_THROW(cpu::validate_simd8(bad, bvh), Error);
+    bad = good;
+    bad.blocks.back().v[0][0][0] += 0.25f;  // a vertex that is not the mesh's
+    EXPECT_THROW(cpu::validate_simd8(bad, bvh), Error);
+    bad = good;
+    ++bad.depth;
+    EXPECT_THROW(cpu::validate_simd8(bad, bvh), Error);
+}
+
+TEST(Simd8, EveryInstructionSetAnswersAsBruteForce) {
+    SIMD8_OR_SKIP();
+    const std::vector<std::string> targets = cpu::simd8_targets();
+    ASSERT_FALSE(targets.empty());
+    std::vector<bvhf_test::NamedMesh> scenes = bvhf_test::adversarial_corpus();
+    scenes.push_back({"soup 20000", bvhf_test::random_soup(20000, 21, 0.03f)});
+    for (const auto& scene : scenes) {
+        std::vector<Ray> rays = random_rays(1500, 7);
+        const std::vector<Ray> aimed = feature_rays(scene.mesh, 1500, 8);
+        rays.insert(rays.end(), aimed.begin(), aimed.end());
+        for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
+            std::vector<Hit> oracle(rays.size());
+            closest_hit_brute_force_cpu(scene.mesh, rays, oracle, test);
+            std::vector<uint32_t> ignore(rays.size());
+            for (size_t i = 0; i < rays.size(); ++i) ignore[i] = oracle[i].prim;
+            std::vector<uint8_t> oracle_any(rays.size());
+            any_hit_brute_force_cpu(scene.mesh, rays, oracle_any, test, ignore);
+            for (const BuildOptions& o : {BuildOptions{}, BuildOptions{Builder::sah}}) {
+                Bvh bvh = build_bvh_cpu(scene.mesh, o);
+                bvh.simd8 = cpu::build_simd8(bvh);
+                for (const std::string& target : targets) {
+                    const TargetScope scope(target);
+                    ASSERT_EQ(target, cpu::simd8_target());
+                    const std::string what = scene.name + " / " + builder_name(o.builder) + " / " +
+                                             triangle_test_name(test) + " / " + target;
+                    std::vector<Hit> hits(rays.size());
+                    closest_hit_cpu(bvh, rays, hits, test);
+                    expect_as_brute_force(scene.mesh, rays, hits, oracle, what);
+                    std::vector<uint8_t> any(rays.size());
+                    any_hit_cpu(bvh, rays, any, test, ignore);
+                    ASSERT_EQ(any, oracle_any) << what;
+                }
+            }
+        }
+    }
+}
+
+TEST(Simd8, SharedEdgesAreNeverMissed) {
+    SIMD8_OR_SKIP();
+    // A grid of triangles: every ray aimed at a vertex or an edge must hit, through every
+    // instruction set (watertightness, Woop et al. 2013, kept by the SIMD test).
+    Mesh grid;
+    const uint32_t n = 24;
+    for (uint32_t j = 0; j <= n; ++j)
+        for (uint32_t i = 0; i <= n; ++i) grid.vertices.push_back(Vec3{float(i) / n, float(j) / n, 0.25f * float((i * j) % 3)});
+    for (uint32_t j = 0; j < n; ++j) {
+        for (uint32_t i = 0; i < n; ++i) {
+            const uint32_t a = j * (n + 1) + i, b = a + 1, c = a + n + 1, d = c + 1;
+            grid.triangles.push_back(TriangleIndices{a, b, d});
+            grid.triangles.push_back(TriangleIndices{a, d, c});
+        }
+    }
+    std::vector<Ray> rays;
+    for (uint32_t j = 1; j < n; ++j) {
+        for (uint32_t i = 1; i < n; ++i) {
+            const Vec3 v = grid.vertices[j * (n + 1) + i];
+            rays.push_back(Ray{Vec3{v.x, v.y, 3.0f}, 0.0f, Vec3{0, 0, -1}, 1e30f});
+            const Vec3 w = grid.vertices[j * (n + 1) + i + 1];
+            const Vec3 mid = (v + w) * 0.5f;
+            rays.push_back(Ray{Vec3{mid.x + 0.3f, mid.y - 0.2f, 2.0f}, 0.0f, mid - Vec3{mid.x + 0.3f, mid.y - 0.2f, 2.0f}, 1e30f});
+        }
+    }
+    Bvh bvh = build_bvh_cpu(grid);
+    bvh.simd8 = cpu::build_simd8(bvh);
+    std::vector<Hit> oracle(rays.size());
+    closest_hit_brute_force_cpu(grid, rays, oracle);
+    for (const std::string& target : cpu::simd8_targets()) {
+        const TargetScope scope(target);
+        std::vector<Hit> hits(rays.size());
+        closest_hit_cpu(bvh, rays, hits);
+        for (size_t k = 0; k < hits.size(); ++k) ASSERT_NE(hits[k].prim, kNoHit) << target << " ray " << k;
+        expect_identical(hits, oracle, target);
+    }
+}
+
+TEST(Simd8, OneTriangleAndTinyTrees) {
+    SIMD8_OR_SKIP();
+    for (uint32_t n : {1u, 2u, 8u, 9u}) {
+        const Mesh mesh = bvhf_test::random_soup(n, 40 + n, 0.5f);
+        Bvh bvh = build_bvh_cpu(mesh);
+        bvh.simd8 = cpu::build_simd8(bvh);
+        cpu::validate_simd8(bvh.simd8, bvh);
+        EXPECT_EQ(bvh.simd8.nodes.size(), 1u) << n << " triangles fit the root's leaves";
+        const std::vector<Ray> rays = random_rays(3000, n);
+        std::vector<Hit> oracle(rays.size()), hits(rays.size());
+        closest_hit_brute_force_cpu(mesh, rays, oracle);
+        closest_hit_cpu(bvh, rays, hits);
+        expect_identical(hits, oracle, std::to_string(n) + " triangles");
+    }
+}
+
+TEST(Simd8, UnknownInstructionSetIsRefused) {
+    SIMD8_OR_SKIP();
+    EXPECT_THROW(cpu::simd8_use_target("NEON_BF16_PLUS"), Error);
+}
