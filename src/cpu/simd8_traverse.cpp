@@ -11,6 +11,7 @@
 // is the BVH2 traversal's and the brute-force oracle's.
 #include "cpu/simd8.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -60,9 +61,23 @@ HWY_INLINE RayLanes ray_lanes(const core::RayData& r) {
                     r.neg_x ? 1 : 0,          r.neg_y ? 1 : 0,          r.neg_z ? 1 : 0};
 }
 
-/// core::max_ignoring_nan and min_ignoring_nan: a NaN in the first operand yields the second.
-HWY_INLINE V max_ignoring_nan(V maybe_nan, V b) { return hn::IfThenElse(hn::Gt(maybe_nan, b), maybe_nan, b); }
-HWY_INLINE V min_ignoring_nan(V maybe_nan, V b) { return hn::IfThenElse(hn::Lt(maybe_nan, b), maybe_nan, b); }
+/// core::max_ignoring_nan and min_ignoring_nan: a NaN in the first operand yields the second. On
+/// x86 that is what maxps / minps do (Intel SDM: "if either value is a NaN, the second operand is
+/// returned"; Highway's Max and Min are those instructions there), elsewhere a compare and select.
+HWY_INLINE V max_ignoring_nan(V maybe_nan, V b) {
+#if HWY_ARCH_X86 && HWY_TARGET != HWY_EMU128 && HWY_TARGET != HWY_SCALAR
+    return hn::Max(maybe_nan, b);
+#else
+    return hn::IfThenElse(hn::Gt(maybe_nan, b), maybe_nan, b);
+#endif
+}
+HWY_INLINE V min_ignoring_nan(V maybe_nan, V b) {
+#if HWY_ARCH_X86 && HWY_TARGET != HWY_EMU128 && HWY_TARGET != HWY_SCALAR
+    return hn::Min(maybe_nan, b);
+#else
+    return hn::IfThenElse(hn::Lt(maybe_nan, b), maybe_nan, b);
+#endif
+}
 
 /// Bits of the mask, lane k at bit k.
 HWY_INLINE uint32_t mask_bits(M m) {
@@ -237,13 +252,37 @@ HWY_INLINE void sort_by_distance(Entry* e, uint32_t n) {
     }
 }
 
-/// The closest hit: children visited nearest first, subtrees entered beyond the best hit skipped.
+/// The one traversal loop of both queries. Closest hit: a node's entered children (leaves too)
+/// sorted nearest first, the nearest taken next and the others pushed, an entry popped beyond the
+/// best hit skipped (core::entry_within); `best` gets the hit core::hit_precedes puts first.
+/// Any hit (kAnyHit): a node's leaf children tested as soon as they are found (as traverse_bvh2
+/// does), its inner children taken farthest first, which on the standard scenes' AO rays beats
+/// nearest first by 1.3-1.5x (the nearest box holds the ray's own surface, which seldom occludes;
+/// docs/performance.md); the first hit of a triangle other than `ignore` ends the walk.
+/// Whether a leaf (kLeafFlag | first block, `count` triangles) holds a hit other than `ignore`.
 template <core::TestKind kTest>
-core::SlotHit closest_hit(const Simd8Bvh& wide, const core::RayData& ray, core::TraversalStatus& status) {
+HWY_INLINE bool leaf_hit(const TriangleBlock* blocks, uint32_t ref, uint32_t count, const core::RayData& ray,
+                         float tmax, uint32_t ignore) {
+    BlockHits hits;
+    const uint32_t first = ref & ~kLeafFlag;
+    for (uint32_t done = 0; done < count; done += kLanes) {
+        const TriangleBlock& b = blocks[first + done / kLanes];
+        intersect_block<kTest>(b, count - done < kLanes ? count - done : kLanes, ray, tmax, hits);
+        while (hits.bits) {
+            const uint32_t k = static_cast<uint32_t>(__builtin_ctz(hits.bits));
+            hits.bits &= hits.bits - 1;
+            if (b.id[k] != ignore) return true;
+        }
+    }
+    return false;
+}
+
+template <core::TestKind kTest, bool kAnyHit>
+bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::SlotHit& best,
+              core::TraversalStatus& status) {
     const RayLanes lanes = ray_lanes(ray);
     const Simd8Node* nodes = wide.nodes.data();
     const TriangleBlock* blocks = wide.blocks.data();
-    core::SlotHit best{Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
     float tmax = ray.tmax;
     Entry stack[kStackSize];
     uint32_t sp = 0;
@@ -260,20 +299,27 @@ core::SlotHit closest_hit(const Simd8Bvh& wide, const core::RayData& ray, core::
                 while (bits) {
                     const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
                     bits &= bits - 1;
+                    // Any hit: leaves right away, the likeliest and cheapest way to finish.
+                    if (kAnyHit && (node.child[j] & kLeafFlag)) {
+                        if (leaf_hit<kTest>(blocks, node.child[j], node.count[j], ray, tmax, ignore)) return true;
+                        continue;
+                    }
                     found[n++] = Entry{node.child[j], node.count[j], t_entry[j]};
                 }
+                if (n == 0) goto pop;
                 if (n > 1) {
                     sort_by_distance(found, n);
+                    if (kAnyHit) std::reverse(found, found + n);
                     if (sp + n - 1 > kStackSize) {
                         status.stack_overflow = true;
-                        return best;
+                        return false;
                     }
                     for (uint32_t k = n; k-- > 1;) stack[sp++] = found[k];
                 }
                 cur = found[0];
                 continue;
             }
-        } else {
+        } else if constexpr (!kAnyHit) {  // (any hit never pushes a leaf)
             const uint32_t first = cur.ref & ~kLeafFlag;
             for (uint32_t done = 0; done < cur.count; done += kLanes) {
                 const TriangleBlock& b = blocks[first + done / kLanes];
@@ -282,62 +328,33 @@ core::SlotHit closest_hit(const Simd8Bvh& wide, const core::RayData& ray, core::
                 while (hits.bits) {
                     const uint32_t k = static_cast<uint32_t>(__builtin_ctz(hits.bits));
                     hits.bits &= hits.bits - 1;
-                    if (hits.t[k] <= tmax && core::hit_precedes(hits.t[k], b.id[k], best.hit.t, best.hit.prim)) {
+                    if (core::hit_precedes(hits.t[k], b.id[k], best.hit.t, best.hit.prim)) {
                         best = core::SlotHit{Hit{hits.t[k], hits.u[k], hits.v[k], b.id[k]}, b.slot[k]};
                         tmax = hits.t[k];
                     }
                 }
             }
         }
-        // The next entry whose box the ray enters no farther than the best hit.
+    pop:  // the next entry whose box the ray enters no farther than the best hit
         for (;;) {
-            if (sp == 0) return best;
+            if (sp == 0) return false;
             cur = stack[--sp];
-            if (core::entry_within(cur.t, tmax)) break;
+            if (kAnyHit || core::entry_within(cur.t, tmax)) break;
         }
     }
 }
 
-/// Whether any triangle but `ignore` is hit: leaf children tested as soon as they are found.
+template <core::TestKind kTest>
+core::SlotHit closest_hit(const Simd8Bvh& wide, const core::RayData& ray, core::TraversalStatus& status) {
+    core::SlotHit best{Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
+    traverse<kTest, false>(wide, ray, kNoHit, best, status);
+    return best;
+}
+
 template <core::TestKind kTest>
 bool any_hit(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::TraversalStatus& status) {
-    const RayLanes lanes = ray_lanes(ray);
-    const Simd8Node* nodes = wide.nodes.data();
-    const TriangleBlock* blocks = wide.blocks.data();
-    const float tmax = ray.tmax;
-    uint32_t stack[kStackSize];
-    uint32_t sp = 0;
-    uint32_t cur = 0;
-    alignas(32) float t_entry[kWidth];
-    BlockHits hits;
-    for (;;) {
-        const Simd8Node& node = nodes[cur];
-        uint32_t bits = intersect_children(node, lanes, tmax, t_entry);
-        if (sp + kWidth > kStackSize) {
-            status.stack_overflow = true;
-            return false;
-        }
-        while (bits) {
-            const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
-            bits &= bits - 1;
-            if (!(node.child[j] & kLeafFlag)) {
-                stack[sp++] = node.child[j];
-                continue;
-            }
-            const uint32_t first = node.child[j] & ~kLeafFlag, total = node.count[j];
-            for (uint32_t done = 0; done < total; done += kLanes) {
-                const TriangleBlock& b = blocks[first + done / kLanes];
-                intersect_block<kTest>(b, total - done < kLanes ? total - done : kLanes, ray, tmax, hits);
-                while (hits.bits) {
-                    const uint32_t k = static_cast<uint32_t>(__builtin_ctz(hits.bits));
-                    hits.bits &= hits.bits - 1;
-                    if (b.id[k] != ignore) return true;
-                }
-            }
-        }
-        if (sp == 0) return false;
-        cur = stack[--sp];
-    }
+    core::SlotHit unused{};
+    return traverse<kTest, true>(wide, ray, ignore, unused, status);
 }
 
 core::SlotHit closest_watertight(const Simd8Bvh& w, const core::RayData& r, core::TraversalStatus& s) {

@@ -1,0 +1,127 @@
+"""The course's frame on the CPU, bvhforge against Embree 4 (through embreex from PyPI), on the
+standard workload's scenes and cameras (../shared/bench/README.md), with one thread and with every
+thread: build ms, primary rays (closest hit, MRays/s) and the frame metric (W * H * 8 / the time of
+the primary rays plus the 8 AO rays of every hit pixel, MRays/s).
+
+Both libraries trace the same rays: the camera's primary rays (bvhforge.primary_rays) and the AO
+rays of the course's sampling from bvhforge's primary hits (bvhforge.ao_rays). bvhforge times
+Accel.render (one call traces both) and Accel.closest_hit; Embree times EmbreeScene.run over the
+rays in one chunk per thread (embreex releases the GIL) for INTERSECT and OCCLUDED. The thread
+count of bvhforge is OMP_NUM_THREADS, so each count runs in its own process.
+
+    pip install embreex
+    python bench/peers/embree_frame.py --shared ../shared [--scenes sponza,bunny] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+import bvhforge
+
+
+def median_time(fn, repeat: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return sorted(times)[len(times) // 2]
+
+
+def embree_trace(scene, origins, directions, query: str, threads: int, pool):
+    """EmbreeScene.run over `threads` chunks at once (each a contiguous range of rays)."""
+    if threads == 1:
+        return scene.run(origins, directions, query=query)
+    bounds = np.linspace(0, len(origins), threads + 1).astype(int)
+    parts = pool.map(lambda k: scene.run(origins[bounds[k]:bounds[k + 1]], directions[bounds[k]:bounds[k + 1]], query=query),
+                     range(threads))
+    return np.concatenate(list(parts))
+
+
+def run_scenes(shared: str, scenes: list[str], threads: int, repeat: int) -> list[dict]:
+    from embreex import rtcore_scene
+    from embreex.mesh_construction import TriangleMesh
+
+    rows = []
+    pool = ThreadPoolExecutor(threads)
+    for name in scenes:
+        v, f, camera = bvhforge.load_workload_scene(name, shared)
+        o, d = bvhforge.primary_rays(camera)
+        pixels = camera.width * camera.height
+        frame_rays = pixels * 8
+
+        # bvhforge: build (median of `repeat`), the frame in one call, the primary rays alone.
+        build = median_time(lambda: bvhforge.Accel(v, f, device="cpu"), repeat)
+        accel = bvhforge.Accel(v, f, device="cpu")
+        frame = accel.render(camera)
+        t_frame = median_time(lambda: accel.render(camera), repeat)
+        t_primary = median_time(lambda: accel.closest_hit(o, d, 1e-6), repeat)
+        ao_o, ao_d, _ = bvhforge.ao_rays(camera, frame, v, f, 8)
+        rows.append(dict(scene=name, library="bvhforge " + accel.layout, threads=threads, build_ms=build * 1e3,
+                         frame_mrays=frame_rays / t_frame / 1e6, primary_mrays=pixels / t_primary / 1e6))
+
+        # Embree 4: the scene commits on its first query; a build is a new scene and that query.
+        def embree_build():
+            scene = rtcore_scene.EmbreeScene()
+            TriangleMesh(scene, v, f)
+            scene.run(o[:1], d[:1])
+            return scene
+
+        build = median_time(embree_build, repeat)
+        scene = embree_build()
+        t_p = median_time(lambda: embree_trace(scene, o, d, "INTERSECT", threads, pool), repeat)
+        t_ao = median_time(lambda: embree_trace(scene, ao_o, ao_d, "OCCLUDED", threads, pool), repeat)
+        ids = embree_trace(scene, o, d, "INTERSECT", threads, pool)
+        agree = float(np.mean(ids == np.asarray(frame.face_ids).reshape(-1)))
+        rows.append(dict(scene=name, library="Embree 4 (embreex)", threads=threads, build_ms=build * 1e3,
+                         frame_mrays=frame_rays / (t_p + t_ao) / 1e6, primary_mrays=pixels / t_p / 1e6,
+                         face_ids_agreeing=agree))
+        print(f"  {name} {threads} thread(s) done", file=sys.stderr)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--shared", required=True)
+    ap.add_argument("--scenes", default="sponza,bunny,sanfrancisco,dragon")
+    ap.add_argument("--repeat", type=int, default=5, help="timed runs per figure (median)")
+    ap.add_argument("--threads", default=f"1,{os.cpu_count()}", help="thread counts, each in its own process")
+    ap.add_argument("--json")
+    ap.add_argument("--worker", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    scenes = args.scenes.split(",")
+    if args.worker:
+        json.dump(run_scenes(args.shared, scenes, args.worker, args.repeat), sys.stdout)
+        return
+    rows = []
+    for threads in sorted({int(t) for t in args.threads.split(",")}):
+        env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+        out = subprocess.run([sys.executable, __file__, "--shared", args.shared, "--scenes", args.scenes, "--repeat",
+                              str(args.repeat), "--worker", str(threads)], env=env, check=True, capture_output=True, text=True)
+        rows += json.loads(out.stdout)
+    hardware = bvhforge.device_description("cpu")
+    print(f"{hardware}; bvhforge {bvhforge.__version__}, simd8 on {bvhforge.simd8_supported()}; median of {args.repeat}")
+    print(f"{'scene':<14} {'library':<20} {'thr':>3} {'build ms':>9} {'frame MR/s':>11} {'primary MR/s':>13} {'ratio':>6}")
+    for k in range(0, len(rows), 2):
+        ours, peer = rows[k], rows[k + 1]
+        for r in (ours, peer):
+            ratio = r["frame_mrays"] / peer["frame_mrays"]
+            print(f"{r['scene']:<14} {r['library']:<20} {r['threads']:>3} {r['build_ms']:>9.1f} {r['frame_mrays']:>11.2f} "
+                  f"{r['primary_mrays']:>13.2f} {ratio:>6.2f}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"hardware": hardware, "bvhforge": bvhforge.__version__, "rows": rows}, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
