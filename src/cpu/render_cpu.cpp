@@ -1,6 +1,7 @@
-// CPU frames: one OpenMP loop over pixel rows around core::render_pixel.
+// CPU frames: one OpenMP loop over tiles of pixels around core::render_pixel.
 #include "cpu/render_cpu.h"
 
+#include <algorithm>
 #include <atomic>
 
 #include "bvhforge/error.h"
@@ -18,19 +19,25 @@ template <class Query>
 void render_with(const Query& query, const Camera& camera, uint32_t samples, const FramePointers& out) {
     check_camera(camera);
     std::atomic<bool> overflow{false};
-    cpu::parallel_for_dynamic(camera.height, 1, [&](int64_t j) {
+    // Tiles of kTile x kTile pixels, taken by the threads as they free up: neighbouring rays
+    // (and their AO rays) visit the same nodes while those are in the core's cache.
+    constexpr uint32_t kTile = 16;
+    const uint32_t tiles_x = (camera.width + kTile - 1) / kTile, tiles_y = (camera.height + kTile - 1) / kTile;
+    cpu::parallel_for_dynamic(int64_t(tiles_x) * tiles_y, 1, [&](int64_t tile) {
         core::TraversalStatus status;
-        for (uint32_t i = 0; i < camera.width; ++i) {
-            const size_t p = static_cast<size_t>(j) * camera.width + i;
-            int32_t face;
-            float t, ao;
-            core::render_pixel(
-                camera, i, static_cast<uint32_t>(j), samples, query.tris,
-                [&](const core::RayData& r) { return query.closest(r, status); },
-                [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); }, face, t, ao);
-            if (out.face_ids) out.face_ids[p] = face;
-            if (out.t) out.t[p] = t;
-            if (out.ao) out.ao[p] = ao;
+        const uint32_t x0 = uint32_t(tile % tiles_x) * kTile, y0 = uint32_t(tile / tiles_x) * kTile;
+        for (uint32_t j = y0; j < std::min(y0 + kTile, camera.height); ++j) {
+            for (uint32_t i = x0; i < std::min(x0 + kTile, camera.width); ++i) {
+                const size_t p = static_cast<size_t>(j) * camera.width + i;
+                int32_t face;
+                float t, ao;
+                core::render_pixel(
+                    camera, i, j, samples, query.tris, [&](const core::RayData& r) { return query.closest(r, status); },
+                    [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); }, face, t, ao);
+                if (out.face_ids) out.face_ids[p] = face;
+                if (out.t) out.t[p] = t;
+                if (out.ao) out.ao[p] = ao;
+            }
         }
         if (status.stack_overflow) overflow = true;
     });
@@ -63,6 +70,27 @@ struct CountingQuery {
         return traverse(
             r, tmax, [&](uint32_t first, uint32_t count, float& t) { c.triangles += count; return leaf(first, count, t); }, st,
             [&] { ++c.nodes; }, any);
+    }
+};
+
+/// The same over the simd8 tree, whose traversal counts for itself.
+struct Simd8CountingQuery {
+    const PackedTriangle* tris;
+    const Simd8Bvh* wide;
+    TriangleTest test;
+    Counts* closest_counts;
+    Counts* any_counts;
+
+    core::SlotHit closest(const core::RayData& r, core::TraversalStatus&) const { return traced(r, false, kNoHit, *closest_counts); }
+    bool occluded(const core::RayData& r, uint32_t ignore, core::TraversalStatus&) const {
+        return traced(r, true, ignore, *any_counts).hit.prim != kNoHit;
+    }
+    core::SlotHit traced(const core::RayData& r, bool any, uint32_t ignore, Counts& c) const {
+        cpu::Simd8Counts counts;
+        const core::SlotHit h = cpu::simd8_counted(*wide, r, any, ignore, test, counts);
+        c.nodes += counts.nodes;
+        c.triangles += counts.triangles;
+        return h;
     }
 };
 
@@ -110,7 +138,11 @@ TraversalStats traversal_stats_cpu(const Bvh& bvh, const Camera& camera, const R
     };
     TraversalStats out;
     out.triangle_bytes = sizeof(PackedTriangle);
-    if (!bvh.wide8.empty()) {
+    if (!bvh.simd8.empty()) {
+        out.node_bytes = sizeof(Simd8Node);
+        out.triangle_bytes = sizeof(TriangleBlock) / TriangleBlock::kLanes;
+        run(Simd8CountingQuery{bvh.triangles.data(), &bvh.simd8, options.test, &primary, &ao});
+    } else if (!bvh.wide8.empty()) {
         out.node_bytes = sizeof(CompressedWideNode);
         const auto traverse = [&](const core::RayData& r, float& tmax, auto&& leaf, core::TraversalStatus& st, auto&& visit,
                                   bool) { return core::traverse_cwbvh<128>(bvh.wide8.nodes.data(), r, tmax, leaf, st, visit); };

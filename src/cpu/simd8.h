@@ -54,6 +54,15 @@ core::SlotHit simd8_closest_hit(const Simd8Bvh& wide, const core::RayData& ray, 
 bool simd8_any_hit(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, TriangleTest test,
                    core::TraversalStatus& status);
 
+/// Node fetches and triangle tests of traversals (Accel::traversal_stats).
+struct Simd8Counts {
+    uint64_t nodes = 0, triangles = 0;
+};
+/// One closest-hit or any-hit traversal (then the result's prim is 0 for a hit, else kNoHit),
+/// counted into `counts`.
+core::SlotHit simd8_counted(const Simd8Bvh& wide, const core::RayData& ray, bool any, uint32_t ignore, TriangleTest test,
+                            Simd8Counts& counts);
+
 /// A query (core/query.h) over the simd8 tree: closest() and occluded() through it, visit_all()
 /// (all hits, the crossing counts of signed distances) through the BVH2 it was built from.
 template <core::TestKind kTest>

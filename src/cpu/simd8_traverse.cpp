@@ -277,9 +277,9 @@ HWY_INLINE bool leaf_hit(const TriangleBlock* blocks, uint32_t ref, uint32_t cou
     return false;
 }
 
-template <core::TestKind kTest, bool kAnyHit>
+template <core::TestKind kTest, bool kAnyHit, bool kCount = false>
 bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::SlotHit& best,
-              core::TraversalStatus& status) {
+              core::TraversalStatus& status, Simd8Counts* counts = nullptr) {
     const RayLanes lanes = ray_lanes(ray);
     const Simd8Node* nodes = wide.nodes.data();
     const TriangleBlock* blocks = wide.blocks.data();
@@ -292,6 +292,7 @@ bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
     for (;;) {
         if (!(cur.ref & kLeafFlag)) {
             const Simd8Node& node = nodes[cur.ref];
+            if constexpr (kCount) ++counts->nodes;
             uint32_t bits = intersect_children(node, lanes, tmax, t_entry);
             if (bits != 0) {
                 Entry found[kWidth];
@@ -301,6 +302,7 @@ bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
                     bits &= bits - 1;
                     // Any hit: leaves right away, the likeliest and cheapest way to finish.
                     if (kAnyHit && (node.child[j] & kLeafFlag)) {
+                        if constexpr (kCount) counts->triangles += node.count[j];
                         if (leaf_hit<kTest>(blocks, node.child[j], node.count[j], ray, tmax, ignore)) return true;
                         continue;
                     }
@@ -320,6 +322,7 @@ bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
                 continue;
             }
         } else if constexpr (!kAnyHit) {  // (any hit never pushes a leaf)
+            if constexpr (kCount) counts->triangles += cur.count;
             const uint32_t first = cur.ref & ~kLeafFlag;
             for (uint32_t done = 0; done < cur.count; done += kLanes) {
                 const TriangleBlock& b = blocks[first + done / kLanes];
@@ -371,6 +374,23 @@ bool any_moller_trumbore(const Simd8Bvh& w, const core::RayData& r, uint32_t ign
 }
 const char* target_name() { return hwy::TargetName(HWY_TARGET); }
 
+/// The traversal with its node fetches and triangle tests counted (traversal_stats).
+core::SlotHit counted(const Simd8Bvh& w, const core::RayData& r, bool any, uint32_t ignore, TriangleTest test,
+                      Simd8Counts& counts) {
+    core::SlotHit best{Hit{r.tmax, 0.0f, 0.0f, kNoHit}, 0};
+    core::TraversalStatus status;
+    bool hit;
+    if (test == TriangleTest::watertight) {
+        hit = any ? traverse<core::TestKind::watertight, true, true>(w, r, ignore, best, status, &counts)
+                  : traverse<core::TestKind::watertight, false, true>(w, r, ignore, best, status, &counts);
+    } else {
+        hit = any ? traverse<core::TestKind::moller_trumbore, true, true>(w, r, ignore, best, status, &counts)
+                  : traverse<core::TestKind::moller_trumbore, false, true>(w, r, ignore, best, status, &counts);
+    }
+    if (any) best.hit.prim = hit ? 0u : kNoHit;
+    return best;
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace bvhforge::cpu
 HWY_AFTER_NAMESPACE();
@@ -383,6 +403,12 @@ HWY_EXPORT(closest_moller_trumbore);
 HWY_EXPORT(any_watertight);
 HWY_EXPORT(any_moller_trumbore);
 HWY_EXPORT(target_name);
+HWY_EXPORT(counted);
+
+core::SlotHit simd8_counted(const Simd8Bvh& wide, const core::RayData& ray, bool any, uint32_t ignore, TriangleTest test,
+                            Simd8Counts& counts) {
+    return HWY_DYNAMIC_DISPATCH(counted)(wide, ray, any, ignore, test, counts);
+}
 
 bool simd8_available() { return true; }
 const char* simd8_target() { return HWY_DYNAMIC_DISPATCH(target_name)(); }
@@ -429,6 +455,9 @@ namespace bvhforge::cpu {
 bool simd8_available() { return false; }
 const char* simd8_target() { return "none"; }
 std::vector<std::string> simd8_targets() { return {}; }
+core::SlotHit simd8_counted(const Simd8Bvh&, const core::RayData&, bool, uint32_t, TriangleTest, Simd8Counts&) {
+    throw Error("the simd8 layout needs a build of bvhforge with Google Highway (libhwy-dev)");
+}
 void simd8_use_target(const std::string& name) {
     if (!name.empty()) throw Error("the simd8 layout needs a build of bvhforge with Google Highway (libhwy-dev)");
 }
