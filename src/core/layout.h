@@ -69,20 +69,21 @@ static_assert(sizeof(CompressedWideNode) == 80, "CompressedWideNode must stay 80
 /// One node of the CPU's 8-wide BVH (TraceLayout::simd8; src/cpu/simd8_traverse.cpp), 256 bytes:
 /// the child boxes as structure of arrays, so that one SIMD instruction per plane tests all eight
 /// (the node of Embree's BVH8 and tinybvh's BVH8_CPU). An empty slot has the box lo = +inf,
-/// hi = -inf, which no ray enters, and child kEmpty. A leaf child holds `count` triangles in
-/// blocks first_block.. of 8 (the last one partly filled).
+/// hi = -inf, which no ray enters, and child kEmpty. A leaf child holds `count` triangles at lanes
+/// first..first+count of the tree's lane sequence (block k holds lanes 8k..8k+7): leaves of up to 8
+/// triangles share blocks without straddling two, bigger ones start a block of their own.
 struct alignas(64) Simd8Node {
     static constexpr uint32_t kWidth = 8;
     static constexpr uint32_t kEmpty = 0xFFFFFFFFu;
     float lo[3][kWidth];     ///< [axis][child]
     float hi[3][kWidth];
-    uint32_t child[kWidth];  ///< inner: node index; leaf: kLeafFlag | first block; empty: kEmpty
+    uint32_t child[kWidth];  ///< inner: node index; leaf: kLeafFlag | first lane; empty: kEmpty
     uint32_t count[kWidth];  ///< triangles of a leaf child, 0 for the others
 };
 static_assert(sizeof(Simd8Node) == 256, "Simd8Node must stay 256 bytes");
 
-/// Eight triangles of one leaf as structure of arrays, so that one SIMD triangle test takes all of
-/// them, 384 bytes. Lanes past the leaf's count repeat nothing and are masked off by the traversal.
+/// Eight triangles of one or more leaves as structure of arrays, so that one SIMD triangle test
+/// takes a whole leaf, 384 bytes. The traversal masks off the lanes of other leaves and empty ones.
 struct alignas(64) TriangleBlock {
     static constexpr uint32_t kLanes = 8;
     float v[3][3][kLanes];    ///< [vertex][axis][lane]

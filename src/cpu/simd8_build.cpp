@@ -73,20 +73,26 @@ uint32_t plan_children(const Bvh& bvh, const std::vector<uint32_t>& count, uint3
     return n;
 }
 
-/// Appends the triangles of BVH2 subtree `k` (leaves left to right) to `blocks`, from a fresh block.
-void append_leaf(const Bvh& bvh, uint32_t k, std::vector<TriangleBlock>& blocks) {
-    uint32_t lane = kLanes;
-    std::vector<uint32_t> stack{k};
-    while (!stack.empty()) {
-        const BvhNode n = bvh.nodes[stack.back()];
-        stack.pop_back();
+/// Appends the triangles of BVH2 subtree `k` (leaves left to right) to `blocks` and returns the
+/// lane of the first: in the last block where they all fit in its free lanes, else from a fresh
+/// block. The subtree is a BVH2 leaf or holds at most kSimd8LeafTriangles triangles, so its walk
+/// never has more than that many nodes pending.
+uint32_t append_leaf(const Bvh& bvh, uint32_t k, uint32_t count, std::vector<TriangleBlock>& blocks, uint32_t& lanes) {
+    if (lanes % kLanes == 0 || count > kLanes - lanes % kLanes) lanes = static_cast<uint32_t>(blocks.size()) * kLanes;
+    const uint32_t first = lanes;
+    uint32_t stack[kSimd8LeafTriangles + 1];
+    uint32_t top = 0;
+    stack[top++] = k;
+    while (top > 0) {
+        const BvhNode n = bvh.nodes[stack[--top]];
         if (!n.is_leaf()) {
-            stack.push_back(n.right());
-            stack.push_back(n.left());
+            stack[top++] = n.right();
+            stack[top++] = n.left();
             continue;
         }
         for (uint32_t s = n.first_slot(); s < n.first_slot() + n.leaf_count(); ++s) {
-            if (lane == kLanes) {
+            const uint32_t lane = lanes % kLanes;
+            if (lane == 0) {
                 blocks.emplace_back();
                 TriangleBlock& b = blocks.back();
                 for (auto& vertex : b.v)
@@ -94,7 +100,6 @@ void append_leaf(const Bvh& bvh, uint32_t k, std::vector<TriangleBlock>& blocks)
                 std::fill(std::begin(b.id), std::end(b.id), kNoHit);
                 std::fill(std::begin(b.slot), std::end(b.slot), 0u);
                 std::fill(std::begin(b.pad), std::end(b.pad), 0u);
-                lane = 0;
             }
             TriangleBlock& b = blocks.back();
             const PackedTriangle& t = bvh.triangles[s];
@@ -106,9 +111,10 @@ void append_leaf(const Bvh& bvh, uint32_t k, std::vector<TriangleBlock>& blocks)
             }
             b.id[lane] = t.id;
             b.slot[lane] = s;
-            ++lane;
+            ++lanes;
         }
     }
+    return first;
 }
 
 Simd8Node empty_node() {
@@ -129,8 +135,9 @@ Simd8Bvh build_simd8(const Bvh& bvh) {
     if (bvh.nodes.empty()) throw Error("simd8: empty BVH");
     const std::vector<uint32_t> count = subtree_triangles(bvh);
     Simd8Bvh out;
-    out.nodes.reserve(bvh.nodes.size() / 4 + 1);
-    out.blocks.reserve(bvh.triangles.size() / 4 + 1);
+    // About one node per 12 triangles and blocks 3/4 full on the standard scenes.
+    out.nodes.reserve(bvh.triangles.size() / 8 + 1);
+    out.blocks.reserve(bvh.triangles.size() / 6 + 1);
     // Depth first, a node's inner children made contiguous when the node is: wide node k comes
     // from BVH2 node source, `depth` levels below the root.
     struct Pending {
@@ -138,6 +145,7 @@ Simd8Bvh build_simd8(const Bvh& bvh) {
     };
     std::vector<Pending> stack{{0u, 0u, 0u}};
     out.nodes.push_back(empty_node());
+    uint32_t lanes = 0;  // lanes of the blocks in use
     uint32_t chosen[kWidth];
     while (!stack.empty()) {
         const Pending p = stack.back();
@@ -159,9 +167,8 @@ Simd8Bvh build_simd8(const Bvh& bvh) {
                 w.hi[a][j] = core::get(c.bounds.hi, static_cast<int>(a));
             }
             if (closed(bvh, count, chosen[j])) {
-                w.child[j] = kLeafFlag | static_cast<uint32_t>(out.blocks.size());
                 w.count[j] = count[chosen[j]];
-                append_leaf(bvh, chosen[j], out.blocks);
+                w.child[j] = kLeafFlag | append_leaf(bvh, chosen[j], w.count[j], out.blocks, lanes);
             } else {
                 w.child[j] = next_inner++;
             }
@@ -175,6 +182,8 @@ Simd8Bvh build_simd8(const Bvh& bvh) {
             }
         }
     }
+    out.nodes.shrink_to_fit();
+    out.blocks.shrink_to_fit();
     return out;
 }
 
@@ -208,12 +217,16 @@ void validate_simd8(const Simd8Bvh& wide, const Bvh& bvh) {
                 stack.push_back({w.child[j], v.depth + 1, box});
                 continue;
             }
-            const uint32_t first = w.child[j] & ~kLeafFlag;
-            const uint32_t blocks = (w.count[j] + kLanes - 1) / kLanes;
-            if (w.count[j] == 0 || first + blocks > wide.blocks.size()) fail(where + ": leaf blocks out of range");
+            const uint64_t first = w.child[j] & ~kLeafFlag;
+            if (w.count[j] == 0 || first + w.count[j] > uint64_t(wide.blocks.size()) * kLanes) {
+                fail(where + ": leaf lanes out of range");
+            }
+            if (w.count[j] <= kLanes && first / kLanes != (first + w.count[j] - 1) / kLanes) {
+                fail(where + ": a leaf of " + std::to_string(w.count[j]) + " triangles straddles two blocks");
+            }
             for (uint32_t t = 0; t < w.count[j]; ++t) {
-                const TriangleBlock& b = wide.blocks[first + t / kLanes];
-                const uint32_t lane = t % kLanes, s = b.slot[lane];
+                const TriangleBlock& b = wide.blocks[(first + t) / kLanes];
+                const uint32_t lane = uint32_t((first + t) % kLanes), s = b.slot[lane];
                 if (s >= bvh.triangles.size()) fail(where + ": slot out of range");
                 if (slot_seen[s]++) fail("slot " + std::to_string(s) + " in two leaves");
                 const PackedTriangle& tri = bvh.triangles[s];

@@ -41,7 +41,7 @@ constexpr uint32_t kWidth = Simd8Node::kWidth;
 constexpr uint32_t kLanes = TriangleBlock::kLanes;
 constexpr uint32_t kStackSize = 7 * kSimd8MaxDepth + 8;
 
-/// One stack entry: a node or a leaf (kLeafFlag | first block, with its triangle count), and the
+/// One stack entry: a node or a leaf (kLeafFlag | first lane, with its triangle count), and the
 /// distance at which the ray enters its box.
 struct Entry {
     uint32_t ref, count;
@@ -127,8 +127,8 @@ struct BlockHits {
     alignas(32) float t[kLanes], u[kLanes], v[kLanes];
 };
 
-/// core::intersect_watertight on the block's first `count` lanes.
-HWY_INLINE void watertight_block(const TriangleBlock& b, uint32_t count, const core::RayData& r, float tmax,
+/// core::intersect_watertight on the block's `live` lanes (bit k: lane k).
+HWY_INLINE void watertight_block(const TriangleBlock& b, uint32_t live, const core::RayData& r, float tmax,
                                  BlockHits& out) {
     const D d;
     const int kx = r.woop.kx, ky = r.woop.ky, kz = r.woop.kz;
@@ -172,7 +172,6 @@ HWY_INLINE void watertight_block(const TriangleBlock& b, uint32_t count, const c
         bits |= mask_bits(ok) << c;
         fallback |= mask_bits(any_zero) << c;
     }
-    const uint32_t live = (1u << count) - 1u;
     bits &= live;
     fallback &= live;
     // An edge function of exactly zero: the scalar test, with its double-precision recomputation.
@@ -195,8 +194,8 @@ HWY_INLINE void watertight_block(const TriangleBlock& b, uint32_t count, const c
     out.bits = bits;
 }
 
-/// core::intersect_moller_trumbore on the block's first `count` lanes.
-HWY_INLINE void moller_trumbore_block(const TriangleBlock& b, uint32_t count, const core::RayData& r, float tmax,
+/// core::intersect_moller_trumbore on the block's `live` lanes.
+HWY_INLINE void moller_trumbore_block(const TriangleBlock& b, uint32_t live, const core::RayData& r, float tmax,
                                       BlockHits& out) {
     const D d;
     const V dx = hn::Set(d, r.dir.x), dy = hn::Set(d, r.dir.y), dz = hn::Set(d, r.dir.z);
@@ -232,14 +231,27 @@ HWY_INLINE void moller_trumbore_block(const TriangleBlock& b, uint32_t count, co
         hn::Store(v, d, out.v + c);
         bits |= mask_bits(ok) << c;
     }
-    out.bits = bits & ((1u << count) - 1u);
+    out.bits = bits & live;
 }
 
 template <core::TestKind kTest>
-HWY_INLINE void intersect_block(const TriangleBlock& b, uint32_t count, const core::RayData& r, float tmax,
+HWY_INLINE void intersect_block(const TriangleBlock& b, uint32_t live, const core::RayData& r, float tmax,
                                 BlockHits& out) {
-    if constexpr (kTest == core::TestKind::watertight) watertight_block(b, count, r, tmax, out);
-    else moller_trumbore_block(b, count, r, tmax, out);
+    if constexpr (kTest == core::TestKind::watertight) watertight_block(b, live, r, tmax, out);
+    else moller_trumbore_block(b, live, r, tmax, out);
+}
+
+/// Calls fn(block, live lanes) for the blocks a leaf's triangles lie in: lanes first..first+count
+/// of the tree's lane sequence (block k holds lanes 8k..8k+7), a block at a time.
+template <class Fn>
+HWY_INLINE bool for_each_leaf_block(const TriangleBlock* blocks, uint32_t ref, uint32_t count, Fn&& fn) {
+    const uint32_t first = ref & ~kLeafFlag, end = first + count;
+    for (uint32_t lane = first; lane < end;) {
+        const uint32_t lo = lane % kLanes, n = end - lane < kLanes - lo ? end - lane : kLanes - lo;
+        if (fn(blocks[lane / kLanes], ((1u << n) - 1u) << lo)) return true;
+        lane += n;
+    }
+    return false;
 }
 
 /// Orders entries by entry distance, nearest first (insertion sort: at most 8).
@@ -259,22 +271,20 @@ HWY_INLINE void sort_by_distance(Entry* e, uint32_t n) {
 /// does), its inner children taken farthest first, which on the standard scenes' AO rays beats
 /// nearest first by 1.3-1.5x (the nearest box holds the ray's own surface, which seldom occludes;
 /// docs/performance.md); the first hit of a triangle other than `ignore` ends the walk.
-/// Whether a leaf (kLeafFlag | first block, `count` triangles) holds a hit other than `ignore`.
+/// Whether a leaf (kLeafFlag | first lane, `count` triangles) holds a hit other than `ignore`.
 template <core::TestKind kTest>
 HWY_INLINE bool leaf_hit(const TriangleBlock* blocks, uint32_t ref, uint32_t count, const core::RayData& ray,
                          float tmax, uint32_t ignore) {
     BlockHits hits;
-    const uint32_t first = ref & ~kLeafFlag;
-    for (uint32_t done = 0; done < count; done += kLanes) {
-        const TriangleBlock& b = blocks[first + done / kLanes];
-        intersect_block<kTest>(b, count - done < kLanes ? count - done : kLanes, ray, tmax, hits);
+    return for_each_leaf_block(blocks, ref, count, [&](const TriangleBlock& b, uint32_t live) {
+        intersect_block<kTest>(b, live, ray, tmax, hits);
         while (hits.bits) {
             const uint32_t k = static_cast<uint32_t>(__builtin_ctz(hits.bits));
             hits.bits &= hits.bits - 1;
             if (b.id[k] != ignore) return true;
         }
-    }
-    return false;
+        return false;
+    });
 }
 
 template <core::TestKind kTest, bool kAnyHit, bool kCount = false>
@@ -323,11 +333,8 @@ bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
             }
         } else if constexpr (!kAnyHit) {  // (any hit never pushes a leaf)
             if constexpr (kCount) counts->triangles += cur.count;
-            const uint32_t first = cur.ref & ~kLeafFlag;
-            for (uint32_t done = 0; done < cur.count; done += kLanes) {
-                const TriangleBlock& b = blocks[first + done / kLanes];
-                const uint32_t count = cur.count - done < kLanes ? cur.count - done : kLanes;
-                intersect_block<kTest>(b, count, ray, tmax, hits);
+            for_each_leaf_block(blocks, cur.ref, cur.count, [&](const TriangleBlock& b, uint32_t live) {
+                intersect_block<kTest>(b, live, ray, tmax, hits);
                 while (hits.bits) {
                     const uint32_t k = static_cast<uint32_t>(__builtin_ctz(hits.bits));
                     hits.bits &= hits.bits - 1;
@@ -336,7 +343,8 @@ bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
                         tmax = hits.t[k];
                     }
                 }
-            }
+                return false;
+            });
         }
     pop:  // the next entry whose box the ray enters no farther than the best hit
         for (;;) {
