@@ -264,13 +264,6 @@ HWY_INLINE void sort_by_distance(Entry* e, uint32_t n) {
     }
 }
 
-/// The one traversal loop of both queries. Closest hit: a node's entered children (leaves too)
-/// sorted nearest first, the nearest taken next and the others pushed, an entry popped beyond the
-/// best hit skipped (core::entry_within); `best` gets the hit core::hit_precedes puts first.
-/// Any hit (kAnyHit): a node's leaf children tested as soon as they are found (as traverse_bvh2
-/// does), its inner children taken farthest first, which on the standard scenes' AO rays beats
-/// nearest first by 1.3-1.5x (the nearest box holds the ray's own surface, which seldom occludes;
-/// docs/performance.md); the first hit of a triangle other than `ignore` ends the walk.
 /// Whether a leaf (kLeafFlag | first lane, `count` triangles) holds a hit other than `ignore`.
 template <core::TestKind kTest>
 HWY_INLINE bool leaf_hit(const TriangleBlock* blocks, uint32_t ref, uint32_t count, const core::RayData& ray,
@@ -287,6 +280,13 @@ HWY_INLINE bool leaf_hit(const TriangleBlock* blocks, uint32_t ref, uint32_t cou
     });
 }
 
+/// The one traversal loop of both queries. Closest hit: a node's entered children (leaves too)
+/// sorted nearest first, the nearest taken next and the others pushed, an entry popped beyond the
+/// best hit skipped (core::entry_within); `best` gets the hit core::hit_precedes puts first.
+/// Any hit (kAnyHit): a node's leaf children tested as soon as they are found (as traverse_bvh2
+/// does), its inner children taken farthest first, which on the standard scenes' AO rays beats
+/// nearest first by 1.3-1.5x (the nearest box holds the ray's own surface, which seldom occludes;
+/// docs/performance.md); the first hit of a triangle other than `ignore` ends the walk.
 template <core::TestKind kTest, bool kAnyHit, bool kCount = false>
 bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::SlotHit& best,
               core::TraversalStatus& status, Simd8Counts* counts = nullptr) {

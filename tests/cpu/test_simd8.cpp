@@ -12,7 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "bvhforge/accel.h"
 #include "bvhforge/error.h"
+#include "bvhforge/render.h"
+#include "core/layout.h"
 #include "core/math/vec.h"
 #include "core/ray.h"
 #include "cpu/builders_cpu.h"
@@ -235,4 +238,34 @@ TEST(Simd8, OneTriangleAndTinyTrees) {
 TEST(Simd8, UnknownInstructionSetIsRefused) {
     SIMD8_OR_SKIP();
     EXPECT_THROW(cpu::simd8_use_target("NEON_BF16_PLUS"), Error);
+}
+
+TEST(Simd8, TheCpuAccelTracesItByDefaultAndCountsItsOwnWork) {
+    SIMD8_OR_SKIP();
+    const Mesh mesh = bvhf_test::random_soup(20000, 5, 0.03f);
+    Accel simd(Device::cpu());
+    simd.build(mesh);
+    EXPECT_EQ(simd.trace_layout(), TraceLayout::simd8);
+    BuildOptions o;
+    o.layout = TraceLayout::bvh2;
+    Accel bvh2(Device::cpu());
+    bvh2.build(mesh, o);
+    ASSERT_EQ(bvh2.trace_layout(), TraceLayout::bvh2);
+    LookAt look;
+    look.eye = {0.5f, 0.6f, 2.2f};
+    look.target = {0.5f, 0.5f, 0.5f};
+    const Camera camera = camera_from_look_at(look, 64, 48);
+    const Frame a = simd.render(camera), b = bvh2.render(camera);
+    ASSERT_EQ(a.face_ids, b.face_ids);
+    ASSERT_EQ(0, std::memcmp(a.t.data(), b.t.data(), a.t.size() * sizeof(float)));
+    ASSERT_EQ(0, std::memcmp(a.ao.data(), b.ao.data(), a.ao.size() * sizeof(float)));
+    // An 8-wide tree has about a third of the BVH2's levels: far fewer node fetches per ray.
+    const TraversalStats ws = simd.traversal_stats(camera, {}, 2), bs = bvh2.traversal_stats(camera, {}, 2);
+    EXPECT_EQ(ws.node_bytes, sizeof(Simd8Node));
+    EXPECT_EQ(bs.node_bytes, sizeof(TraceNode));
+    EXPECT_EQ(ws.primary_rays, bs.primary_rays);
+    EXPECT_EQ(ws.ao_rays, bs.ao_rays);
+    EXPECT_GT(ws.nodes_per_primary, 1.0);
+    EXPECT_LT(2.0 * ws.nodes_per_primary, bs.nodes_per_primary);
+    EXPECT_LT(2.0 * ws.nodes_per_ao, bs.nodes_per_ao);
 }
