@@ -65,7 +65,7 @@ std::vector<Ray> primary_rays(const Camera& camera);
 /// occlusion"): for each pixel of `frame` with a hit (face_ids and t of a frame of this camera over
 /// `mesh`), in pixel order, its `samples` rays in sample order, t in [1e-4, FLT_MAX]. `pixel[k]` is
 /// the pixel of ray k when given. For peers and tools that trace the course's rays themselves.
-/// Throws Error for a frame of another size or a face id outside the mesh.
+/// Throws Error for a frame of another size, a face id outside the mesh or a vertex index past it.
 std::vector<Ray> ao_rays(const Camera& camera, const Frame& frame, const Mesh& mesh, uint32_t samples,
                          std::vector<uint32_t>* pixel = nullptr);
 

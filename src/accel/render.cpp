@@ -1,4 +1,5 @@
 // The frame's cameras, primary rays and AO rays, the same on every device.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -99,6 +100,10 @@ std::vector<Ray> ao_rays(const Camera& camera, const Frame& frame, const Mesh& m
                         std::to_string(mesh.triangles.size()) + " triangles");
         }
         const TriangleIndices& t = mesh.triangles[face];
+        if (std::max({t.v0, t.v1, t.v2}) >= mesh.vertices.size()) {
+            throw Error("ao_rays: triangle " + std::to_string(face) + " indexes a vertex past the mesh's " +
+                        std::to_string(mesh.vertices.size()));
+        }
         const uint32_t i = uint32_t(p % camera.width), j = uint32_t(p / camera.width);
         const core::AoFrame f = core::ao_frame(camera.centre, core::primary_ray_direction(camera, i, j), frame.t[p],
                                                mesh.vertices[t.v0], mesh.vertices[t.v1], mesh.vertices[t.v2]);

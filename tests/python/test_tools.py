@@ -145,3 +145,5 @@ def test_ao_rays_are_the_frames_own():
     assert (ao < 1).sum() > 10, "the scene must occlude something"
     with pytest.raises(bvhforge.Error, match="ao_rays"):
         bvhforge.ao_rays(bvhforge.look_at((0, 0, 1), (0, 0, 0), width=40, height=32), frame, v, f)
+    with pytest.raises(bvhforge.Error, match="past the mesh"):
+        bvhforge.ao_rays(cam, frame, v[:3], f)
