@@ -271,7 +271,8 @@ public:
     /// Quality and size; synchronises (a GPU copies the tree back first).
     BvhStats stats();
     /// Throws Error describing the first structural violation (every triangle once, boxes nested
-    /// and containing their triangles); synchronises.
+    /// and containing their triangles) of the BVH2 and of the wide8 or simd8 layout traced;
+    /// synchronises.
     void validate();
     /// The tree's topology on the host; synchronises.
     BvhTree download_tree();

@@ -10,6 +10,7 @@
 #include "cpu/render_cpu.h"
 #include "cpu/wide_cpu.h"
 #include "bvhforge/error.h"
+#include "cpu/simd8.h"
 #include "core/collapse.h"
 #include "accel/tree_report.h"
 
@@ -360,6 +361,7 @@ void Accel::validate() {
     const Mesh geometry = backend_->download_geometry();
     validate_bvh(tree, geometry);
     if (!tree.wide8.empty()) validate_cwbvh(tree.wide8, geometry, largest_leaf(tree));
+    if (!tree.simd8.empty()) cpu::validate_simd8(tree.simd8, tree);
 }
 
 TraversalStats Accel::traversal_stats(const Camera& camera, const RenderOptions& options, uint32_t stride) {

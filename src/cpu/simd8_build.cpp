@@ -78,7 +78,12 @@ uint32_t plan_children(const Bvh& bvh, const std::vector<uint32_t>& count, uint3
 /// block. The subtree is a BVH2 leaf or holds at most kSimd8LeafTriangles triangles, so its walk
 /// never has more than that many nodes pending.
 uint32_t append_leaf(const Bvh& bvh, uint32_t k, uint32_t count, std::vector<TriangleBlock>& blocks, uint32_t& lanes) {
-    if (lanes % kLanes == 0 || count > kLanes - lanes % kLanes) lanes = static_cast<uint32_t>(blocks.size()) * kLanes;
+    if (lanes % kLanes == 0 || count > kLanes - lanes % kLanes) {
+        if ((uint64_t(blocks.size()) + count / kLanes + 1) * kLanes >= kLeafFlag) {
+            throw Error("simd8: more triangle lanes than a leaf reference holds (use the bvh2 layout)");
+        }
+        lanes = static_cast<uint32_t>(blocks.size()) * kLanes;
+    }
     const uint32_t first = lanes;
     uint32_t stack[kSimd8LeafTriangles + 1];
     uint32_t top = 0;
