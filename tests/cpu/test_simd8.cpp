@@ -73,7 +73,9 @@ void expect_identical(const std::vector<Hit>& a, const std::vector<Hit>& b, cons
     ASSERT_EQ(a.size(), b.size());
     for (size_t i = 0; i < a.size(); ++i) {
         ASSERT_EQ(a[i].prim, b[i].prim) << what << " ray " << i;
-        if (a[i].prim != kNoHit) ASSERT_EQ(std::memcmp(&a[i], &b[i], sizeof(Hit)), 0) << what << " ray " << i;
+        if (a[i].prim != kNoHit) {
+            ASSERT_EQ(std::memcmp(&a[i], &b[i], sizeof(Hit)), 0) << what << " ray " << i;
+        }
     }
 }
 
