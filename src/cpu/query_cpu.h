@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <type_traits>
 #include <vector>
 
 #include "bvhforge/accel.h"
@@ -34,12 +35,14 @@ template <class Fn>
 void with_host_query(const Bvh& bvh, TriangleTest test, Fn&& fn) {
     if (bvh.simd8.empty()) {
         core::with_tree_query(host_trace_tree(bvh), test, fn);
-    } else if (test == TriangleTest::watertight) {
-        fn(Simd8Query<core::TestKind::watertight>{&bvh.simd8, bvh.triangles.data(), {bvh.trace.data(), bvh.triangles.data()}});
-    } else {
-        fn(Simd8Query<core::TestKind::moller_trumbore>{&bvh.simd8, bvh.triangles.data(),
-                                                       {bvh.trace.data(), bvh.triangles.data()}});
+        return;
     }
+    const auto with_test = [&](auto kind) {
+        constexpr core::TestKind kTest = decltype(kind)::value;
+        fn(Simd8Query<kTest>{&bvh.simd8, bvh.triangles.data(), {bvh.trace.data(), bvh.triangles.data()}});
+    };
+    if (test == TriangleTest::watertight) with_test(std::integral_constant<core::TestKind, core::TestKind::watertight>{});
+    else with_test(std::integral_constant<core::TestKind, core::TestKind::moller_trumbore>{});
 }
 }  // namespace cpu
 

@@ -11,7 +11,6 @@
 // is the BVH2 traversal's and the brute-force oracle's.
 #include "cpu/simd8.h"
 
-#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -254,12 +253,14 @@ HWY_INLINE bool for_each_leaf_block(const TriangleBlock* blocks, uint32_t ref, u
     return false;
 }
 
-/// Orders entries by entry distance, nearest first (insertion sort: at most 8).
+/// Orders entries by entry distance, nearest first or (kFarthestFirst) farthest first
+/// (insertion sort: at most 8).
+template <bool kFarthestFirst>
 HWY_INLINE void sort_by_distance(Entry* e, uint32_t n) {
     for (uint32_t i = 1; i < n; ++i) {
         const Entry x = e[i];
         uint32_t j = i;
-        for (; j > 0 && e[j - 1].t > x.t; --j) e[j] = e[j - 1];
+        for (; j > 0 && (kFarthestFirst ? e[j - 1].t < x.t : e[j - 1].t > x.t); --j) e[j] = e[j - 1];
         e[j] = x;
     }
 }
@@ -320,8 +321,7 @@ bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
                 }
                 if (n == 0) goto pop;
                 if (n > 1) {
-                    sort_by_distance(found, n);
-                    if (kAnyHit) std::reverse(found, found + n);
+                    sort_by_distance<kAnyHit>(found, n);
                     if (sp + n - 1 > kStackSize) {
                         status.stack_overflow = true;
                         return false;
