@@ -7,6 +7,7 @@
 
 #include "bvhforge/error.h"
 #include "core/math/vec.h"
+#include "cpu/parallel.h"
 #include "cpu/simd8.h"
 
 namespace bvhforge::cpu {
@@ -15,10 +16,16 @@ namespace {
 constexpr uint32_t kWidth = Simd8Node::kWidth;
 constexpr uint32_t kLanes = TriangleBlock::kLanes;
 
-/// Triangles under each BVH2 node, children before parents (explicit post-order stack).
-std::vector<uint32_t> subtree_triangles(const Bvh& bvh) {
-    std::vector<uint32_t> count(bvh.nodes.size(), 0);
-    std::vector<std::pair<uint32_t, bool>> stack{{0u, false}};
+/// How many pieces a big tree's work is cut into: a fixed number, not the thread count, so that
+/// the simd8 tree does not depend on how many threads made it.
+constexpr size_t kPieces = 256;
+/// Trees of fewer triangles are made on one thread, in one piece.
+constexpr size_t kMinParallelTriangles = 1u << 16;
+
+/// Triangles under each BVH2 node of the subtree `root`, children before parents (explicit
+/// post-order stack).
+void count_subtree(const Bvh& bvh, uint32_t root, std::vector<uint32_t>& count) {
+    std::vector<std::pair<uint32_t, bool>> stack{{root, false}};
     while (!stack.empty()) {
         const auto [k, children_done] = stack.back();
         stack.pop_back();
@@ -32,6 +39,35 @@ std::vector<uint32_t> subtree_triangles(const Bvh& bvh) {
             stack.push_back({n.right(), false});
             stack.push_back({n.left(), false});
         }
+    }
+}
+
+/// Triangles under each BVH2 node: the top of the tree opened breadth first into up to kPieces
+/// subtrees, those counted in parallel, then the top's nodes from the bottom up.
+std::vector<uint32_t> subtree_triangles(const Bvh& bvh) {
+    std::vector<uint32_t> count(bvh.nodes.size(), 0);
+    std::vector<uint32_t> top{0u};  // opened nodes, parents before children
+    std::vector<uint32_t> frontier;
+    if (bvh.triangles.size() >= kMinParallelTriangles) {
+        size_t head = 0;
+        while (head < top.size() && top.size() - head + frontier.size() < kPieces) {
+            const BvhNode& n = bvh.nodes[top[head++]];
+            if (n.is_leaf()) continue;
+            top.push_back(n.left());
+            top.push_back(n.right());
+        }
+        // Unopened entries and the leaves among the opened become the pieces.
+        for (size_t i = head; i < top.size(); ++i) frontier.push_back(top[i]);
+        top.resize(head);
+    } else {
+        frontier.push_back(0u);
+        top.clear();
+    }
+    parallel_for_dynamic(static_cast<int64_t>(frontier.size()), 1,
+                         [&](int64_t i) { count_subtree(bvh, frontier[static_cast<size_t>(i)], count); });
+    for (size_t i = top.size(); i-- > 0;) {
+        const BvhNode& n = bvh.nodes[top[i]];
+        count[top[i]] = n.is_leaf() ? n.leaf_count() : count[n.left()] + count[n.right()];
     }
     return count;
 }
@@ -49,25 +85,32 @@ uint32_t plan_children(const Bvh& bvh, const std::vector<uint32_t>& count, uint3
         out[0] = source;  // a tree that is one leaf: a root holding just it
         return 1;
     }
-    out[0] = bvh.nodes[source].left();
-    out[1] = bvh.nodes[source].right();
+    // Each child's area, or -1 when it is closed: read once per child, not once per round.
+    float area[kWidth];
+    const auto place = [&](uint32_t j, uint32_t k) {
+        out[j] = k;
+        area[j] = closed(bvh, count, k) ? -1.0f : core::surface_area(bvh.nodes[k].bounds);
+    };
+    place(0, bvh.nodes[source].left());
+    place(1, bvh.nodes[source].right());
     uint32_t n = 2;
     while (n < kWidth) {
         int best = -1;
         float best_area = -1.0f;
         for (uint32_t j = 0; j < n; ++j) {
-            if (closed(bvh, count, out[j])) continue;
-            const float area = core::surface_area(bvh.nodes[out[j]].bounds);
-            if (area > best_area) {
-                best_area = area;
+            if (area[j] > best_area) {
+                best_area = area[j];
                 best = static_cast<int>(j);
             }
         }
         if (best < 0) break;
         const BvhNode opened = bvh.nodes[out[best]];
-        for (uint32_t j = n; j > static_cast<uint32_t>(best) + 1; --j) out[j] = out[j - 1];
-        out[best] = opened.left();
-        out[best + 1] = opened.right();
+        for (uint32_t j = n; j > static_cast<uint32_t>(best) + 1; --j) {
+            out[j] = out[j - 1];
+            area[j] = area[j - 1];
+        }
+        place(static_cast<uint32_t>(best), opened.left());
+        place(static_cast<uint32_t>(best) + 1, opened.right());
         ++n;
     }
     return n;
@@ -134,61 +177,138 @@ Simd8Node empty_node() {
     return w;
 }
 
-}  // namespace
+/// A wide node still to make: slot `wide` of its piece's nodes, from BVH2 node `source`, `depth`
+/// wide levels below the root.
+struct Pending {
+    uint32_t wide, source, depth;
+};
 
-Simd8Bvh build_simd8(const Bvh& bvh) {
-    if (bvh.nodes.empty()) throw Error("simd8: empty BVH");
-    const std::vector<uint32_t> count = subtree_triangles(bvh);
-    Simd8Bvh out;
-    // About one node per 12 triangles and blocks 3/4 full on the standard scenes.
-    out.nodes.reserve(bvh.triangles.size() / 8 + 1);
-    out.blocks.reserve(bvh.triangles.size() / 6 + 1);
-    // Depth first, a node's inner children made contiguous when the node is: wide node k comes
-    // from BVH2 node source, `depth` levels below the root.
-    struct Pending {
-        uint32_t wide, source, depth;
-    };
-    std::vector<Pending> stack{{0u, 0u, 0u}};
-    out.nodes.push_back(empty_node());
-    uint32_t lanes = 0;  // lanes of the blocks in use
+/// Wide nodes and triangle blocks of a piece of the tree, its references its own: inner children
+/// index its nodes, leaves its lanes.
+struct Piece {
+    std::vector<Simd8Node> nodes;
+    std::vector<TriangleBlock> blocks;
+    uint32_t lanes = 0;  ///< lanes of the blocks in use
+    uint32_t depth = 0;  ///< the deepest node's level below the root of the whole tree
+};
+
+/// Makes wide node p.wide of the piece: its leaf children's triangles appended to the piece's
+/// blocks, slots reserved at the end of its nodes for its inner children, which are handed to
+/// inner_child in child order.
+template <class Fn>
+void make_node(const Bvh& bvh, const std::vector<uint32_t>& count, const Pending& p, Piece& piece, Fn&& inner_child) {
+    piece.depth = std::max(piece.depth, p.depth);
+    if (p.depth > kSimd8MaxDepth) {
+        throw Error("simd8: the tree is more than " + std::to_string(kSimd8MaxDepth) +
+                    " wide levels deep (use the bvh2 layout)");
+    }
     uint32_t chosen[kWidth];
+    const uint32_t n = plan_children(bvh, count, p.source, chosen);
+    Simd8Node w = empty_node();
+    uint32_t inner = 0;
+    for (uint32_t j = 0; j < n; ++j) inner += closed(bvh, count, chosen[j]) ? 0u : 1u;
+    uint32_t next_inner = static_cast<uint32_t>(piece.nodes.size());
+    for (uint32_t j = 0; j < n; ++j) {
+        const BvhNode& c = bvh.nodes[chosen[j]];
+        for (uint32_t a = 0; a < 3; ++a) {
+            w.lo[a][j] = core::get(c.bounds.lo, static_cast<int>(a));
+            w.hi[a][j] = core::get(c.bounds.hi, static_cast<int>(a));
+        }
+        if (closed(bvh, count, chosen[j])) {
+            w.count[j] = count[chosen[j]];
+            w.child[j] = kLeafFlag | append_leaf(bvh, chosen[j], w.count[j], piece.blocks, piece.lanes);
+        } else {
+            w.child[j] = next_inner++;
+        }
+    }
+    piece.nodes[p.wide] = w;
+    piece.nodes.resize(piece.nodes.size() + inner);
+    for (uint32_t j = 0; j < n; ++j) {
+        if (!(w.child[j] & kLeafFlag)) inner_child(Pending{w.child[j], chosen[j], p.depth + 1});
+    }
+}
+
+/// The piece below BVH2 node `source`, its root nodes[0], `depth` levels below the whole tree's:
+/// depth first, so a node's inner children are contiguous and made right after it.
+Piece make_piece(const Bvh& bvh, const std::vector<uint32_t>& count, uint32_t source, uint32_t depth) {
+    Piece piece;
+    // About one node per 12 triangles and blocks 3/4 full on the standard scenes.
+    piece.nodes.reserve(count[source] / 8 + 1);
+    piece.blocks.reserve(count[source] / 6 + 1);
+    piece.nodes.push_back(empty_node());
+    std::vector<Pending> stack{{0u, source, depth}};
     while (!stack.empty()) {
         const Pending p = stack.back();
         stack.pop_back();
-        out.depth = std::max(out.depth, p.depth);
-        if (p.depth > kSimd8MaxDepth) {
-            throw Error("simd8: the tree is more than " + std::to_string(kSimd8MaxDepth) +
-                        " wide levels deep (use the bvh2 layout)");
-        }
-        const uint32_t n = plan_children(bvh, count, p.source, chosen);
-        Simd8Node w = empty_node();
-        uint32_t inner = 0;
-        for (uint32_t j = 0; j < n; ++j) inner += closed(bvh, count, chosen[j]) ? 0u : 1u;
-        uint32_t next_inner = static_cast<uint32_t>(out.nodes.size());
-        for (uint32_t j = 0; j < n; ++j) {
-            const BvhNode& c = bvh.nodes[chosen[j]];
-            for (uint32_t a = 0; a < 3; ++a) {
-                w.lo[a][j] = core::get(c.bounds.lo, static_cast<int>(a));
-                w.hi[a][j] = core::get(c.bounds.hi, static_cast<int>(a));
-            }
-            if (closed(bvh, count, chosen[j])) {
-                w.count[j] = count[chosen[j]];
-                w.child[j] = kLeafFlag | append_leaf(bvh, chosen[j], w.count[j], out.blocks, lanes);
-            } else {
-                w.child[j] = next_inner++;
-            }
-        }
-        out.nodes[p.wide] = w;
-        out.nodes.resize(out.nodes.size() + inner);
-        // Pushed in reverse, so the first inner child is made next (depth first, left to right).
-        for (uint32_t j = n; j-- > 0;) {
-            if (w.child[j] != Simd8Node::kEmpty && !(w.child[j] & kLeafFlag)) {
-                stack.push_back({w.child[j], chosen[j], p.depth + 1});
-            }
-        }
+        const size_t first_child = stack.size();
+        make_node(bvh, count, p, piece, [&](const Pending& c) { stack.push_back(c); });
+        std::reverse(stack.begin() + static_cast<std::ptrdiff_t>(first_child), stack.end());  // first child next
     }
-    out.nodes.shrink_to_fit();
-    out.blocks.shrink_to_fit();
+    return piece;
+}
+
+/// A piece's node with its references made the whole tree's: its inner node k (k >= 1; the root
+/// is never a child) at node_base + k - 1, its lanes after lane_base.
+Simd8Node relocated(Simd8Node w, uint32_t node_base, uint32_t lane_base) {
+    for (uint32_t& c : w.child) {
+        if (c == Simd8Node::kEmpty) continue;
+        c = (c & kLeafFlag) ? (kLeafFlag | ((c & ~kLeafFlag) + lane_base)) : node_base + c - 1u;
+    }
+    return w;
+}
+
+}  // namespace
+
+/// Trees of kMinParallelTriangles or more: the top made breadth first until kPieces nodes wait,
+/// then those pieces in parallel (each depth first), then concatenated after the top: its nodes
+/// and blocks first, then each piece's in order, a piece's root in the slot its parent reserved.
+/// Smaller trees are one piece, the whole tree depth first.
+Simd8Bvh build_simd8(const Bvh& bvh) {
+    if (bvh.nodes.empty()) throw Error("simd8: empty BVH");
+    const std::vector<uint32_t> count = subtree_triangles(bvh);
+    Piece top;
+    top.nodes.push_back(empty_node());
+    std::vector<Pending> pending{{0u, 0u, 0u}};
+    if (bvh.triangles.size() >= kMinParallelTriangles) {
+        size_t head = 0;
+        while (head < pending.size() && pending.size() - head < kPieces) {
+            const Pending p = pending[head++];
+            make_node(bvh, count, p, top, [&](const Pending& c) { pending.push_back(c); });
+        }
+        pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(head));
+    }
+    std::vector<Piece> pieces(pending.size());
+    parallel_for_dynamic(static_cast<int64_t>(pending.size()), 1, [&](int64_t i) {
+        const Pending& p = pending[static_cast<size_t>(i)];
+        pieces[static_cast<size_t>(i)] = make_piece(bvh, count, p.source, p.depth);
+    });
+
+    std::vector<uint64_t> node_base(pieces.size()), block_base(pieces.size());
+    uint64_t nodes = top.nodes.size(), blocks = top.blocks.size();
+    for (size_t i = 0; i < pieces.size(); ++i) {
+        node_base[i] = nodes;
+        block_base[i] = blocks;
+        nodes += pieces[i].nodes.size() - 1;
+        blocks += pieces[i].blocks.size();
+    }
+    if (blocks * kLanes >= kLeafFlag || nodes >= kLeafFlag) {
+        throw Error("simd8: more triangle lanes than a leaf reference holds (use the bvh2 layout)");
+    }
+    Simd8Bvh out;
+    out.depth = top.depth;
+    for (const Piece& piece : pieces) out.depth = std::max(out.depth, piece.depth);
+    out.nodes = std::move(top.nodes);
+    out.blocks = std::move(top.blocks);
+    out.nodes.resize(nodes);
+    out.blocks.resize(blocks);
+    parallel_for_dynamic(static_cast<int64_t>(pieces.size()), 1, [&](int64_t i) {
+        const Piece& piece = pieces[static_cast<size_t>(i)];
+        const auto nb = static_cast<uint32_t>(node_base[static_cast<size_t>(i)]);
+        const auto lb = static_cast<uint32_t>(block_base[static_cast<size_t>(i)] * kLanes);
+        out.nodes[pending[static_cast<size_t>(i)].wide] = relocated(piece.nodes[0], nb, lb);
+        for (size_t k = 1; k < piece.nodes.size(); ++k) out.nodes[nb + k - 1] = relocated(piece.nodes[k], nb, lb);
+        std::copy(piece.blocks.begin(), piece.blocks.end(), out.blocks.begin() + static_cast<std::ptrdiff_t>(block_base[static_cast<size_t>(i)]));
+    });
     return out;
 }
 

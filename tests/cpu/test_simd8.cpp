@@ -4,6 +4,7 @@
 // adversarial corpus and on rays made to hit edges and vertices (the watertight test's
 // double-precision fallback).
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
 #include <cstring>
@@ -219,6 +220,44 @@ TEST(Simd8, SharedEdgesAreNeverMissed) {
         for (size_t k = 0; k < hits.size(); ++k) ASSERT_NE(hits[k].prim, kNoHit) << target << " ray " << k;
         expect_identical(hits, oracle, target);
     }
+}
+
+TEST(Simd8, BigTreesAreMadeInPiecesAlikeOnEveryThreadCount) {
+    SIMD8_OR_SKIP();
+    // 100K triangles: over the conversion's parallel threshold, so the top is made breadth first
+    // and the pieces below it in parallel, then concatenated.
+    const Mesh mesh = bvhf_test::random_soup(100000, 5, 0.01f);
+    const Bvh bvh = build_bvh_cpu(mesh);
+    const int saved = omp_get_max_threads();
+    std::vector<Simd8Bvh> made;
+    for (int threads : {1, 2, 3}) {
+        omp_set_num_threads(threads);
+        made.push_back(cpu::build_simd8(bvh));
+    }
+    omp_set_num_threads(saved);
+    ASSERT_NO_THROW(cpu::validate_simd8(made[0], bvh));
+    for (size_t k = 1; k < made.size(); ++k) {
+        ASSERT_EQ(made[k].depth, made[0].depth);
+        ASSERT_EQ(made[k].nodes.size(), made[0].nodes.size());
+        ASSERT_EQ(made[k].blocks.size(), made[0].blocks.size());
+        EXPECT_EQ(std::memcmp(made[k].nodes.data(), made[0].nodes.data(), made[0].nodes.size() * sizeof(Simd8Node)), 0);
+        EXPECT_EQ(std::memcmp(made[k].blocks.data(), made[0].blocks.data(), made[0].blocks.size() * sizeof(TriangleBlock)), 0);
+    }
+    std::vector<Ray> rays = random_rays(600, 17);
+    const std::vector<Ray> aimed = feature_rays(mesh, 600, 18);
+    rays.insert(rays.end(), aimed.begin(), aimed.end());
+    std::vector<Hit> oracle(rays.size()), hits(rays.size());
+    closest_hit_brute_force_cpu(mesh, rays, oracle, TriangleTest::watertight);
+    std::vector<uint32_t> ignore(rays.size());
+    for (size_t i = 0; i < rays.size(); ++i) ignore[i] = oracle[i].prim;
+    std::vector<uint8_t> oracle_any(rays.size()), any(rays.size());
+    any_hit_brute_force_cpu(mesh, rays, oracle_any, TriangleTest::watertight, ignore);
+    Bvh traced = bvh;
+    traced.simd8 = made[0];
+    closest_hit_cpu(traced, rays, hits, TriangleTest::watertight);
+    expect_as_brute_force(mesh, rays, hits, oracle, "100K soup in pieces");
+    any_hit_cpu(traced, rays, any, TriangleTest::watertight, ignore);
+    EXPECT_EQ(any, oracle_any);
 }
 
 TEST(Simd8, OneTriangleAndTinyTrees) {
