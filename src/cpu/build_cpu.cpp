@@ -12,7 +12,7 @@ double Bvh::build_ms() const { return total_ms(phases); }
 namespace cpu {
 
 void build_trace_layout(Bvh& bvh) {
-    bvh.trace.resize(bvh.nodes.size());
+    resize_huge(bvh.trace, bvh.nodes.size());
     const int64_t count = static_cast<int64_t>(bvh.nodes.size());
 #pragma omp parallel for schedule(static) if (count > kMinParallelWork)
     for (int64_t k = 0; k < count; ++k) {

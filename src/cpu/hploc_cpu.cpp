@@ -146,8 +146,8 @@ void build_hploc_with(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     std::vector<uint32_t> ids;
     morton_order(mesh, options, timer, codes, ids);  // bounds, morton, sort
     make_sorted_leaves(mesh, std::move(ids), out);
-    out.trace.resize(n > 1 ? n - 1 : 1);
-    std::vector<uint32_t> heights(out.nodes.size(), 0);
+    resize_huge(out.trace, n > 1 ? n - 1 : 1);
+    std::vector<uint32_t> heights = huge_vector<uint32_t>(out.nodes.size(), 0u);
     timer.end("leaves");
     if (n == 1) {
         out.trace[0] = core::make_single_leaf_trace(out.nodes[0]);
@@ -155,8 +155,8 @@ void build_hploc_with(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
         timer.end("hploc");
         return;
     }
-    std::vector<uint32_t> parent_slot(n - 1, kHplocInvalid);
-    std::vector<uint32_t> cluster_idx(n), free_idx(n, kHplocInvalid);
+    std::vector<uint32_t> parent_slot = huge_vector<uint32_t>(n - 1, kHplocInvalid);
+    std::vector<uint32_t> cluster_idx = huge_vector<uint32_t>(n), free_idx = huge_vector<uint32_t>(n, kHplocInvalid);
     for (uint32_t k = 0; k < n; ++k) cluster_idx[k] = n - 1 + k;
     HplocState<Code> state{codes.data(), n, out.nodes.data(), out.trace.data(), heights.data(),
                            parent_slot.data(), cluster_idx.data(), free_idx.data()};

@@ -9,6 +9,7 @@
 #include "core/morton.h"
 #include "core/pack.h"
 #include "cpu/builders_cpu.h"
+#include "cpu/huge_pages.h"
 #include "cpu/parallel.h"
 #include "util/timer.h"
 
@@ -28,7 +29,7 @@ struct HostFitSync {
 /// Sorts (code, triangle id) by code, then id; returns the sorted codes and ids.
 void sort_codes(std::vector<uint32_t>& codes, std::vector<uint32_t>& ids) {
     const int64_t n = static_cast<int64_t>(codes.size());
-    std::vector<uint64_t> keys(codes.size());
+    std::vector<uint64_t> keys = huge_vector<uint64_t>(codes.size());
 #pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) keys[i] = (static_cast<uint64_t>(codes[i]) << 32) | static_cast<uint64_t>(i);
     parallel_sort(keys);
@@ -41,7 +42,7 @@ void sort_codes(std::vector<uint32_t>& codes, std::vector<uint32_t>& ids) {
 
 void sort_codes(std::vector<uint64_t>& codes, std::vector<uint32_t>& ids) {
     const int64_t n = static_cast<int64_t>(codes.size());
-    std::vector<std::pair<uint64_t, uint32_t>> keys(codes.size());
+    std::vector<std::pair<uint64_t, uint32_t>> keys = huge_vector<std::pair<uint64_t, uint32_t>>(codes.size());
 #pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) keys[i] = {codes[i], static_cast<uint32_t>(i)};
     parallel_sort(keys);
@@ -61,8 +62,8 @@ void build_lbvh_with(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     morton_order(mesh, options, timer, codes, ids);  // phases bounds, morton, sort
 
     // 4. Hierarchy: one task per internal node, parent links for the fit.
-    out.nodes.resize(2 * static_cast<size_t>(n) - 1);
-    std::vector<uint32_t> parents(out.nodes.size(), core::kNoParent);
+    resize_huge(out.nodes, 2 * static_cast<size_t>(n) - 1);
+    std::vector<uint32_t> parents = huge_vector<uint32_t>(out.nodes.size(), core::kNoParent);
 #pragma omp parallel for schedule(static) if (static_cast<int64_t>(n) - 1 > kMinParallelWork)
     for (int64_t i = 0; i < static_cast<int64_t>(n) - 1; ++i) {
         const core::KarrasNode k = core::karras_node(codes.data(), n, static_cast<uint32_t>(i));
@@ -78,10 +79,10 @@ void build_lbvh_with(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     timer.end("leaves");
 
     // 6. Bottom-up fit with atomic visit counters; it writes the trace layout as it goes.
-    out.trace.resize(n > 1 ? n - 1 : 1);
+    resize_huge(out.trace, n > 1 ? n - 1 : 1);
     if (n == 1) out.trace[0] = core::make_single_leaf_trace(out.nodes[0]);
     if (n > 1) {
-        std::vector<uint32_t> visits(n - 1, 0);
+        std::vector<uint32_t> visits = huge_vector<uint32_t>(n - 1, 0u);
 #pragma omp parallel if (n > kMinParallelWork)
         {
             HostFitSync sync;
@@ -108,7 +109,7 @@ void morton_order(const Mesh& mesh, const BuildOptions& options, PhaseTimer& tim
     const core::MortonFrame frame = core::morton_frame(morton_point_bounds(mesh, cubic), cubic);
     timer.end("bounds");
     // 2. Morton codes of those points.
-    codes.resize(n);
+    resize_huge(codes, n);
 #pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t i = 0; i < n; ++i) {
         const TriangleIndices t = triangles[i];
@@ -116,7 +117,7 @@ void morton_order(const Mesh& mesh, const BuildOptions& options, PhaseTimer& tim
     }
     timer.end("morton");
     // 3. Sort by (code, id): the same order a stable GPU radix sort of (code, id) pairs gives.
-    ids.resize(n);
+    resize_huge(ids, n);
     sort_codes(codes, ids);
     timer.end("sort");
 }
@@ -127,9 +128,9 @@ template void morton_order<uint64_t>(const Mesh&, const BuildOptions&, PhaseTime
 
 void make_sorted_leaves(const Mesh& mesh, std::vector<uint32_t> ids, Bvh& out) {
     const uint32_t n = static_cast<uint32_t>(ids.size());
-    out.nodes.resize(2 * static_cast<size_t>(n) - 1);
+    resize_huge(out.nodes, 2 * static_cast<size_t>(n) - 1);
     out.prim_ids = std::move(ids);
-    out.triangles.resize(n);
+    resize_huge(out.triangles, n);
 #pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t k = 0; k < n; ++k) {
         out.triangles[k] = core::pack_triangle(mesh.vertices.data(), mesh.triangles.data(), out.prim_ids[k]);

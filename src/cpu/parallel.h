@@ -17,6 +17,8 @@
 #include <mutex>
 #include <vector>
 
+#include "cpu/huge_pages.h"
+
 #if defined(_OPENMP)
 #include <omp.h>
 #endif
@@ -88,7 +90,7 @@ void parallel_sort(std::vector<T>& values, Less less = {}) {
         std::sort(values.begin(), values.end(), less);
         return;
     }
-    std::vector<T> scratch(values.size());
+    std::vector<T> scratch = huge_vector<T>(values.size());
     std::vector<int64_t> bounds(static_cast<size_t>(runs) + 1);
     for (int64_t r = 0; r <= runs; ++r) bounds[r] = n * r / runs;
 #pragma omp parallel for schedule(static, 1)

@@ -45,7 +45,7 @@ void count_subtree(const Bvh& bvh, uint32_t root, std::vector<uint32_t>& count) 
 /// Triangles under each BVH2 node: the top of the tree opened breadth first into up to kPieces
 /// subtrees, those counted in parallel, then the top's nodes from the bottom up.
 std::vector<uint32_t> subtree_triangles(const Bvh& bvh) {
-    std::vector<uint32_t> count(bvh.nodes.size(), 0);
+    std::vector<uint32_t> count = huge_vector<uint32_t>(bvh.nodes.size(), 0u);
     std::vector<uint32_t> top{0u};  // opened nodes, parents before children
     std::vector<uint32_t> frontier;
     if (bvh.triangles.size() >= kMinParallelTriangles) {
@@ -299,8 +299,8 @@ Simd8Bvh build_simd8(const Bvh& bvh) {
     for (const Piece& piece : pieces) out.depth = std::max(out.depth, piece.depth);
     out.nodes = std::move(top.nodes);
     out.blocks = std::move(top.blocks);
-    out.nodes.resize(nodes);
-    out.blocks.resize(blocks);
+    resize_huge(out.nodes, nodes);
+    resize_huge(out.blocks, blocks);
     parallel_for_dynamic(static_cast<int64_t>(pieces.size()), 1, [&](int64_t i) {
         const Piece& piece = pieces[static_cast<size_t>(i)];
         const auto nb = static_cast<uint32_t>(node_base[static_cast<size_t>(i)]);
