@@ -50,7 +50,7 @@ std::vector<uint32_t> subtree_triangles(const Bvh& bvh) {
     std::vector<uint32_t> frontier;
     if (bvh.triangles.size() >= kMinParallelTriangles) {
         size_t head = 0;
-        while (head < top.size() && top.size() - head + frontier.size() < kPieces) {
+        while (head < top.size() && top.size() - head < kPieces) {
             const BvhNode& n = bvh.nodes[top[head++]];
             if (n.is_leaf()) continue;
             top.push_back(n.left());
