@@ -37,7 +37,7 @@ common options:
                              shared-counter, key64, block256
   --layout auto|bvh2|wide8|simd8  what rays traverse: the binary tree, the compressed 8-wide
                              BVH made from it, or the CPU's SIMD 8-wide BVH (auto: simd8 on
-                             the CPU, bvh2 on GPUs until wide8 is measured there)
+                             the CPU, bvh2 on GPUs, where wide8 is slower today)
   --frame-tile WxH           GPU pixels per thread block of the frame kernel (default 16x8)
   --frame-schedule S         GPU frame schedule: fused (default), persistent, separate-ao, sorted-ao
   --test watertight|moller-trumbore   triangle test (default watertight)

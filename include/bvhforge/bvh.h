@@ -40,8 +40,8 @@ enum class HplocKernel {
 
 /// The layout ray queries traverse, made from the BVH2 at the end of each build.
 enum class TraceLayout {
-    automatic,  ///< the CPU: simd8 (bvh2 in a build without Highway); the GPU: bvh2 for now, wide8
-                ///< once measured faster there (docs/performance.md, issues 12 and 15)
+    automatic,  ///< the CPU: simd8 (bvh2 in a build without Highway); the GPU: bvh2, which
+                ///< traces faster there than wide8 today (docs/performance.md, issues 12 and 15)
     bvh2,       ///< the binary tree, one 64-byte node per inner node (Aila and Laine 2009)
     wide8,      ///< the compressed 8-wide BVH (Ylitie, Karras and Laine 2017): 80-byte nodes with
                 ///< 8-bit child boxes, leaves of up to 3 triangles; needs leaves of at most 24

@@ -61,7 +61,7 @@ TraceLayout parse_trace_layout(const std::string& name) {
 TraceLayout resolved_trace_layout(const BuildOptions& o, bool gpu, uint32_t largest_leaf) {
     if (o.layout != TraceLayout::automatic) return o.layout;
     (void)largest_leaf;
-    if (gpu) return TraceLayout::bvh2;  // wide8 on the GPU, once its GPU round has shown it faster (issue 12)
+    if (gpu) return TraceLayout::bvh2;  // wide8 measured 0.72-0.89x of it on an H200 (issue 12)
     return cpu::simd8_available() ? TraceLayout::simd8 : TraceLayout::bvh2;
 }
 

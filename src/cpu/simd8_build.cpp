@@ -249,7 +249,8 @@ Piece make_piece(const Bvh& bvh, const std::vector<uint32_t>& count, uint32_t so
 
 /// A piece's node with its references made the whole tree's: its inner node k (k >= 1; the root
 /// is never a child) at node_base + k - 1, its lanes after lane_base.
-Simd8Node relocated(Simd8Node w, uint32_t node_base, uint32_t lane_base) {
+Simd8Node relocated(const Simd8Node& node, uint32_t node_base, uint32_t lane_base) {
+    Simd8Node w = node;
     for (uint32_t& c : w.child) {
         if (c == Simd8Node::kEmpty) continue;
         c = (c & kLeafFlag) ? (kLeafFlag | ((c & ~kLeafFlag) + lane_base)) : node_base + c - 1u;
@@ -307,7 +308,8 @@ Simd8Bvh build_simd8(const Bvh& bvh) {
         const auto lb = static_cast<uint32_t>(block_base[static_cast<size_t>(i)] * kLanes);
         out.nodes[pending[static_cast<size_t>(i)].wide] = relocated(piece.nodes[0], nb, lb);
         for (size_t k = 1; k < piece.nodes.size(); ++k) out.nodes[nb + k - 1] = relocated(piece.nodes[k], nb, lb);
-        std::copy(piece.blocks.begin(), piece.blocks.end(), out.blocks.begin() + static_cast<std::ptrdiff_t>(block_base[static_cast<size_t>(i)]));
+        std::copy(piece.blocks.begin(), piece.blocks.end(),
+                  out.blocks.begin() + static_cast<std::ptrdiff_t>(block_base[static_cast<size_t>(i)]));
     });
     return out;
 }

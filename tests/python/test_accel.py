@@ -71,7 +71,7 @@ def test_every_layout_answers_as_brute_force(device, grid, layout):
     assert same_hits(hits, brute(v, f, o, d))
     oracle = bvhforge.Accel(v, f, device="cpu").any_hit(o, d, ignore=hits.prim, brute_force=True)
     assert np.array_equal(np.asarray(accel.any_hit(o, d, ignore=hits.prim)), np.asarray(oracle))
-    # The defaults: simd8 on the CPU (where built), bvh2 on the GPU until wide8 is measured there.
+    # The defaults: simd8 on the CPU (where built), bvh2 on the GPU (where wide8 measured slower).
     default = "simd8" if device == "cpu" and bvhforge.simd8_supported() else "bvh2"
     assert bvhforge.Accel(v, f, device=device).layout == default
 
