@@ -48,10 +48,18 @@ def embree_trace(scene, origins, directions, query: str, threads: int, pool):
     return np.concatenate(list(parts))
 
 
-def run_scenes(shared: str, scenes: list[str], threads: int, repeat: int) -> list[dict]:
+def embree_scene(vertices, faces, origins, directions):
+    """Embree 4's scene of the mesh, built: it commits on its first query, so one is made here."""
     from embreex import rtcore_scene
     from embreex.mesh_construction import TriangleMesh
 
+    scene = rtcore_scene.EmbreeScene()
+    TriangleMesh(scene, vertices, faces)
+    scene.run(origins[:1], directions[:1])
+    return scene
+
+
+def run_scenes(shared: str, scenes: list[str], threads: int, repeat: int) -> list[dict]:
     rows = []
     pool = ThreadPoolExecutor(threads)
     for name in scenes:
@@ -70,15 +78,9 @@ def run_scenes(shared: str, scenes: list[str], threads: int, repeat: int) -> lis
         rows.append(dict(scene=name, library="bvhforge " + accel.layout, threads=threads, build_ms=build * 1e3,
                          frame_mrays=frame_rays / t_frame / 1e6, primary_mrays=pixels / t_primary / 1e6))
 
-        # Embree 4: the scene commits on its first query; a build is a new scene and that query.
-        def embree_build():
-            scene = rtcore_scene.EmbreeScene()
-            TriangleMesh(scene, v, f)
-            scene.run(o[:1], d[:1])
-            return scene
-
-        build = median_time(embree_build, repeat)
-        scene = embree_build()
+        # Embree 4: a build is a new scene and its first query.
+        build = median_time(lambda: embree_scene(v, f, o, d), repeat)
+        scene = embree_scene(v, f, o, d)
         t_p = median_time(lambda: embree_trace(scene, o, d, "INTERSECT", threads, pool), repeat)
         t_ao = median_time(lambda: embree_trace(scene, ao_o, ao_d, "OCCLUDED", threads, pool), repeat)
         ids = embree_trace(scene, o, d, "INTERSECT", threads, pool)

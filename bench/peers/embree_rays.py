@@ -16,21 +16,16 @@ import time
 import numpy as np
 
 import bvhforge
+from embree_frame import embree_scene  # the script's own folder is on sys.path
 
 
-def best_time(fn, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+def seconds(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 def main() -> None:
-    from embreex import rtcore_scene as rtcs
-    from embreex.mesh_construction import TriangleMesh
-
     ap = argparse.ArgumentParser()
     ap.add_argument("--shared", required=True)
     ap.add_argument("--scenes", default="bunny,sponza")
@@ -43,9 +38,7 @@ def main() -> None:
         frame = accel.render(cam)
         ao_o, ao_d, pixel = bvhforge.ao_rays(cam, frame, v, f, 8)
         face = np.asarray(frame.face_ids).reshape(-1)[pixel].astype(np.int32)
-        scene = rtcs.EmbreeScene()
-        TriangleMesh(scene, v, f)
-        scene.run(o[:1], d[:1])  # Embree builds on the first query
+        scene = embree_scene(v, f, o, d)
         runs = {
             "ours primary": lambda: accel.closest_hit(o, d, 1e-6),
             "embree primary": lambda: scene.run(o, d),
@@ -55,7 +48,7 @@ def main() -> None:
         best = {k: float("inf") for k in runs}
         for _ in range(args.repeat):  # interleaved, so a slow spell of the machine hits both
             for k, fn in runs.items():
-                best[k] = min(best[k], best_time(fn, 1))
+                best[k] = min(best[k], seconds(fn))
         n, m = len(o), len(ao_o)
         print(f"{name}: primary ours {n / best['ours primary'] / 1e6:.2f} embree {n / best['embree primary'] / 1e6:.2f} "
               f"ratio {best['embree primary'] / best['ours primary']:.3f} | ao ours {m / best['ours ao'] / 1e6:.2f} "

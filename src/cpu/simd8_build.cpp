@@ -204,9 +204,13 @@ void make_node(const Bvh& bvh, const std::vector<uint32_t>& count, const Pending
     }
     uint32_t chosen[kWidth];
     const uint32_t n = plan_children(bvh, count, p.source, chosen);
-    Simd8Node w = empty_node();
+    bool leaf[kWidth];
     uint32_t inner = 0;
-    for (uint32_t j = 0; j < n; ++j) inner += closed(bvh, count, chosen[j]) ? 0u : 1u;
+    for (uint32_t j = 0; j < n; ++j) {
+        leaf[j] = closed(bvh, count, chosen[j]);
+        inner += leaf[j] ? 0u : 1u;
+    }
+    Simd8Node w = empty_node();
     uint32_t next_inner = static_cast<uint32_t>(piece.nodes.size());
     for (uint32_t j = 0; j < n; ++j) {
         const BvhNode& c = bvh.nodes[chosen[j]];
@@ -214,7 +218,7 @@ void make_node(const Bvh& bvh, const std::vector<uint32_t>& count, const Pending
             w.lo[a][j] = core::get(c.bounds.lo, static_cast<int>(a));
             w.hi[a][j] = core::get(c.bounds.hi, static_cast<int>(a));
         }
-        if (closed(bvh, count, chosen[j])) {
+        if (leaf[j]) {
             w.count[j] = count[chosen[j]];
             w.child[j] = kLeafFlag | append_leaf(bvh, chosen[j], w.count[j], piece.blocks, piece.lanes);
         } else {
@@ -224,7 +228,7 @@ void make_node(const Bvh& bvh, const std::vector<uint32_t>& count, const Pending
     piece.nodes[p.wide] = w;
     piece.nodes.resize(piece.nodes.size() + inner);
     for (uint32_t j = 0; j < n; ++j) {
-        if (!(w.child[j] & kLeafFlag)) inner_child(Pending{w.child[j], chosen[j], p.depth + 1});
+        if (!leaf[j]) inner_child(Pending{w.child[j], chosen[j], p.depth + 1});
     }
 }
 

@@ -110,6 +110,22 @@ void expect_as_brute_force(const Mesh& mesh, const std::vector<Ray>& rays, const
     EXPECT_LE(excused, rays.size() / 500) << what;
 }
 
+/// Brute force's answers for a batch of rays: the closest hits, and the any-hit flags of the same
+/// rays with each one's own closest triangle ignored (as shadow rays leave a surface).
+struct Oracle {
+    std::vector<Hit> closest;
+    std::vector<uint32_t> ignore;
+    std::vector<uint8_t> any;
+};
+
+Oracle brute_force(const Mesh& mesh, const std::vector<Ray>& rays, TriangleTest test) {
+    Oracle o{std::vector<Hit>(rays.size()), std::vector<uint32_t>(rays.size()), std::vector<uint8_t>(rays.size())};
+    closest_hit_brute_force_cpu(mesh, rays, o.closest, test);
+    for (size_t i = 0; i < rays.size(); ++i) o.ignore[i] = o.closest[i].prim;
+    any_hit_brute_force_cpu(mesh, rays, o.any, test, o.ignore);
+    return o;
+}
+
 }  // namespace
 
 TEST(Simd8, TreesValidateForEveryBuilderAndLeafSize) {
@@ -158,12 +174,7 @@ TEST(Simd8, EveryInstructionSetAnswersAsBruteForce) {
         const std::vector<Ray> aimed = feature_rays(scene.mesh, 1500, 8);
         rays.insert(rays.end(), aimed.begin(), aimed.end());
         for (TriangleTest test : {TriangleTest::watertight, TriangleTest::moller_trumbore}) {
-            std::vector<Hit> oracle(rays.size());
-            closest_hit_brute_force_cpu(scene.mesh, rays, oracle, test);
-            std::vector<uint32_t> ignore(rays.size());
-            for (size_t i = 0; i < rays.size(); ++i) ignore[i] = oracle[i].prim;
-            std::vector<uint8_t> oracle_any(rays.size());
-            any_hit_brute_force_cpu(scene.mesh, rays, oracle_any, test, ignore);
+            const Oracle oracle = brute_force(scene.mesh, rays, test);
             for (const BuildOptions& o : {BuildOptions{}, BuildOptions{Builder::sah}}) {
                 Bvh bvh = build_bvh_cpu(scene.mesh, o);
                 bvh.simd8 = cpu::build_simd8(bvh);
@@ -174,10 +185,10 @@ TEST(Simd8, EveryInstructionSetAnswersAsBruteForce) {
                                              triangle_test_name(test) + " / " + target;
                     std::vector<Hit> hits(rays.size());
                     closest_hit_cpu(bvh, rays, hits, test);
-                    expect_as_brute_force(scene.mesh, rays, hits, oracle, what);
+                    expect_as_brute_force(scene.mesh, rays, hits, oracle.closest, what);
                     std::vector<uint8_t> any(rays.size());
-                    any_hit_cpu(bvh, rays, any, test, ignore);
-                    ASSERT_EQ(any, oracle_any) << what;
+                    any_hit_cpu(bvh, rays, any, test, oracle.ignore);
+                    ASSERT_EQ(any, oracle.any) << what;
                 }
             }
         }
@@ -246,18 +257,15 @@ TEST(Simd8, BigTreesAreMadeInPiecesAlikeOnEveryThreadCount) {
     std::vector<Ray> rays = random_rays(600, 17);
     const std::vector<Ray> aimed = feature_rays(mesh, 600, 18);
     rays.insert(rays.end(), aimed.begin(), aimed.end());
-    std::vector<Hit> oracle(rays.size()), hits(rays.size());
-    closest_hit_brute_force_cpu(mesh, rays, oracle, TriangleTest::watertight);
-    std::vector<uint32_t> ignore(rays.size());
-    for (size_t i = 0; i < rays.size(); ++i) ignore[i] = oracle[i].prim;
-    std::vector<uint8_t> oracle_any(rays.size()), any(rays.size());
-    any_hit_brute_force_cpu(mesh, rays, oracle_any, TriangleTest::watertight, ignore);
+    const Oracle oracle = brute_force(mesh, rays, TriangleTest::watertight);
+    std::vector<Hit> hits(rays.size());
+    std::vector<uint8_t> any(rays.size());
     Bvh traced = bvh;
     traced.simd8 = made[0];
     closest_hit_cpu(traced, rays, hits, TriangleTest::watertight);
-    expect_as_brute_force(mesh, rays, hits, oracle, "100K soup in pieces");
-    any_hit_cpu(traced, rays, any, TriangleTest::watertight, ignore);
-    EXPECT_EQ(any, oracle_any);
+    expect_as_brute_force(mesh, rays, hits, oracle.closest, "100K soup in pieces");
+    any_hit_cpu(traced, rays, any, TriangleTest::watertight, oracle.ignore);
+    EXPECT_EQ(any, oracle.any);
 }
 
 TEST(Simd8, OneTriangleAndTinyTrees) {
