@@ -11,6 +11,8 @@
 #   7 closest points and signed distances, 1M and 16M points (accel_bench --points-only; issue 13)
 #   8 instances: 1K and 100K dragons (accel_bench --instances-only), and the sanitizers over the
 #     instance and signed-distance tests (stage 6 runs last)
+#   p the Python tests on the GPU (closest points, instances, framework arrays; issue 13)
+#   n Nsight Compute on the frame kernel, bvh2 against wide8, on BVHF_PROFILE_SCENES (dragon sponza)
 #   device run: scripts/device_wide8_round.sh [stages, e.g. 1235]     (carry .carry; BVHF_COMMIT=<hash>)
 # round.log and the tables land in $OUT; every other log and JSON file in $OUT/round.tgz.
 set -uo pipefail
@@ -20,7 +22,7 @@ OUT="${OUT:-$root/device-out}"
 mkdir -p "$OUT"
 out=/tmp/bvhf-round
 rm -rf "$out" && mkdir -p "$out"
-stages="${1:-123945786}"
+stages="${1:-12p3n945786}"
 start=$(date +%s)
 deadline=$((start + ${BVHF_ROUND_S:-540}))
 build="$root/build-gpu"
@@ -39,11 +41,14 @@ log "machine, commit ${BVHF_COMMIT:-?}"
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | say
 optix=()
 [ -f "$root/.carry/optix/include/optix.h" ] && optix=(-DBVHF_OPTIX_INCLUDE="$root/.carry/optix/include")
-"$root/scripts/device_configure.sh" "$build" "$out/configure.log" "${optix[@]}" || finish 1
+python=()
+[[ "$stages" == *p* ]] && python=(-DBVHF_PYTHON=ON -DPython_EXECUTABLE="$(command -v python3)")
+"$root/scripts/device_configure.sh" "$build" "$out/configure.log" "${optix[@]}" "${python[@]}" || finish 1
 targets=(bvhforge test_accel)
 [[ "$stages" == *6* ]] && targets+=(test_cuda)
 [[ "$stages" == *7* || "$stages" == *8* ]] && targets+=(accel_bench)
 [ ${#optix[@]} -gt 0 ] && [[ "$stages" == *4* ]] && targets+=(optix_bench)
+[ ${#python[@]} -gt 0 ] && targets+=(_core)
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}" > "$out/build.log" 2>&1 ||
   { grep -E "error" "$out/build.log" | head -30 | say; finish 1; }
 log "built"
@@ -58,6 +63,45 @@ if has 2 60; then
   timeout 150 "$build/tests/test_accel" --gtest_filter="${BVHF_GTEST_FILTER:-*/cuda:Wide8Encoding*}" > "$out/test_accel.log" 2>&1
   echo "test_accel rc=$? $(grep -E '^\[  (PASSED|FAILED)' "$out/test_accel.log" | tr '\n' ' ')" | say
   grep -E "Failure|FAILED  \]|Expected|Which is|differing" "$out/test_accel.log" | head -20 | say
+fi
+
+if has p 60; then
+  log "the Python tests on the GPU (cuda:0 instances of test_accel.py, test_gpu.py)"
+  export XLA_PYTHON_CLIENT_PREALLOCATE=false
+  (cd "$root/tests/python" && PYTHONPATH="$build/python" BVHF_CLI="$cli" timeout 200 python3 -m pytest -q -rs \
+     -p no:cacheprovider test_accel.py test_gpu.py > "$out/pytest.log" 2>&1; echo "pytest rc=$?")  | say
+  grep -E "passed|failed|SKIPPED|Error" "$out/pytest.log" | tail -12 | cut -c1-200 | say
+  grep -cE "cuda:0\]? PASSED|cuda" "$out/pytest.log" > /dev/null
+  (cd "$root/tests/python" && PYTHONPATH="$build/python" timeout 100 python3 -m pytest -q -p no:cacheprovider \
+     test_accel.py -k "cuda" --collect-only 2>/dev/null | tail -1 | sed 's/^/cuda-parametrised tests: /') | say
+fi
+
+if has n 90 && command -v ncu > /dev/null; then
+  log "Nsight Compute: the frame kernel, bvh2 against wide8"
+  for scene in ${BVHF_PROFILE_SCENES:-dragon sponza}; do
+    for layout in bvh2 wide8; do
+      has n 30 || break
+      rep="$out/ncu-$scene-$layout"
+      timeout 120 ncu --clock-control none -k regex:frame_kernel -c 1 --import-source yes --section SpeedOfLight \
+        --section WarpStateStats --section Occupancy --section MemoryWorkloadAnalysis --section InstructionStats \
+        --section SchedulerStats --section LaunchStats --section SourceCounters -f -o "$rep" \
+        "$cli" bench "$scene" --device cuda --builder hploc --layout "$layout" --builds 1 --frames 1 > "$rep.log" 2>&1
+      echo "-- $scene $layout (rc=$?)" | say
+      ncu --import "$rep.ncu-rep" --page details 2>/dev/null > "$rep.txt"
+      grep -E "Duration|Registers Per|Achieved Occupancy|Compute \(SM\) Throughput|Memory Throughput|L1/TEX Hit|L2 Hit|DRAM Throughput|Executed Ipc A|Issue Slots Busy|Warp Cycles Per Issued|Executed Instructions  |No Eligible|Local Memory|Branch Instructions Ratio|Avg. Divergent" \
+        "$rep.txt" | sed 's/  \+/ /g' | cut -c1-110 | say
+      ncu --import "$rep.ncu-rep" --page raw --csv --metrics smsp__average_warp_latency_issue_stalled_long_scoreboard,smsp__average_warp_latency_issue_stalled_wait,smsp__average_warp_latency_issue_stalled_math_pipe_throttle,smsp__average_warp_latency_issue_stalled_short_scoreboard,smsp__average_warp_latency_issue_stalled_no_instruction,smsp__average_warp_latency_issue_stalled_lg_throttle,smsp__inst_executed_pipe_xu.sum,smsp__inst_executed_pipe_fma.sum,smsp__inst_executed_pipe_alu.sum,smsp__inst_executed_pipe_lsu.sum,smsp__thread_inst_executed_per_inst_executed.ratio \
+        2>/dev/null | tail -2 > "$rep.raw.csv"
+      python3 - "$rep.raw.csv" <<'PY' | say
+import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))
+if len(rows) == 2:
+    for h, v in zip(*rows):
+        if h.startswith("smsp__"):
+            print(f"   {h.replace('smsp__', '').replace('average_warp_latency_issue_stalled_', 'stall_')}: {v}")
+PY
+    done
+  done
 fi
 
 read -r -a scenes <<< "${BVHF_SCENES:-sponza bunny sanfrancisco dragon dragon9}"

@@ -314,11 +314,11 @@ BVHF_HD CompressedWideNode encode_cw_node(const BvhNode* nodes, const PackedTria
         cw_quantise(ay, it.box.lo.y, it.box.hi.y, w.qlo_y[s], w.qhi_y[s]);
         cw_quantise(az, it.box.lo.z, it.box.hi.z, w.qlo_z[s], w.qhi_z[s]);
         if (it.tris == 0) {
-            w.meta[s] = CompressedWideNode::kInnerMeta;
+            w.meta[s] = static_cast<uint8_t>(CompressedWideNode::kInnerMeta + s);
             w.imask = static_cast<uint8_t>(w.imask | (1u << s));
             links.inner_source[inner_rank++] = it.node;
         } else {
-            w.meta[s] = static_cast<uint8_t>((it.tris << 5) | tri_offset);
+            w.meta[s] = static_cast<uint8_t>((((1u << it.tris) - 1u) << 5) | tri_offset);
             for (uint32_t j = 0; j < it.tris; ++j) links.tri_source[tri_offset++] = gathered[it.first + j];
         }
     }
@@ -327,21 +327,29 @@ BVHF_HD CompressedWideNode encode_cw_node(const BvhNode* nodes, const PackedTria
 
 // ---- 3 traverse --------------------------------------------------------------------------------
 
-/// Reads a compressed wide node; the device path uses five 16-byte read-only loads.
-BVHF_HD CompressedWideNode load_cw_node(const CompressedWideNode* nodes, uint32_t index) {
+/// Whether a meta byte is an inner child's (index 24 + s; a leaf's index is below 24).
+BVHF_HD bool cw_meta_is_inner(uint32_t meta) { return (meta & 0x18u) == 0x18u; }
+
+/// Triangles of a leaf's meta byte (its bits are one per triangle).
+BVHF_HD uint32_t cw_meta_triangles(uint32_t meta) { return ((meta >> 5) & 1u) + ((meta >> 6) & 1u) + (meta >> 7); }
+
+/// A compressed wide node as the traversal reads it, its 20 words (five 16-byte read-only loads
+/// on the device); the constants name the words of CompressedWideNode's fields.
+struct CwNodeWords {
+    uint32_t w[20];
+};
+inline constexpr uint32_t kCwWordExponents = 3, kCwWordChildBase = 4, kCwWordTriBase = 5, kCwWordMeta = 6,
+                          kCwWordLo = 8, kCwWordHi = 14;  // lo / hi: x, y, z, two words each
+
+BVHF_HD CwNodeWords load_cw_words(const CompressedWideNode* nodes, uint32_t index) {
 #if BVHF_DEVICE_PASS
     const uint4* p = reinterpret_cast<const uint4*>(nodes + index);
     const uint4 a = __ldg(p), b = __ldg(p + 1), c = __ldg(p + 2), d = __ldg(p + 3), e = __ldg(p + 4);
-    CompressedWideNode n;
-    uint4* out = reinterpret_cast<uint4*>(&n);
-    out[0] = a;
-    out[1] = b;
-    out[2] = c;
-    out[3] = d;
-    out[4] = e;
-    return n;
+    return CwNodeWords{{a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w, c.x, c.y, c.z, c.w, d.x, d.y, d.z, d.w, e.x, e.y, e.z, e.w}};
 #else
-    return nodes[index];
+    CwNodeWords n;
+    __builtin_memcpy(&n, nodes + index, sizeof n);
+    return n;
 #endif
 }
 
@@ -350,41 +358,67 @@ BVHF_HD uint32_t ray_octant(const RayData& r) {
     return (r.neg_x ? 1u : 0u) | (r.neg_y ? 2u : 0u) | (r.neg_z ? 4u : 0u);
 }
 
-/// Distance to the decoded plane p + scale * q on one axis, with d = p - origin: fma on the
-/// device, and the same value on the host (the product is exact, so one rounding either way).
-BVHF_HD float cw_plane_t(float scale, uint32_t q, float d, float inv) {
+/// Byte k of `word`.
+BVHF_HD uint32_t byte_of(uint32_t word, uint32_t k) { return (word >> (8u * k)) & 0xFFu; }
+
+/// Byte k of `word` as a float, exactly. The device builds the float 2^23 + b (bits 0x4B0000bb, one
+/// byte permute) and subtracts 2^23: two full-rate instructions where an integer-to-float
+/// conversion runs at a quarter of the rate on sm_90, six of them per child.
+BVHF_HD float byte_as_float(uint32_t word, uint32_t k) {
 #if BVHF_DEVICE_PASS
-    return __fmul_rn(__fmaf_rn(scale, static_cast<float>(q), d), inv);
+    return __fsub_rn(__uint_as_float(__byte_perm(word, 0x4B000000u, 0x7440u | k)), 8388608.0f);
 #else
-    return fmul(fadd(d, fmul(scale, static_cast<float>(q))), inv);
+    return static_cast<float>(byte_of(word, k));
 #endif
 }
 
-/// Tests the ray against the node's 8 child boxes on [tmin, tmax]: child_hits gets bit (s ^
-/// octant) for each hit inner child in slot s, tri_hits the bits (relative to tri_base) of the
-/// hit leaves' triangles.
-BVHF_HD void cw_intersect_children(const CompressedWideNode& n, const RayData& r, float tmax, uint32_t octant,
-                                   uint32_t& child_hits, uint32_t& tri_hits) {
-    const float sx = bits_float(uint32_t(n.ex) << 23), sy = bits_float(uint32_t(n.ey) << 23),
-                sz = bits_float(uint32_t(n.ez) << 23);
-    const float dx = fsub(n.px, r.origin.x), dy = fsub(n.py, r.origin.y), dz = fsub(n.pz, r.origin.z);
-    child_hits = 0;
-    tri_hits = 0;
+/// Tests the ray against the node's 8 child boxes on [tmin, tmax] and returns the hit mask: for
+/// every hit slot, its meta bits shifted by its index, the index of an inner child first flipped
+/// by the octant. So bits 24..31 are the hit inner children by visiting order (key s ^ octant),
+/// bits 0..23 the hit triangles relative to tri_base (the paper's section 3.3). Each plane
+/// distance is one FMA, t = q * (2^e / d) + (p - o) / d, with the near and far planes of a whole
+/// axis chosen once per node from the ray's signs. Its rounding errs by at most a few ulp of t
+/// plus a few ulp of the grid's extent over |d|: the slab slack (core/ray.h) covers the first,
+/// the encoding's margin (kCwMarginOfExtent, 2^-19 of the extent) the second, so no hit is lost.
+/// An axis the ray runs parallel to gives NaN or infinite distances; the NaNs are ignored (the
+/// slab counts as entered), which only keeps boxes.
+BVHF_HD uint32_t cw_intersect_children(const CwNodeWords& n, const RayData& r, float tmax, uint32_t octant) {
+    const uint32_t e = n.w[kCwWordExponents];
+    const float scale_x = fmul(bits_float((e & 0xFFu) << 23), r.inv_dir.x);
+    const float scale_y = fmul(bits_float(((e >> 8) & 0xFFu) << 23), r.inv_dir.y);
+    const float scale_z = fmul(bits_float(((e >> 16) & 0xFFu) << 23), r.inv_dir.z);
+    const float base_x = fmul(fsub(bits_float(n.w[0]), r.origin.x), r.inv_dir.x);
+    const float base_y = fmul(fsub(bits_float(n.w[1]), r.origin.y), r.inv_dir.y);
+    const float base_z = fmul(fsub(bits_float(n.w[2]), r.origin.z), r.inv_dir.z);
+    uint32_t hits = 0;
     BVHF_UNROLL
-    for (uint32_t s = 0; s < kCwWidth; ++s) {
-        const uint32_t meta = n.meta[s];
-        if (meta == 0) continue;
-        const float lo_x = cw_plane_t(sx, n.qlo_x[s], dx, r.inv_dir.x), hi_x = cw_plane_t(sx, n.qhi_x[s], dx, r.inv_dir.x);
-        const float lo_y = cw_plane_t(sy, n.qlo_y[s], dy, r.inv_dir.y), hi_y = cw_plane_t(sy, n.qhi_y[s], dy, r.inv_dir.y);
-        const float lo_z = cw_plane_t(sz, n.qlo_z[s], dz, r.inv_dir.z), hi_z = cw_plane_t(sz, n.qhi_z[s], dz, r.inv_dir.z);
-        float t_entry;
-        const bool hit = slabs_overlap(r.neg_x ? hi_x : lo_x, r.neg_x ? lo_x : hi_x, r.neg_y ? hi_y : lo_y,
-                                       r.neg_y ? lo_y : hi_y, r.neg_z ? hi_z : lo_z, r.neg_z ? lo_z : hi_z, r.tmin,
-                                       tmax, t_entry);
-        if (!hit) continue;
-        if (meta & CompressedWideNode::kInnerMeta) child_hits |= 1u << (s ^ octant);
-        else tri_hits |= ((1u << (meta >> 5)) - 1u) << (meta & 31u);
+    for (uint32_t h = 0; h < 2; ++h) {
+        const uint32_t lo_x = n.w[kCwWordLo + h], lo_y = n.w[kCwWordLo + 2 + h], lo_z = n.w[kCwWordLo + 4 + h];
+        const uint32_t hi_x = n.w[kCwWordHi + h], hi_y = n.w[kCwWordHi + 2 + h], hi_z = n.w[kCwWordHi + 4 + h];
+        const uint32_t near_x = r.neg_x ? hi_x : lo_x, far_x = r.neg_x ? lo_x : hi_x;
+        const uint32_t near_y = r.neg_y ? hi_y : lo_y, far_y = r.neg_y ? lo_y : hi_y;
+        const uint32_t near_z = r.neg_z ? hi_z : lo_z, far_z = r.neg_z ? lo_z : hi_z;
+        // Four slots' meta at once: an inner child's index flipped by the octant (octant < 8, so no
+        // byte carries into the next), then bits and index apart.
+        const uint32_t meta = n.w[kCwWordMeta + h];
+        const uint32_t inner = (meta & (meta << 1)) & 0x10101010u;  // 0x10 in the bytes of inner children
+        const uint32_t index = (meta ^ ((inner >> 4) * octant)) & 0x1F1F1F1Fu;
+        const uint32_t bits = (meta >> 5) & 0x07070707u;
+        BVHF_UNROLL
+        for (uint32_t k = 0; k < 4; ++k) {
+            const float tn_x = ffma(byte_as_float(near_x, k), scale_x, base_x);
+            const float tf_x = ffma(byte_as_float(far_x, k), scale_x, base_x);
+            const float tn_y = ffma(byte_as_float(near_y, k), scale_y, base_y);
+            const float tf_y = ffma(byte_as_float(far_y, k), scale_y, base_y);
+            const float tn_z = ffma(byte_as_float(near_z, k), scale_z, base_z);
+            const float tf_z = ffma(byte_as_float(far_z, k), scale_z, base_z);
+            float t_entry;
+            if (slabs_overlap(tn_x, tf_x, tn_y, tf_y, tn_z, tf_z, r.tmin, tmax, t_entry)) {
+                hits |= byte_of(bits, k) << byte_of(index, k);
+            }
+        }
     }
+    return hits;
 }
 
 BVHF_HD uint32_t lowest_bit_index(uint32_t x) {
@@ -436,16 +470,17 @@ BVHF_HD bool traverse_cwbvh(const CompressedWideNode* nodes, const RayData& ray,
             stack_hits[sp] = group_hits;
             ++sp;
         }
-        const CompressedWideNode n = load_cw_node(nodes, index);
+        const CwNodeWords n = load_cw_words(nodes, index);
         visit();
-        uint32_t child_hits, tri_hits;
-        cw_intersect_children(n, ray, tmax, octant, child_hits, tri_hits);
-        group_base = n.child_base;
-        group_hits = (child_hits << 24) | n.imask;
+        const uint32_t hits = cw_intersect_children(n, ray, tmax, octant);
+        group_base = n.w[kCwWordChildBase];
+        group_hits = (hits & 0xFF000000u) | ((n.w[kCwWordExponents] >> 24) & 0xFFu);  // with the imask
+        const uint32_t tri_base = n.w[kCwWordTriBase];
+        uint32_t tri_hits = hits & 0x00FFFFFFu;
         while (tri_hits != 0) {
             const uint32_t j = lowest_bit_index(tri_hits);
             tri_hits &= tri_hits - 1u;
-            if (leaf(n.tri_base + j, 1u, tmax)) return true;
+            if (leaf(tri_base + j, 1u, tmax)) return true;
         }
     }
 }

@@ -50,12 +50,13 @@ struct WideNode {
 /// loads). Child boxes are 8-bit offsets on a per-axis power-of-two grid from the origin p:
 /// lo = p + 2^e * q_lo, rounded outwards when encoded so the decoded box holds the child's.
 /// Children sit in slots chosen by direction (section 3.2): a ray of octant o visits slot s in the
-/// order of s ^ o. A slot's meta byte: 0 empty; kCwInner | s for an inner child, whose node is
-/// child_base + (inner slots below s); (count << 5) | offset for a leaf of 1..3 triangles at
-/// tri_base + offset.. (offset < 24).
+/// order of s ^ o. A slot's meta byte is the paper's (section 3.1), (bits << 5) | index, so that
+/// a hit slot sets `bits << index` in the traversal's hit mask: 0 empty; for a leaf of 1..3
+/// triangles at tri_base + index.. (index < 24), bits = 0b1, 0b11 or 0b111, one per triangle; for
+/// an inner child, bits = 1 and index = 24 + s, and its node is child_base + (inner slots below s).
 struct alignas(16) CompressedWideNode {
     static constexpr uint32_t kWidth = 8;
-    static constexpr uint8_t kInnerMeta = 0x80;
+    static constexpr uint8_t kInnerMeta = 0x38;  ///< meta of an inner child in slot 0 (1 << 5 | 24)
     float px, py, pz;
     uint8_t ex, ey, ez;  ///< scale exponents, biased by 127 as in a float
     uint8_t imask;       ///< bit s: slot s holds an inner child

@@ -119,15 +119,17 @@ void validate_cwbvh(const CwBvh& wide, const Mesh& mesh, uint32_t largest_leaf) 
         uint32_t inner = 0;
         for (uint32_t s = 0; s < core::kCwWidth; ++s) {
             const uint32_t meta = w.meta[s];
-            const bool is_inner = (meta & CompressedWideNode::kInnerMeta) != 0;
+            const bool is_inner = core::cw_meta_is_inner(meta);
             if (is_inner != (((w.imask >> s) & 1u) != 0)) invalid("node " + std::to_string(v.node) + ": imask and meta disagree");
+            if (is_inner && meta != CompressedWideNode::kInnerMeta + s) invalid("node " + std::to_string(v.node) + ": inner meta not at 24 + its slot");
             if (meta == 0) continue;
             const Aabb within = intersection(v.within, decoded_box(w, s));
             if (is_inner) {
                 stack.push_back({w.child_base + inner++, v.depth + 1, within});
                 continue;
             }
-            const uint32_t count = meta >> 5, offset = meta & 31u;
+            const uint32_t count = core::cw_meta_triangles(meta), offset = meta & 31u;
+            if ((meta >> 5) != (1u << count) - 1u) invalid("node " + std::to_string(v.node) + ": leaf meta bits not one per triangle");
             if (offset + count > core::kCwNodeTriangles) invalid("node " + std::to_string(v.node) + ": leaf beyond 24 triangles");
             for (uint32_t j = 0; j < count; ++j) {
                 const uint64_t slot = uint64_t(w.tri_base) + offset + j;

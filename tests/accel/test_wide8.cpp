@@ -311,6 +311,77 @@ TEST(Wide8Encoding, QuantisedBoxesHoldTheirChildrenAtEveryScale) {
     }
 }
 
+/// The traversal's box test (one FMA per plane on the quantised grid) loses no ray that truly
+/// enters a child: nodes at every scale and far from the origin, rays from near and far (up to 10^6
+/// times the node's size away), some ending inside the child, some parallel to an axis. The truth
+/// is the slab test in double precision; only overlaps thinner than 10^-9 of t are left out.
+TEST(Wide8Encoding, TheBoxTestKeepsEveryRayThatEntersAChild) {
+    std::mt19937 rng(29);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    uint32_t checked = 0;
+    for (int trial = 0; trial < 4000; ++trial) {
+        const double scale = std::pow(10.0, -12.0 + 24.0 * unit(rng));
+        const double offset = (unit(rng) - 0.5) * (trial % 3 == 0 ? 2e4 * scale : 2.0 * scale);
+        CompressedWideNode node{};
+        float clo[8][3], chi[8][3];
+        core::CwAxis axes[3];
+        for (int a = 0; a < 3; ++a) {
+            const float lo = float(offset + scale * unit(rng)), hi = float(double(lo) + scale * (0.01 + unit(rng)));
+            axes[a] = core::cw_axis(lo, hi);
+            for (int s = 0; s < 8; ++s) {
+                const double u0 = unit(rng), u1 = unit(rng);
+                clo[s][a] = std::max(float(double(lo) + (double(hi) - lo) * std::min(u0, u1)), lo);
+                chi[s][a] = std::min(std::max(float(double(lo) + (double(hi) - lo) * std::max(u0, u1)), clo[s][a]), hi);
+            }
+        }
+        node.px = axes[0].p, node.py = axes[1].p, node.pz = axes[2].p;
+        node.ex = uint8_t(axes[0].e + 127), node.ey = uint8_t(axes[1].e + 127), node.ez = uint8_t(axes[2].e + 127);
+        uint8_t* qlo[3] = {node.qlo_x, node.qlo_y, node.qlo_z};
+        uint8_t* qhi[3] = {node.qhi_x, node.qhi_y, node.qhi_z};
+        for (int s = 0; s < 8; ++s) {
+            node.meta[s] = uint8_t((1u << 5) | s);  // a leaf of one triangle: slot s hits bit s
+            for (int a = 0; a < 3; ++a) core::cw_quantise(axes[a], clo[s][a], chi[s][a], qlo[a][s], qhi[a][s]);
+        }
+        const core::CwNodeWords words = core::load_cw_words(&node, 0);
+        for (int k = 0; k < 16; ++k) {
+            const int s = k % 8;
+            // A point of the child (on a face for some rays), the ray through it from afar.
+            double p[3], d[3];
+            for (int a = 0; a < 3; ++a) {
+                const double f = k % 5 == 0 ? double(k % 2) : unit(rng);
+                p[a] = double(clo[s][a]) + (double(chi[s][a]) - clo[s][a]) * f;
+                d[a] = unit(rng) * 2.0 - 1.0;
+            }
+            if (k % 7 == 0) d[k % 3] = 0.0;  // parallel to an axis
+            const double away = scale * std::pow(10.0, -1.0 + 7.0 * unit(rng));
+            Vec3 origin, dir;
+            for (int a = 0; a < 3; ++a) {
+                (&dir.x)[a] = float(d[a]);
+                (&origin.x)[a] = float(p[a] - double((&dir.x)[a]) * away);
+            }
+            const float tmax = k % 4 == 0 ? float(away) : std::numeric_limits<float>::infinity();
+            const core::RayData ray = core::make_ray_data(origin, dir, 0.0f, tmax);
+            // The truth, in double precision.
+            double t0 = 0.0, t1 = double(tmax);
+            for (int a = 0; a < 3; ++a) {
+                const double o = (&origin.x)[a], da = (&dir.x)[a];
+                if (da == 0.0) {
+                    if (o < clo[s][a] || o > chi[s][a]) t1 = -1.0;
+                    continue;
+                }
+                const double ta = (clo[s][a] - o) / da, tb = (chi[s][a] - o) / da;
+                t0 = std::max(t0, std::min(ta, tb));
+                t1 = std::min(t1, std::max(ta, tb));
+            }
+            if (!(t1 - t0 > 1e-9 * std::max(std::fabs(t0), std::fabs(t1)))) continue;
+            ++checked;
+            const uint32_t hits = core::cw_intersect_children(words, ray, tmax, core::ray_octant(ray));
+            ASSERT_TRUE((hits >> s) & 1u) << "trial " << trial << " ray " << k << " slot " << s << " scale " << scale;
+        }
+    }
+    EXPECT_GT(checked, 40000u);
+}
+
 namespace {
 
 /// A BVH2 over n random triangles shaped by `split(lo, hi)` (the first slot of the right child),

@@ -37,6 +37,15 @@ BVHF_HD float fmul(float a, float b) {
 #endif
 }
 
+/// a * b + c rounded once (on the host std::fma, correctly rounded with or without an FMA unit).
+BVHF_HD float ffma(float a, float b, float c) {
+#if BVHF_DEVICE_PASS
+    return __fmaf_rn(a, b, c);
+#else
+    return std::fma(a, b, c);
+#endif
+}
+
 BVHF_HD float fdiv(float a, float b) {
 #if BVHF_DEVICE_PASS
     return __fdiv_rn(a, b);
