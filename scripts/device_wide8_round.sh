@@ -79,14 +79,16 @@ fi
 if has n 90 && command -v ncu > /dev/null; then
   log "Nsight Compute: the frame kernel, bvh2 against wide8"
   for scene in ${BVHF_PROFILE_SCENES:-dragon sponza}; do
-    for layout in bvh2 wide8; do
+    for layout in bvh2 wide8 wide8:cwbvh_kernel; do
       has n 30 || break
-      rep="$out/ncu-$scene-$layout"
-      timeout 120 ncu --clock-control none -k regex:frame_kernel -c 1 --import-source yes --section SpeedOfLight \
+      kernel=frame_kernel
+      [[ "$layout" == *:* ]] && kernel=${layout#*:} layout=${layout%%:*}
+      rep="$out/ncu-$scene-$layout-$kernel"
+      timeout 120 ncu --clock-control none -k "regex:$kernel" -c 1 --import-source yes --section SpeedOfLight \
         --section WarpStateStats --section Occupancy --section MemoryWorkloadAnalysis --section InstructionStats \
         --section SchedulerStats --section LaunchStats --section SourceCounters -f -o "$rep" \
         "$cli" bench "$scene" --device cuda --builder hploc --layout "$layout" --builds 1 --frames 1 > "$rep.log" 2>&1
-      echo "-- $scene $layout (rc=$?)" | say
+      echo "-- $scene $layout $kernel (rc=$?)" | say
       ncu --import "$rep.ncu-rep" --page details 2>/dev/null > "$rep.txt"
       grep -E "Duration|Registers Per|Achieved Occupancy|Compute \(SM\) Throughput|Memory Throughput|L1/TEX Hit|L2 Hit|DRAM Throughput|Executed Ipc A|Issue Slots Busy|Warp Cycles Per Issued|Executed Instructions  |No Eligible|Local Memory|Branch Instructions Ratio|Avg. Divergent" \
         "$rep.txt" | sed 's/  \+/ /g' | cut -c1-110 | say
