@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <future>
 #include <map>
 #include <optional>
 
@@ -183,6 +184,7 @@ int run_info(Args& args) {
 }
 
 int run_render(Args& args) {
+    Stopwatch wall;  // the whole command, for --timings
     const std::string shared = shared_dir_from(args);
     const LoadOptions load = load_options_from(args);
     const CameraOptions cam_opts = camera_options_from(args);
@@ -192,6 +194,7 @@ int run_render(Args& args) {
     if (out_dir.empty()) throw UsageError("--out needs a folder name");
     const std::string device = args.option_or("--device", "auto");
     const std::string save_camera = output_option(args, "--save-camera");
+    const bool timings = args.flag("--timings");
     const std::vector<std::string> pos = args.positionals();
     if (pos.size() > 1) throw UsageError("render takes at most one SCENE");
     const std::string spec = pos.empty() ? "procedural" : pos[0];
@@ -200,10 +203,16 @@ int run_render(Args& args) {
     check_output_folder(out_dir, "--out");
     if (!save_camera.empty()) check_output_file(save_camera, "--save-camera");
 
+    // Wall time of each stage, end to end (issue 14, item 5): what a first frame costs.
+    std::vector<Phase> stages;
+    Stopwatch stage;
+    stages.push_back(Phase{"options", stage.lap_ms()});
     const LoadedScene scene = load_scene_arg(spec, shared, load);
     std::string camera_source;
     const Camera camera = choose_camera(cam_opts, scene, camera_source);
+    stages.push_back(Phase{"load", stage.lap_ms()});
     Accel accel = make_accel(device);
+    stages.push_back(Phase{"device", stage.lap_ms()});
     std::printf("scene     %s: %zu triangles, %zu vertices (loaded in %.1f ms)\n", scene.name.c_str(),
                 scene.scene.mesh.triangles.size(), scene.scene.mesh.vertices.size(), scene.load_ms);
     std::printf("device    %s: %s\n", device_kind(accel), device_description(accel.device()).c_str());
@@ -213,8 +222,10 @@ int run_render(Args& args) {
         accel.build(scene.scene.mesh, build_opts);
         phases = accel.last_phases();
     }
+    stages.push_back(Phase{"build", stage.lap_ms()});  // with the upload, on the wall clock
     const double build_ms = total_ms(phases);
     const BvhStats stats = accel.stats();
+    stages.push_back(Phase{"stats", stage.lap_ms()});
     std::printf("build     %s: %.2f ms (%.1f MTris/s) [%s]\n", builder_name(build_opts.builder), build_ms,
                 build_ms > 0 ? scene.scene.mesh.triangles.size() / build_ms / 1e3 : 0.0, phases_text(phases).c_str());
     std::printf("tree      SAH %.2f (C_i = %.1f, C_t = %.1f), %llu nodes, %llu leaves, depth %u (mean leaf %.1f), %.1f MB\n",
@@ -230,6 +241,7 @@ int run_render(Args& args) {
         frame = accel.render(camera, render_opts);
         frame_ms = watch.elapsed_ms();
     }
+    stages.push_back(Phase{"frame", stage.lap_ms()});  // with the download of the frame
     const FrameSummary sum = summarize(frame);
     const double ao_rays = double(camera.width) * camera.height * render_opts.ao_samples;
     std::printf("frame     %.1f ms (%.1f MRays/s AO metric, %s test), %.1f%% pixels hit, mean AO %.4f\n", frame_ms,
@@ -238,12 +250,19 @@ int run_render(Args& args) {
     // The four files as one step: all written beside their names, then renamed into place.
     create_output_folder(out_dir, "--out");
     const std::filesystem::path dir(out_dir);
-    write_files_atomically({{(dir / "face_ids.png").string(), face_id_png_bytes(frame)},
-                            {(dir / "ao.png").string(), ao_png_bytes(frame)},
+    // The two PNGs (most of the time here: deflate) are encoded at once.
+    std::future<std::string> face_png = std::async(std::launch::async, [&] { return face_id_png_bytes(frame); });
+    std::string ao_png = ao_png_bytes(frame);
+    write_files_atomically({{(dir / "face_ids.png").string(), face_png.get()},
+                            {(dir / "ao.png").string(), std::move(ao_png)},
                             {(dir / "face_ids.npy").string(), face_id_npy_bytes(frame)},
                             {(dir / "ao.npy").string(), ao_npy_bytes(frame)}});
     if (!save_camera.empty()) save_meshlab_camera(camera, save_camera);
+    stages.push_back(Phase{"outputs", stage.lap_ms()});
     std::printf("wrote     %s/{face_ids.png, ao.png, face_ids.npy, ao.npy}\n", out_dir.c_str());
+    if (timings) {
+        std::printf("timings   %.1f ms in all, wall clock [%s]\n", wall.elapsed_ms(), phases_text(stages).c_str());
+    }
     return 0;
 }
 

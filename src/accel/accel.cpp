@@ -352,7 +352,7 @@ double Accel::sah_cost() {
 
 BvhStats Accel::stats() {
     require_built(*backend_, "stats");
-    return bvh_stats(backend_->download());
+    return backend_->stats();
 }
 
 void Accel::validate() {

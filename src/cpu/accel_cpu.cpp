@@ -140,6 +140,7 @@ public:
         built_ = true;
     }
     Bvh download() override { return bvh_; }
+    BvhStats stats() override { return bvh_stats(bvh_); }
 
     double sah_cost() override { return built_ ? bvh_stats(static_cast<const BvhTree&>(bvh_)).sah_cost : kNaN; }
     double sah_cost_at_build() override { return std::isnan(sah_at_build_) ? sah_cost() : sah_at_build_; }

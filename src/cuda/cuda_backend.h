@@ -78,6 +78,7 @@ public:
     std::vector<Phase> phases() override;
     void upload(const Bvh& tree) override;
     Bvh download() override;
+    BvhStats stats() override;
     double sah_cost() override;           // refit_gpu.cu
     double sah_cost_at_build() override;  // refit_gpu.cu
     std::vector<Phase> collapse_leaves(uint32_t max_leaf_size) override;  // collapse_gpu.cu
