@@ -23,6 +23,14 @@ BVHF_HD void link_children(const BvhNode* nodes, uint32_t k, uint32_t* parents) 
     parents[n.right()] = k;
 }
 
+/// Depth of node k (the root's is 0), by climbing its parent links; at most `limit` steps (a
+/// tree's node count), so a broken link cannot loop.
+BVHF_HD uint32_t depth_by_parents(const uint32_t* parents, uint32_t k, uint32_t limit) {
+    uint32_t depth = 0;
+    for (uint32_t p = parents[k]; p != kNoParent && depth < limit; p = parents[p]) ++depth;
+    return depth;
+}
+
 /// The climb from one leaf. `Sync` supplies the memory model of the backend:
 ///   uint32_t arrive(uint32_t* counter)  - atomic fetch-add of 1 with release/acquire ordering,
 ///                                         returning the previous value

@@ -8,7 +8,6 @@
 #include "core/trace_layout.h"
 #include "cuda/cuda_backend.h"
 #include "accel/pseudo_normals.h"
-#include "accel/tree_report.h"
 #include "cpu/wide_cpu.h"
 #include "cuda/launch.h"
 #include "cuda/parallel_for.h"
@@ -444,20 +443,6 @@ Bvh CudaBackend::download() {
     bvh.depth_bound = depth_bound;
     bvh.wide8 = download_wide8();
     return bvh;
-}
-
-BvhStats CudaBackend::stats() {
-    DeviceGuard guard(device_id);
-    require_tree();
-    BvhTree tree;
-    tree.nodes.resize(node_count);
-    BVHF_CUDA_CHECK(cudaMemcpyAsync(tree.nodes.data(), nodes.get(), tree.nodes.size() * sizeof(BvhNode), cudaMemcpyDeviceToHost, stream_));
-    BVHF_CUDA_CHECK(stream_synchronize(stream_));
-    BvhStats s = bvh_stats(tree);
-    // The bytes of the tree download() gives: nodes, prim ids, trace nodes, packed triangles.
-    const size_t n = num_triangles_;
-    s.bytes += n * sizeof(uint32_t) + trace_count * sizeof(TraceNode) + n * sizeof(PackedTriangle);
-    return s;
 }
 
 void CudaBackend::upload(const Bvh& bvh) {

@@ -78,7 +78,7 @@ public:
     std::vector<Phase> phases() override;
     void upload(const Bvh& tree) override;
     Bvh download() override;
-    BvhStats stats() override;
+    BvhStats stats() override;  // stats_gpu.cu
     double sah_cost() override;           // refit_gpu.cu
     double sah_cost_at_build() override;  // refit_gpu.cu
     std::vector<Phase> collapse_leaves(uint32_t max_leaf_size) override;  // collapse_gpu.cu
@@ -184,11 +184,15 @@ public:
     PhaseEvents events;
     std::vector<Phase> host_phases;  // a tree built on the CPU (the SAH reference): its host times
 
+    /// The tree's parent links (kNoParent at the root), made once per topology (refit_gpu.cu).
+    const uint32_t* parent_links();
     // Refit (refit_gpu.cu): the tree's parent links, valid until the topology changes.
     DeviceBuffer<uint32_t> refit_parents{"refit parent links"};
     DeviceBuffer<uint32_t> refit_visits{"refit visit counters"};
     bool refit_parents_valid = false;
     DeviceBuffer<double> sah_partials{"SAH partial sums"};
+    DeviceBuffer<unsigned long long> stats_words{"tree statistics"};          // stats_gpu.cu
+    DeviceBuffer<unsigned long long> stats_histogram{"leaf-size histogram"};  // stats_gpu.cu
     double sah_at_build = std::numeric_limits<double>::quiet_NaN();
     bool sah_at_build_pending = false;  // its reduction was enqueued into host->sah[1]
     cudaEvent_t sah_event = nullptr;

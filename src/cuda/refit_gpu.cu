@@ -57,6 +57,19 @@ void enqueue_sah(CudaBackend& s, double* out) {
 
 }  // namespace
 
+const uint32_t* CudaBackend::parent_links() {
+    if (!refit_parents_valid) {
+        const uint32_t count = static_cast<uint32_t>(node_count);
+        const BvhNode* d_nodes = nodes.get();
+        uint32_t* d_parents = refit_parents.ensure(count);
+        BVHF_CUDA_CHECK(cudaMemsetAsync(d_parents, 0xFF, count * sizeof(uint32_t), stream_));  // kNoParent
+        parallel_for("refit_parents", count, stream_,
+                     [=] __device__(uint64_t k) { core::link_children(d_nodes, static_cast<uint32_t>(k), d_parents); });
+        refit_parents_valid = true;
+    }
+    return refit_parents.get();
+}
+
 void CudaBackend::refit() {
     DeviceGuard guard(device_id);
     require_tree();
@@ -66,13 +79,7 @@ void CudaBackend::refit() {
         sah_at_build_pending = true;
     }
     BvhNode* d_nodes = nodes.get();
-    if (!refit_parents_valid) {
-        uint32_t* d_parents = refit_parents.ensure(count);
-        BVHF_CUDA_CHECK(cudaMemsetAsync(d_parents, 0xFF, count * sizeof(uint32_t), stream_));  // kNoParent
-        parallel_for("refit_parents", count, stream_,
-                     [=] __device__(uint64_t k) { core::link_children(d_nodes, static_cast<uint32_t>(k), d_parents); });
-        refit_parents_valid = true;
-    }
+    const uint32_t* d_parents = parent_links();
     uint32_t* d_visits = refit_visits.ensure(count);
     BVHF_CUDA_CHECK(cudaMemsetAsync(d_visits, 0, count * sizeof(uint32_t), stream_));
     start_events();
@@ -80,7 +87,6 @@ void CudaBackend::refit() {
     PackedTriangle* d_tris = triangles.get();
     const Vec3* d_vertices = vertices.get();
     const TriangleIndices* d_indices = indices.get();
-    const uint32_t* d_parents = refit_parents.get();
     parallel_for("refit", count, stream_, [=] __device__(uint64_t k) {
         DeviceFitSync sync;
         core::refit_from_node(static_cast<uint32_t>(k), count, d_nodes, d_trace, d_tris, d_vertices, d_indices, d_parents,

@@ -244,6 +244,39 @@ TEST_P(AccelOn, RefitToMovedVerticesAnswersAsBruteForceAndReportsTheSah) {
     EXPECT_TRUE(same_hits(accel.closest_hit(rays), brute_force_hits(rest, rays)));
 }
 
+/// Accel::stats reads only what it needs (on the GPU it counts on the device): its figures are
+/// bvh_stats of the downloaded tree, for both builders, collapsed leaves and the wide8 layout.
+TEST_P(AccelOn, StatsEqualTheFiguresOfTheDownloadedTree) {
+    const Mesh meshes[] = {bvhf_test::random_soup(30000, 5), bvhf_test::clustered_soup(20000, 6)};
+    for (const Mesh& mesh : meshes) {
+        for (Builder builder : {Builder::lbvh, Builder::hploc}) {
+            for (uint32_t collapse : {0u, 6u}) {
+                for (TraceLayout layout : {TraceLayout::automatic, TraceLayout::wide8}) {
+                    const std::string what = std::string(builder_name(builder)) + " collapse " + std::to_string(collapse) +
+                                             (layout == TraceLayout::wide8 ? " wide8" : "");
+                    BuildOptions options;
+                    options.builder = builder;
+                    options.layout = layout;
+                    Accel accel(GetParam());
+                    accel.build(mesh, options);
+                    if (collapse) accel.collapse_leaves(collapse);
+                    const BvhStats got = accel.stats();
+                    const BvhStats want = bvh_stats(accel.download_tree());
+                    EXPECT_EQ(got.nodes, want.nodes) << what;
+                    EXPECT_EQ(got.internal_nodes, want.internal_nodes) << what;
+                    EXPECT_EQ(got.leaves, want.leaves) << what;
+                    EXPECT_EQ(got.max_depth, want.max_depth) << what;
+                    EXPECT_DOUBLE_EQ(got.mean_leaf_depth, want.mean_leaf_depth) << what;
+                    EXPECT_EQ(got.leaf_size_histogram, want.leaf_size_histogram) << what;
+                    EXPECT_NEAR(got.sah_cost, want.sah_cost, 1e-12 * want.sah_cost) << what;
+                    // The tree's nodes and prim ids, and its packed triangles besides.
+                    EXPECT_GE(got.bytes, want.bytes + mesh.triangles.size() * sizeof(PackedTriangle)) << what;
+                }
+            }
+        }
+    }
+}
+
 TEST_P(AccelOn, RebuildWithNewVerticesEqualsAFreshBuild) {
     const Mesh a = grid_mesh(50, 50, 0.0f), b = grid_mesh(50, 50, 1.7f);
     Accel accel(GetParam());

@@ -1,0 +1,73 @@
+// Tree statistics on the device (issue 14, item 5): the figures of bvh_stats (accel/tree_report.h)
+// without the tree on the host, where a report of dragon9 used to download 1.4 GB. Each leaf
+// climbs its parent links (core::depth_by_parents) for its depth; counts, depths and the leaf-size
+// histogram are summed by atomics (integers, so in any order the same); the SAH cost is the
+// deterministic reduction of refit_gpu.cu.
+#include <algorithm>
+
+#include "accel/tree_report.h"
+#include "core/fit.h"
+#include "cuda/cuda_backend.h"
+#include "cuda/launch.h"
+#include "cuda/parallel_for.h"
+
+namespace bvhforge::cuda {
+namespace {
+
+/// The counters' words, in one buffer of unsigned long long.
+enum StatsWord : uint32_t { kLeaves = 0, kInternal, kDepthSum, kMaxDepth, kMaxLeaf, kStatsWords };
+
+}  // namespace
+
+BvhStats CudaBackend::stats() {
+    DeviceGuard guard(device_id);
+    require_tree();
+    const uint32_t count = static_cast<uint32_t>(node_count);
+    const BvhNode* d_nodes = nodes.get();
+    const uint32_t* d_parents = parent_links();
+    unsigned long long* d_words = stats_words.ensure(kStatsWords);
+    BVHF_CUDA_CHECK(cudaMemsetAsync(d_words, 0, kStatsWords * sizeof(unsigned long long), stream_));
+    parallel_for("stats", count, stream_, [=] __device__(uint64_t i) {
+        const uint32_t k = static_cast<uint32_t>(i);
+        const BvhNode n = d_nodes[k];
+        if (!n.is_leaf()) {
+            atomicAdd(&d_words[kInternal], 1ull);
+            return;
+        }
+        // A leaf lies deeper than its ancestors, so the deepest leaf gives the tree's depth.
+        const unsigned long long depth = core::depth_by_parents(d_parents, k, count);
+        atomicAdd(&d_words[kLeaves], 1ull);
+        atomicAdd(&d_words[kDepthSum], depth);
+        atomicMax(&d_words[kMaxDepth], depth);
+        atomicMax(&d_words[kMaxLeaf], static_cast<unsigned long long>(n.leaf_count()));
+    });
+    unsigned long long words[kStatsWords];
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(words, d_words, sizeof words, cudaMemcpyDeviceToHost, stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
+    // The histogram, now that its size is known: [k] = leaves of k triangles.
+    const size_t bins = static_cast<size_t>(words[kMaxLeaf]) + 1;
+    unsigned long long* d_hist = stats_histogram.ensure(bins);
+    BVHF_CUDA_CHECK(cudaMemsetAsync(d_hist, 0, bins * sizeof(unsigned long long), stream_));
+    parallel_for("stats_histogram", count, stream_, [=] __device__(uint64_t i) {
+        const BvhNode n = d_nodes[i];
+        if (n.is_leaf()) atomicAdd(&d_hist[n.leaf_count()], 1ull);
+    });
+    std::vector<unsigned long long> hist(bins);
+    BVHF_CUDA_CHECK(cudaMemcpyAsync(hist.data(), d_hist, bins * sizeof(unsigned long long), cudaMemcpyDeviceToHost, stream_));
+    BVHF_CUDA_CHECK(stream_synchronize(stream_));
+
+    BvhStats s;
+    s.nodes = count;
+    s.internal_nodes = words[kInternal];
+    s.leaves = words[kLeaves];
+    s.max_depth = static_cast<uint32_t>(words[kMaxDepth]);
+    s.mean_leaf_depth = s.leaves ? static_cast<double>(words[kDepthSum]) / static_cast<double>(s.leaves) : 0.0;
+    s.leaf_size_histogram.assign(hist.begin(), hist.end());
+    s.sah_cost = sah_cost();
+    // The bytes of the tree download() gives: nodes, prim ids, trace nodes, packed triangles.
+    const size_t n = num_triangles_;
+    s.bytes = count * sizeof(BvhNode) + n * sizeof(uint32_t) + trace_count * sizeof(TraceNode) + n * sizeof(PackedTriangle);
+    return s;
+}
+
+}  // namespace bvhforge::cuda
