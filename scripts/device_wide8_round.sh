@@ -13,6 +13,7 @@
 #     instance and signed-distance tests (stage 6 runs last)
 #   p the Python tests on the GPU (closest points, instances, framework arrays; issue 13)
 #   n Nsight Compute on the frame kernel, bvh2 against wide8, on BVHF_PROFILE_SCENES (dragon sponza)
+#   t time to the first frame: render --timings of dragon9 and procedural-30M (issue 14, item 5)
 #   device run: scripts/device_wide8_round.sh [stages, e.g. 1235]     (carry .carry; BVHF_COMMIT=<hash>)
 # round.log and the tables land in $OUT; every other log and JSON file in $OUT/round.tgz.
 set -uo pipefail
@@ -103,6 +104,15 @@ if len(rows) == 2:
             print(f"   {h.replace('smsp__', '').replace('average_warp_latency_issue_stalled_', 'stall_')}: {v}")
 PY
     done
+  done
+fi
+
+if has t 40; then
+  log "time to the first frame (render --timings, whole process)"
+  for scene in dragon9 procedural-30M; do
+    /usr/bin/time -f "process wall %e s" timeout 60 "$cli" render "$scene" --device cuda --timings --out /tmp/bvhf-first \
+      > "$out/render-$scene.log" 2>&1
+    grep -E "^(scene|build|timings)|process wall" "$out/render-$scene.log" | cut -c1-250 | say
   done
 fi
 
