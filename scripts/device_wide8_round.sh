@@ -110,8 +110,9 @@ fi
 if has t 40; then
   log "time to the first frame (render --timings, whole process)"
   for scene in dragon9 procedural-30M; do
-    /usr/bin/time -f "process wall %e s" timeout 60 "$cli" render "$scene" --device cuda --timings --out /tmp/bvhf-first \
-      > "$out/render-$scene.log" 2>&1
+    t0=$(date +%s.%N)
+    timeout 60 "$cli" render "$scene" --device cuda --timings --out /tmp/bvhf-first > "$out/render-$scene.log" 2>&1
+    echo "process wall $(echo "$(date +%s.%N) - $t0" | bc) s" >> "$out/render-$scene.log"
     grep -E "^(scene|build|timings)|process wall" "$out/render-$scene.log" | cut -c1-250 | say
   done
 fi
