@@ -112,7 +112,7 @@ if has t 40; then
   for scene in dragon9 procedural-30M; do
     t0=$(date +%s.%N)
     timeout 60 "$cli" render "$scene" --device cuda --timings --out /tmp/bvhf-first > "$out/render-$scene.log" 2>&1
-    echo "process wall $(echo "$(date +%s.%N) - $t0" | bc) s" >> "$out/render-$scene.log"
+    python3 -c "import sys, time; print(f\"process wall {time.time() - float(sys.argv[1]):.2f} s\")" "$t0" >> "$out/render-$scene.log"
     grep -E "^(scene|build|timings)|process wall" "$out/render-$scene.log" | cut -c1-250 | say
   done
 fi
