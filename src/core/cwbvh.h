@@ -15,6 +15,7 @@
 //              nearest octant first, and the node's hit triangles intersected at once
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 #include "core/collapse.h"
@@ -340,6 +341,13 @@ struct CwNodeWords {
 };
 inline constexpr uint32_t kCwWordExponents = 3, kCwWordChildBase = 4, kCwWordTriBase = 5, kCwWordMeta = 6,
                           kCwWordLo = 8, kCwWordHi = 14;  // lo / hi: x, y, z, two words each
+static_assert(offsetof(CompressedWideNode, ex) == 4 * kCwWordExponents && offsetof(CompressedWideNode, imask) == 4 * kCwWordExponents + 3 &&
+                  offsetof(CompressedWideNode, child_base) == 4 * kCwWordChildBase &&
+                  offsetof(CompressedWideNode, tri_base) == 4 * kCwWordTriBase &&
+                  offsetof(CompressedWideNode, meta) == 4 * kCwWordMeta && offsetof(CompressedWideNode, qlo_x) == 4 * kCwWordLo &&
+                  offsetof(CompressedWideNode, qlo_z) == 4 * (kCwWordLo + 4) && offsetof(CompressedWideNode, qhi_x) == 4 * kCwWordHi &&
+                  offsetof(CompressedWideNode, qhi_z) == 4 * (kCwWordHi + 4) && sizeof(CwNodeWords) == sizeof(CompressedWideNode),
+              "CwNodeWords' word indices must name CompressedWideNode's fields");
 
 BVHF_HD CwNodeWords load_cw_words(const CompressedWideNode* nodes, uint32_t index) {
 #if BVHF_DEVICE_PASS
