@@ -184,7 +184,9 @@ int run_info(Args& args) {
 }
 
 int run_render(Args& args) {
-    Stopwatch wall;  // the whole command, for --timings
+    // Wall time of each stage, end to end (issue 14, item 5): what a first frame costs.
+    std::vector<Phase> stages;
+    Stopwatch stage;
     const std::string shared = shared_dir_from(args);
     const LoadOptions load = load_options_from(args);
     const CameraOptions cam_opts = camera_options_from(args);
@@ -203,9 +205,6 @@ int run_render(Args& args) {
     check_output_folder(out_dir, "--out");
     if (!save_camera.empty()) check_output_file(save_camera, "--save-camera");
 
-    // Wall time of each stage, end to end (issue 14, item 5): what a first frame costs.
-    std::vector<Phase> stages;
-    Stopwatch stage;
     stages.push_back(Phase{"options", stage.lap_ms()});
     const LoadedScene scene = load_scene_arg(spec, shared, load);
     std::string camera_source;
@@ -261,7 +260,7 @@ int run_render(Args& args) {
     stages.push_back(Phase{"outputs", stage.lap_ms()});
     std::printf("wrote     %s/{face_ids.png, ao.png, face_ids.npy, ao.npy}\n", out_dir.c_str());
     if (timings) {
-        std::printf("timings   %.1f ms in all, wall clock [%s]\n", wall.elapsed_ms(), phases_text(stages).c_str());
+        std::printf("timings   %.1f ms in all, wall clock [%s]\n", total_ms(stages), phases_text(stages).c_str());
     }
     return 0;
 }

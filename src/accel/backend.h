@@ -65,8 +65,8 @@ public:
     virtual std::vector<Phase> phases() = 0;
     virtual void upload(const Bvh& tree) = 0;
     virtual Bvh download() = 0;
-    /// bvh_stats of download(), reading only what the figures need (the BVH2 nodes), so that a
-    /// report of a big tree costs no copy of it (issue 14, item 5).
+    /// bvh_stats of download(), computed where the tree lives, so that a report of a big tree
+    /// costs no copy of it (issue 14, item 5).
     virtual BvhStats stats() = 0;
     /// The SAH cost of the tree as it is now (one reduction; synchronises).
     virtual double sah_cost() = 0;

@@ -191,8 +191,7 @@ public:
     DeviceBuffer<uint32_t> refit_visits{"refit visit counters"};
     bool refit_parents_valid = false;
     DeviceBuffer<double> sah_partials{"SAH partial sums"};
-    DeviceBuffer<unsigned long long> stats_words{"tree statistics"};          // stats_gpu.cu
-    DeviceBuffer<unsigned long long> stats_histogram{"leaf-size histogram"};  // stats_gpu.cu
+    DeviceBuffer<unsigned long long> stats_words{"tree statistics"};  // stats_gpu.cu: counters, histogram
     double sah_at_build = std::numeric_limits<double>::quiet_NaN();
     bool sah_at_build_pending = false;  // its reduction was enqueued into host->sah[1]
     cudaEvent_t sah_event = nullptr;
