@@ -115,6 +115,26 @@ add_library(bvhforge::tools ALIAS bvhforge_tools)
 set_target_properties(bvhforge_tools PROPERTIES EXPORT_NAME tools)
 target_include_directories(bvhforge_tools PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(bvhforge_tools PUBLIC bvhforge PRIVATE ZLIB::ZLIB PNG::PNG)
+# gzip meshes inflated whole by libdeflate (Debian's libdeflate-dev, scripts/install-deps.sh), several
+# times zlib's speed; without it zlib inflates them all (src/io/file_bytes.cpp).
+set(BVHF_LIBDEFLATE AUTO CACHE STRING "Inflate gzip meshes with libdeflate: AUTO (where found), ON, OFF")
+set(BVHF_HAVE_LIBDEFLATE OFF)
+if(NOT BVHF_LIBDEFLATE STREQUAL "OFF")
+  find_package(PkgConfig QUIET)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(LIBDEFLATE QUIET IMPORTED_TARGET libdeflate)
+  endif()
+  if(LIBDEFLATE_FOUND)
+    set(BVHF_HAVE_LIBDEFLATE ON)
+  elseif(BVHF_LIBDEFLATE STREQUAL "ON")
+    message(FATAL_ERROR "BVHF_LIBDEFLATE=ON but libdeflate is missing (scripts/install-deps.sh installs libdeflate-dev)")
+  endif()
+endif()
+message(STATUS "bvhforge: libdeflate ${BVHF_HAVE_LIBDEFLATE}")
+if(BVHF_HAVE_LIBDEFLATE)
+  target_link_libraries(bvhforge_tools PRIVATE PkgConfig::LIBDEFLATE)
+  target_compile_definitions(bvhforge_tools PRIVATE BVHF_HAVE_LIBDEFLATE=1)
+endif()
 # glTF through tinygltf (its JSON through nlohmann-json) and EXT_meshopt_compression through
 # meshoptimizer, all Debian packages (scripts/install-deps.sh). AUTO reads glTF where all three are
 # found; without them load_mesh refuses glTF files, saying why.

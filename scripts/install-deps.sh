@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what bvhforge needs to build and test on Debian or Ubuntu: a C++20 compiler with
-# OpenMP, CMake, Ninja, libpng, zlib, GoogleTest, Google Highway (SIMD), and for glTF tinygltf,
+# OpenMP, CMake, Ninja, libpng, zlib, libdeflate, GoogleTest, Google Highway (SIMD), and for glTF tinygltf,
 # nlohmann-json and meshoptimizer (Debian packages), and for the Python package
 # and its tests a virtual environment .venv/ with nanobind, NumPy, pytest and scikit-build-core
 # (PyPI). Does nothing that is already done. CUDA (nvcc) is optional: the CUDA backend is built
@@ -8,7 +8,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
-packages=(g++ cmake ninja-build pkg-config libpng-dev zlib1g-dev libgtest-dev libhwy-dev
+packages=(g++ cmake ninja-build pkg-config libpng-dev zlib1g-dev libdeflate-dev libgtest-dev libhwy-dev
           libtinygltf-dev nlohmann-json3-dev libmeshoptimizer-dev)
 # Python with its headers and venv: Debian's, unless a python3 with both is already on the PATH.
 if ! python3 -c 'import sysconfig, venv, os; assert os.path.exists(sysconfig.get_paths()["include"] + "/Python.h")' 2>/dev/null; then

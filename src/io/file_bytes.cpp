@@ -1,8 +1,15 @@
 // Whole-file reads. Plain files are read as they are; gzip ones (told by their magic, not their
-// name) are inflated through zlib piece by piece, so that the caller can refuse the content from
-// its first bytes and the inflated size stays under a limit: a small compression bomb must cost
-// neither the machine's memory nor a message that forgets the file.
+// name) are inflated so that the caller can refuse the content from its first bytes and the
+// inflated size stays under a limit: a small compression bomb must cost neither the machine's
+// memory nor a message that forgets the file. The head is always inflated by zlib first; the
+// whole of a single-member stream whose trailer's size is plausible is then inflated at once by
+// libdeflate (several times zlib's speed, docs/performance.md) where the build has it, and
+// everything else (several members, padding, a size that lies, any error) by zlib piece by piece,
+// which gives every message.
 #include <zlib.h>
+#if BVHF_HAVE_LIBDEFLATE
+#include <libdeflate.h>
+#endif
 
 #include <algorithm>
 #include <cerrno>
@@ -13,6 +20,7 @@
 #include <limits>
 #include <memory>
 #include <new>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -169,6 +177,52 @@ private:
     size_t used_ = 0;
 };
 
+/// The first kSniffBytes that a gzip stream inflates to, or nothing where it ends sooner or zlib
+/// fails on it (then the piecewise Inflater tells why).
+std::optional<std::string> inflate_head(std::string_view compressed) {
+    z_stream z{};
+    if (inflateInit2(&z, 16 + MAX_WBITS) != Z_OK) return std::nullopt;
+    std::string head(kSniffBytes, '\0');
+    z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(compressed.data()));
+    z.avail_in = static_cast<uInt>(std::min<size_t>(compressed.size(), UINT_MAX / 2));
+    z.next_out = reinterpret_cast<Bytef*>(head.data());
+    z.avail_out = static_cast<uInt>(head.size());
+    int r = Z_OK;
+    while (r == Z_OK && z.avail_out > 0 && z.avail_in > 0) r = inflate(&z, Z_NO_FLUSH);
+    const bool full = z.avail_out == 0;
+    inflateEnd(&z);
+    if (!full) return std::nullopt;
+    return head;
+}
+
+#if BVHF_HAVE_LIBDEFLATE
+/// The whole content of a one-member gzip stream inflated at once into a buffer of the size its
+/// trailer states, or nothing where that size is implausible (zero, over `limit`, beyond deflate's
+/// largest ratio of 1032:1: a lie, or a content of 4 GiB or more, which the field holds modulo
+/// 2^32), the memory is not there, or the stream is anything but that one valid member.
+std::optional<std::string> inflate_whole(std::string_view compressed, uint64_t limit) {
+    constexpr size_t kGzipOverhead = 18;  // header and trailer of a member without options
+    if (compressed.size() < kGzipOverhead) return std::nullopt;
+    const auto* tail = reinterpret_cast<const unsigned char*>(compressed.data() + compressed.size() - 4);
+    const uint64_t stated = uint64_t(tail[0]) | uint64_t(tail[1]) << 8 | uint64_t(tail[2]) << 16 | uint64_t(tail[3]) << 24;
+    if (stated == 0 || stated > limit || stated > 1032 * uint64_t(compressed.size())) return std::nullopt;
+    std::string out;
+    try {
+        out.resize(static_cast<size_t>(stated));
+    } catch (const std::bad_alloc&) {
+        return std::nullopt;  // the piecewise inflate runs out where it runs out, and says so
+    }
+    std::unique_ptr<libdeflate_decompressor, void (*)(libdeflate_decompressor*)> inflater(
+        libdeflate_alloc_decompressor(), libdeflate_free_decompressor);
+    if (!inflater) return std::nullopt;
+    size_t in_used = 0, out_used = 0;
+    const libdeflate_result r = libdeflate_gzip_decompress_ex(inflater.get(), compressed.data(), compressed.size(),
+                                                              out.data(), out.size(), &in_used, &out_used);
+    if (r != LIBDEFLATE_SUCCESS || in_used != compressed.size() || out_used != out.size()) return std::nullopt;
+    return out;
+}
+#endif
+
 /// Closes a FILE on every exit path.
 struct FileCloser {
     void operator()(std::FILE* f) const { std::fclose(f); }
@@ -187,6 +241,12 @@ bool is_gzip(std::string_view bytes) { return bytes.size() >= 2 && bytes[0] == '
 
 std::string gunzip(std::string_view compressed, const std::string& path, const LoadOptions& options,
                    const HeadCheck& check_head) {
+    if (std::optional<std::string> head = inflate_head(compressed)) {
+        if (check_head) check_head(*head);  // refused before the rest is inflated
+#if BVHF_HAVE_LIBDEFLATE
+        if (std::optional<std::string> whole = inflate_whole(compressed, options.max_decompressed_bytes)) return std::move(*whole);
+#endif
+    }
     Inflater inflater(path, options, check_head, compressed.size());
     inflater.feed(compressed);
     return inflater.finish();
@@ -209,6 +269,18 @@ std::string read_file_bytes(const std::string& path, const LoadOptions& options,
         // The head first: both kinds are judged on it before the rest is read.
         bytes.resize(kSniffBytes);
         used = read_some(file.get(), bytes.data(), kSniffBytes, path);
+        // A gzip file no larger than the limit on what it may inflate to is read whole and
+        // inflated at once; a larger one (or one of unknown size) is inflated as it is read.
+        if (is_gzip(std::string_view(bytes.data(), used)) && known_size > used && known_size <= options.max_decompressed_bytes) {
+            asked = known_size + 1;
+            bytes.resize(static_cast<size_t>(asked));
+            while (size_t n = read_some(file.get(), bytes.data() + used, bytes.size() - used, path)) {
+                used += n;
+                if (used == bytes.size()) bytes.resize(static_cast<size_t>(asked = 2 * bytes.size()));
+            }
+            bytes.resize(used);
+            return gunzip(bytes, path, options, check_head);
+        }
         if (is_gzip(std::string_view(bytes.data(), used))) {
             Inflater inflater(path, options, check_head, known_size);
             inflater.feed(std::string_view(bytes.data(), used));

@@ -9,11 +9,15 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <numeric>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <type_traits>
 #include <utility>
 #include <vector>
+
+#include <omp.h>
 
 #include "bvhforge/error.h"
 #include "io/mesh_formats.h"
@@ -295,6 +299,8 @@ public:
 
     uint64_t line() const { return line_; }
     uint64_t remaining() const { return static_cast<uint64_t>(end_ - p_); }
+    /// Whether only blanks are left.
+    bool at_end() const { return std::all_of(p_, end_, [](char c) { return is_blank(c); }); }
     /// Fewest bytes a value can take: one character and a separator.
     static constexpr uint64_t min_bytes(PlyType) { return 2; }
 
@@ -530,6 +536,20 @@ uint64_t min_item_bytes(const PlyElement& e) {
     return bytes;
 }
 
+/// One item of element `e`, by the element's name.
+template <class Reader>
+void read_item(BodyParser& parser, Reader& r, const PlyElement& e) {
+    if (e.name == "vertex") {
+        parser.vertex(r, e);
+    } else if (e.name == "face") {
+        parser.face(r, e);
+    } else if (e.name == "tristrips") {
+        parser.tristrip(r, e);
+    } else {
+        parser.other(r, e);
+    }
+}
+
 template <class Reader>
 void read_body(Reader& r, const PlyHeader& header, Mesh& mesh, const std::string& path) {
     BodyParser parser(header, mesh);
@@ -542,17 +562,7 @@ void read_body(Reader& r, const PlyHeader& header, Mesh& mesh, const std::string
         if (e.name == "face") mesh.triangles.reserve(mesh.triangles.size() + reserve);
         uint64_t i = 0;
         try {
-            for (; i < e.count; ++i) {
-                if (e.name == "vertex") {
-                    parser.vertex(r, e);
-                } else if (e.name == "face") {
-                    parser.face(r, e);
-                } else if (e.name == "tristrips") {
-                    parser.tristrip(r, e);
-                } else {
-                    parser.other(r, e);
-                }
-            }
+            for (; i < e.count; ++i) read_item(parser, r, e);
         } catch (const Truncated&) {
             throw Error(located(path, r.line(), "truncated: expected " + std::to_string(e.count) + " " +
                                                     plural(e.name) + ", file ends in " + e.name + " " +
@@ -561,6 +571,89 @@ void read_body(Reader& r, const PlyHeader& header, Mesh& mesh, const std::string
             throw Error(located(path, r.line(), e.name + " " + std::to_string(i) + ": " + bad.what));
         }
     }
+}
+
+/// ASCII bodies at least this large are parsed by several threads (below it the threads cost more
+/// than they save).
+constexpr size_t kParallelAsciiBytes = size_t(1) << 22;
+
+/// An ASCII body parsed by several threads, each taking a run of whole lines, where the body has
+/// the layout nearly every writer gives it: one item per line, no blank lines before the last
+/// item. The line at which each run starts is known from the newlines before it, and from that the
+/// element and item each line holds. Nothing where the body breaks that layout in any way or holds
+/// any error: then the serial parser reads it, which gives every message with its line.
+std::optional<Mesh> parse_ascii_lines_in_parallel(std::string_view body, const PlyHeader& header) {
+    const int threads = std::min<int>(omp_get_max_threads(), static_cast<int>(body.size() / (kParallelAsciiBytes / 4)));
+    if (threads < 2) return std::nullopt;
+    uint64_t items = 0;
+    for (const PlyElement& e : header.elements) {
+        if (e.properties.empty()) return std::nullopt;  // an item of nothing takes no line
+        items += e.count;
+    }
+    if (items > body.size() / 2) return std::nullopt;  // a line takes at least two bytes
+    // Runs of whole lines: run k starts after the first newline at or past k/threads of the body.
+    std::vector<size_t> start(static_cast<size_t>(threads) + 1, body.size());
+    start[0] = 0;
+    for (int k = 1; k < threads; ++k) {
+        const size_t nl = body.find('\n', body.size() / threads * k);
+        start[k] = nl == std::string_view::npos ? body.size() : std::max(nl + 1, start[k - 1]);
+    }
+    std::vector<uint64_t> first_line(static_cast<size_t>(threads) + 1, 0);
+#pragma omp parallel for num_threads(threads) schedule(static, 1)
+    for (int k = 0; k < threads; ++k)
+        first_line[k + 1] = static_cast<uint64_t>(std::count(body.begin() + start[k], body.begin() + start[k + 1], '\n'));
+    for (int k = 0; k < threads; ++k) first_line[k + 1] += first_line[k];
+
+    std::vector<Mesh> pieces(static_cast<size_t>(threads));
+    std::vector<char> failed(static_cast<size_t>(threads), 0);
+    std::vector<uint64_t> parsed(static_cast<size_t>(threads), 0);
+#pragma omp parallel for num_threads(threads) schedule(static, 1)
+    for (int k = 0; k < threads; ++k) {
+        // The run's mesh and count are its own until it ends (neighbours in one cache line
+        // would make every item a write shared between cores).
+        Mesh piece;
+        uint64_t count = 0;
+        try {
+            BodyParser parser(header, piece);
+            // The element and item of this run's first line.
+            uint64_t line = first_line[k], element = 0, before = 0;
+            while (element < header.elements.size() && line >= before + header.elements[element].count)
+                before += header.elements[element++].count;
+            for (size_t at = start[k]; at < start[k + 1] && element < header.elements.size(); ++line) {
+                const size_t nl = body.find('\n', at);
+                const size_t end = nl == std::string_view::npos || nl > start[k + 1] ? start[k + 1] : nl;
+                const std::string_view text = body.substr(at, end - at);
+                AsciiReader r(text, 0);
+                read_item(parser, r, header.elements[element]);
+                if (!r.at_end()) throw BadValue{"more than one item on the line"};
+                at = end + 1;
+                ++count;
+                while (element < header.elements.size() && line + 1 >= before + header.elements[element].count)
+                    before += header.elements[element++].count;
+            }
+            pieces[k] = std::move(piece);
+            parsed[k] = count;
+        } catch (...) {  // an error, or a layout not one item per line: the serial parser decides
+            failed[k] = 1;
+        }
+    }
+    if (std::find(failed.begin(), failed.end(), 1) != failed.end()) return std::nullopt;
+    // Every item read (the body may end before the last one).
+    if (std::accumulate(parsed.begin(), parsed.end(), uint64_t(0)) != items) return std::nullopt;
+    Mesh mesh;
+    size_t vertices = 0, triangles = 0;
+    for (const Mesh& piece : pieces) {
+        vertices += piece.vertices.size();
+        triangles += piece.triangles.size();
+    }
+    if (triangles > kMaxTriangles) return std::nullopt;
+    mesh.vertices.reserve(vertices);
+    mesh.triangles.reserve(triangles);
+    for (const Mesh& piece : pieces) {
+        mesh.vertices.insert(mesh.vertices.end(), piece.vertices.begin(), piece.vertices.end());
+        mesh.triangles.insert(mesh.triangles.end(), piece.triangles.begin(), piece.triangles.end());
+    }
+    return mesh;
 }
 
 }  // namespace
@@ -575,6 +668,9 @@ Mesh parse_ply(std::string_view bytes, const std::string& path) {
     constexpr bool kLittleHost = std::endian::native == std::endian::little;
     switch (header.format) {
         case PlyFormat::Ascii: {
+            if (body.size() >= kParallelAsciiBytes) {
+                if (std::optional<Mesh> parallel = parse_ascii_lines_in_parallel(body, header)) return std::move(*parallel);
+            }
             AsciiReader r(body, header.body_line);
             read_body(r, header, mesh, path);
             break;
