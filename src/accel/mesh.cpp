@@ -7,6 +7,21 @@
 #include "bvhforge/mesh.h"
 
 namespace bvhforge {
+namespace {
+
+/// The first i < n with bad(i), or n. Every thread scans a part and the smallest index wins, so a
+/// message names the element a serial scan would.
+template <class Bad>
+size_t first_violation(size_t n, Bad&& bad) {
+    int64_t first = static_cast<int64_t>(n);
+#pragma omp parallel for schedule(static) reduction(min : first) if (n > (size_t(1) << 16))
+    for (int64_t i = 0; i < static_cast<int64_t>(n); ++i) {
+        if (i < first && bad(static_cast<size_t>(i))) first = i;
+    }
+    return static_cast<size_t>(first);
+}
+
+}  // namespace
 
 std::string located(const std::string& file, uint64_t line, const std::string& message) {
     std::string out;
@@ -25,19 +40,21 @@ void validate_mesh(const Mesh& mesh) {
                     std::to_string(kMaxTriangles));
     }
     if (mesh.vertices.size() > 0xFFFFFFFFull) throw Error(name + ": more than 2^32 - 1 vertices");
-    for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const size_t bad_vertex = first_violation(mesh.vertices.size(), [&](size_t i) {
         const Vec3 v = mesh.vertices[i];
-        if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) {
-            throw Error(name + ": vertex " + std::to_string(i) + " has a non-finite coordinate");
-        }
-    }
+        return !std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z);
+    });
+    if (bad_vertex < mesh.vertices.size())
+        throw Error(name + ": vertex " + std::to_string(bad_vertex) + " has a non-finite coordinate");
     const uint64_t nv = mesh.vertices.size();
-    for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+    const size_t bad_triangle = first_violation(mesh.triangles.size(), [&](size_t i) {
         const TriangleIndices t = mesh.triangles[i];
-        if (t.v0 >= nv || t.v1 >= nv || t.v2 >= nv) {
-            throw Error(name + ": triangle " + std::to_string(i) + " indexes vertex " +
-                        std::to_string(std::max({t.v0, t.v1, t.v2})) + " of " + std::to_string(nv));
-        }
+        return t.v0 >= nv || t.v1 >= nv || t.v2 >= nv;
+    });
+    if (bad_triangle < mesh.triangles.size()) {
+        const TriangleIndices t = mesh.triangles[bad_triangle];
+        throw Error(name + ": triangle " + std::to_string(bad_triangle) + " indexes vertex " +
+                    std::to_string(std::max({t.v0, t.v1, t.v2})) + " of " + std::to_string(nv));
     }
 }
 

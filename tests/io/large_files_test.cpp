@@ -1,11 +1,14 @@
-// Large files take the loaders' fast paths: an ASCII PLY body of several megabytes parsed by
+// Large files and meshes take the fast paths: an ASCII PLY body of several megabytes parsed by
 // several threads (a run of whole lines each), a gzip file inflated whole. Each must give exactly
 // the mesh the test wrote, on any thread count, and hand every layout it does not take and every
-// error to the serial path, whose messages name the line.
+// error to the serial path, whose messages name the line; mesh_stats, by several threads too,
+// gives the figures of a plain loop.
 #include <gtest/gtest.h>
 #include <omp.h>
 #include <zlib.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -192,6 +195,36 @@ TEST_F(LargeFilesTest, GzipFilesInflatedWholeGiveTheMeshAndCorruptOnesAreRefused
     bvhf_test::write_file(path, gz);
     expect_load_error_with(path, bvhforge::LoadOptions{text.size() - 1}, {"inflates to more than"});
     expect_mesh(bvhforge::load_mesh(path, bvhforge::LoadOptions{text.size()}), ply.vertices, ply.triangles);
+}
+
+}  // namespace
+
+namespace {
+
+// mesh_stats on a large mesh (several threads, each a part): the figures a plain loop gives here.
+TEST(MeshStatsLarge, BoundsAndDegenerateCountOnEveryThreadCount) {
+    const LargeAsciiPly& ply = large_ply();
+    bvhforge::Mesh mesh;
+    mesh.vertices = ply.vertices;
+    mesh.triangles = ply.triangles;
+    for (uint32_t i = 0; i < 1000; ++i) mesh.triangles[i * 97].v1 = mesh.triangles[i * 97].v0;  // zero area
+    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+    for (const TriangleIndices& t : mesh.triangles) {
+        for (uint32_t v : {t.v0, t.v1, t.v2}) {
+            const Vec3 p = mesh.vertices[v];
+            lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+            hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+        }
+    }
+    for (int threads : {1, 3}) {
+        SCOPED_TRACE(threads);
+        with_threads(threads, [&] {
+            const bvhforge::MeshStats s = bvhforge::mesh_stats(mesh);
+            EXPECT_EQ(s.triangles, mesh.triangles.size());
+            EXPECT_EQ(s.degenerate, 1000u);
+            EXPECT_TRUE(s.bounds.lo == lo && s.bounds.hi == hi);
+        });
+    }
 }
 
 }  // namespace
