@@ -206,12 +206,16 @@ int run_render(Args& args) {
     if (!save_camera.empty()) check_output_file(save_camera, "--save-camera");
 
     stages.push_back(Phase{"options", stage.lap_ms()});
+    // The device is set up while the scene loads: CUDA's start (its context, a stream, pinned
+    // memory) takes a good part of a first frame and needs nothing from the scene. A load that
+    // fails is still the error reported (the future's end waits for the set-up and drops it).
+    std::future<Accel> accel_ready = std::async(std::launch::async, [&] { return make_accel(device); });
     const LoadedScene scene = load_scene_arg(spec, shared, load);
     std::string camera_source;
     const Camera camera = choose_camera(cam_opts, scene, camera_source);
     stages.push_back(Phase{"load", stage.lap_ms()});
-    Accel accel = make_accel(device);
-    stages.push_back(Phase{"device", stage.lap_ms()});
+    Accel accel = accel_ready.get();
+    stages.push_back(Phase{"device", stage.lap_ms()});  // what the set-up took beyond the load
     std::printf("scene     %s: %zu triangles, %zu vertices (loaded in %.1f ms)\n", scene.name.c_str(),
                 scene.scene.mesh.triangles.size(), scene.scene.mesh.vertices.size(), scene.load_ms);
     std::printf("device    %s: %s\n", device_kind(accel), device_description(accel.device()).c_str());

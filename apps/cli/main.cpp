@@ -50,7 +50,8 @@ common options:
   --max-decompressed SIZE    most a gzip mesh may inflate to (default 4G; 512M, 8G, bytes)
 
 render:  --out DIR (default out), --save-camera FILE, --timings (the wall time of each stage:
-         options, load, device set-up, build with upload, tree statistics, frame, outputs)
+         options, load, device set-up beyond the load it overlaps, build with upload, tree statistics,
+         frame, outputs)
 bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing),
          --standard (every scene of the standard workload), --json FILE,
          --brute-force (also time brute-force frames: the oracle's speed),

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -59,6 +60,38 @@ TEST(Cli, RenderWritesAllFourOutputs) {
     EXPECT_NE(r.out.find("MTris/s"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("MRays/s"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("SAH"), std::string::npos) << r.out;
+}
+
+// --timings names every stage once, in order, and its total is their sum (to the printed digits).
+TEST(Cli, RenderTimingsListEveryStageAndSumThem) {
+    const std::string dir = bvhf_test::scratch_dir("cli-timings");
+    const Result r = run("render procedural:triangles=5000 --device cpu --width 64 --height 48 --timings --out " + dir);
+    ASSERT_EQ(r.code, 0) << r.out;
+    const size_t at = r.out.find("timings ");
+    ASSERT_NE(at, std::string::npos) << r.out;
+    std::istringstream line(r.out.substr(at, r.out.find('\n', at) - at));
+    std::string word;
+    double total = 0;
+    line >> word >> total >> word;  // "timings", the total, "ms"
+    EXPECT_EQ(word, "ms");
+    std::vector<std::string> names;
+    double sum = 0;
+    std::string rest((std::istreambuf_iterator<char>(line)), std::istreambuf_iterator<char>());
+    const size_t open = rest.find('['), close = rest.find(" ms]");
+    ASSERT_TRUE(open != std::string::npos && close != std::string::npos) << rest;
+    std::istringstream stages(rest.substr(open + 1, close - open - 1));
+    std::string entry;
+    while (std::getline(stages, entry, ',')) {
+        std::istringstream e(entry);
+        std::string name;
+        double ms = -1;
+        e >> name >> ms;
+        EXPECT_GE(ms, 0.0) << entry;
+        names.push_back(name);
+        sum += ms;
+    }
+    EXPECT_EQ(names, (std::vector<std::string>{"options", "load", "device", "build", "stats", "frame", "outputs"}));
+    EXPECT_NEAR(total, sum, 0.1 + 0.001 * names.size()) << r.out;
 }
 
 TEST(Cli, RenderWithEveryOptionCombinationRuns) {
