@@ -456,7 +456,7 @@ int run_bench(Args& args) {
             json.value("layout", trace_layout_name(accel.trace_layout()));
             json.value("device_bytes", uint64_t(accel.memory_bytes()));
             json.value("trace_bytes", uint64_t(accel.trace_bytes()));
-            json.value("morton_layout", bo.builder == Builder::sah                           ? "none"
+            json.value("morton_layout", is_top_down_sah(bo.builder)                          ? "none"
                                         : resolved_morton_layout(bo) == MortonLayout::cubic ? "cubic"
                                                                                              : "course");
             json.value("build_ms_median", build_ms).value("build_mtris_per_s", tris / build_ms / 1e3);

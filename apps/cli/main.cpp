@@ -27,7 +27,8 @@ procedural-10M, procedural-30M), read from the shared folder with its camera.
 
 common options:
   --device cpu|cuda|cuda:N|auto  where to build and trace (auto: the GPU when present)
-  --builder lbvh|hploc|sah   tree builder (default hploc; bench: a list, default lbvh,hploc,sah)
+  --builder lbvh|hploc|sah|sweep  tree builder (default hploc; sah: binned, sweep: full sweep, the
+                             quality reference; bench: a list, default lbvh,hploc,sah)
   --morton 30|63             Morton code bits of the LBVH and H-PLOC (default 30)
   --morton-layout auto|course|cubic  the point each triangle sorts by and the cells:
                              course = centroid, each axis scaled alone (lbvh's default);

@@ -13,7 +13,9 @@ namespace bvhforge {
 enum class Builder {
     lbvh,  ///< Karras 2012 linear BVH over Morton codes (one triangle per leaf)
     hploc, ///< H-PLOC (Benthin et al. 2024): PLOC merging guided by the LBVH (one triangle per leaf)
-    sah,   ///< top-down binned SAH (Wald 2007), the quality reference (built on the CPU)
+    sah,   ///< top-down binned SAH (Wald 2007), 32 bins (built on the CPU)
+    sweep, ///< top-down full-sweep SAH, every split position of every axis: the papers' quality
+           ///< reference (built on the CPU; slower, O(N log N))
 };
 
 /// Morton code width of the LBVH.
@@ -87,7 +89,7 @@ struct BuildOptions {
     MortonBits morton = MortonBits::bits30;
     MortonLayout morton_layout = MortonLayout::automatic;
     uint32_t sah_bins = 32;       ///< bins per axis for the binned-SAH builder (2..64)
-    uint32_t max_leaf_size = 8;   ///< SAH builder: leaves never hold more triangles than this
+    uint32_t max_leaf_size = 8;   ///< SAH builders: leaves never hold more triangles than this
     HplocKernel hploc_kernel = HplocKernel::standard;  ///< GPU only; benchmarks compare the others
     TraceLayout layout = TraceLayout::automatic;       ///< what ray queries traverse (after this struct)
 };
@@ -99,7 +101,8 @@ TraceLayout resolved_trace_layout(const BuildOptions& o, bool gpu, uint32_t larg
 /// Whether this build of the library can trace the simd8 layout (it was built with Highway).
 bool simd8_supported();
 /// The largest leaf a build with these options can make (LBVH and H-PLOC: one triangle).
-inline uint32_t largest_leaf_bound(const BuildOptions& o) { return o.builder == Builder::sah ? o.max_leaf_size : 1u; }
+inline bool is_top_down_sah(Builder b) { return b == Builder::sah || b == Builder::sweep; }
+inline uint32_t largest_leaf_bound(const BuildOptions& o) { return is_top_down_sah(o.builder) ? o.max_leaf_size : 1u; }
 
 /// The layout a build uses: `automatic` resolved by the builder. H-PLOC gets cubic cells over box
 /// centres, which lowers its SAH cost on every standard scene (docs/performance.md); LBVH keeps
@@ -163,7 +166,7 @@ struct BvhStats {
 /// counts the nodes and prim ids only, the layouts traversal reads being the library's own).
 BvhStats bvh_stats(const BvhTree& tree);
 
-/// Name of a builder as the CLI spells it ("lbvh", "sah"); parse_builder throws Error otherwise.
+/// Name of a builder as the CLI spells it ("lbvh", "hploc", "sah", "sweep"); parse_builder throws Error otherwise.
 const char* builder_name(Builder builder);
 Builder parse_builder(const std::string& name);
 /// "standard", "shared-counter", "key64", "block256"; parse throws Error otherwise.

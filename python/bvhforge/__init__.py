@@ -156,7 +156,8 @@ class Accel:
         "cpu", "cuda", "cuda:N", or None for the device the vertices live on ("cpu" for NumPy).
     builder:
         "hploc" (the default: H-PLOC, Benthin et al. 2024), "lbvh" (Karras 2012; the course's
-        tree) or "sah" (binned SAH, built on the CPU: the quality reference).
+        tree), "sah" (binned SAH, built on the CPU) or "sweep" (full-sweep SAH, built on the CPU:
+        the quality reference).
     stream:
         CUDA stream to enqueue the build on (an int, or a torch / CuPy stream); default: the
         current stream of the vertices' framework.

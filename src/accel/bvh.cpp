@@ -19,6 +19,7 @@ const char* builder_name(Builder builder) {
     switch (builder) {
         case Builder::lbvh: return "lbvh";
         case Builder::sah: return "sah";
+        case Builder::sweep: return "sweep";
         case Builder::hploc: return "hploc";
     }
     return "?";
@@ -27,8 +28,9 @@ const char* builder_name(Builder builder) {
 Builder parse_builder(const std::string& name) {
     if (name == "lbvh") return Builder::lbvh;
     if (name == "sah") return Builder::sah;
+    if (name == "sweep") return Builder::sweep;
     if (name == "hploc") return Builder::hploc;
-    throw Error("unknown builder '" + name + "' (expected lbvh, hploc or sah)");
+    throw Error("unknown builder '" + name + "' (expected lbvh, hploc, sah or sweep)");
 }
 
 const char* hploc_kernel_name(HplocKernel kernel) {

@@ -33,6 +33,7 @@ Bvh cpu::build_tree(const Mesh& mesh, const BuildOptions& options) {
     switch (options.builder) {
         case Builder::lbvh: cpu::build_lbvh(mesh, options, bvh); break;
         case Builder::sah: cpu::build_sah(mesh, options, bvh); break;
+        case Builder::sweep: cpu::build_sweep_sah(mesh, options, bvh); break;
         case Builder::hploc: cpu::build_hploc(mesh, options, bvh); break;
         default: throw Error("unknown builder");
     }

@@ -39,6 +39,19 @@ void make_sorted_leaves(const Mesh& mesh, std::vector<uint32_t> ids, Bvh& out);
 /// Top-down binned SAH (Wald 2007), parallel over subtrees.
 void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out);
 
+/// Top-down full-sweep SAH over centroids sorted per axis (the papers' quality reference),
+/// parallel over subtrees.
+void build_sweep_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out);
+
+/// Each triangle's box and centroid (the top-down builders' references).
+void triangle_references(const Mesh& mesh, std::vector<Aabb>& boxes, std::vector<Vec3>& centroids);
+
+/// The end of a top-down build whose nodes sit at positions fixed in advance (`used` marks the
+/// ones taken): the positions compacted in depth-first order, the triangles packed in the order
+/// of `prim_ids`, the trace layout.
+void finish_top_down_tree(const Mesh& mesh, const std::vector<BvhNode>& positions, const std::vector<uint8_t>& used,
+                          std::vector<uint32_t> prim_ids, uint32_t depth_bound, PhaseTimer& timer, Bvh& out);
+
 /// Fills bvh.trace from bvh.nodes (one TraceNode per node index; leaves' entries unused).
 void build_trace_layout(Bvh& bvh);
 

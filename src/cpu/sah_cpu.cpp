@@ -129,17 +129,11 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
     PhaseTimer timer(out.phases);
 
-    std::vector<Aabb> boxes(n);
-    std::vector<Vec3> centroids(n);
+    std::vector<Aabb> boxes;
+    std::vector<Vec3> centroids;
+    triangle_references(mesh, boxes, centroids);
     std::vector<uint32_t> order(n);
-#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
-    for (int64_t i = 0; i < n; ++i) {
-        const TriangleIndices t = mesh.triangles[i];
-        const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1], c = mesh.vertices[t.v2];
-        boxes[i] = core::triangle_bounds(a, b, c);
-        centroids[i] = core::triangle_centroid(a, b, c);
-        order[i] = static_cast<uint32_t>(i);
-    }
+    for (uint32_t i = 0; i < n; ++i) order[i] = i;
     timer.end("references");
 
     std::vector<BvhNode> positions(2 * static_cast<size_t>(n) - 1);
@@ -150,6 +144,24 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
     build_node(ctx, 0, 0, n, 0);
     timer.end("binned_sah");
 
+    finish_top_down_tree(mesh, positions, used, std::move(order), kSahMaxDepth, timer, out);
+}
+
+void triangle_references(const Mesh& mesh, std::vector<Aabb>& boxes, std::vector<Vec3>& centroids) {
+    const int64_t n = static_cast<int64_t>(mesh.triangles.size());
+    boxes.resize(static_cast<size_t>(n));
+    centroids.resize(static_cast<size_t>(n));
+#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
+    for (int64_t i = 0; i < n; ++i) {
+        const TriangleIndices t = mesh.triangles[i];
+        const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1], c = mesh.vertices[t.v2];
+        boxes[i] = core::triangle_bounds(a, b, c);
+        centroids[i] = core::triangle_centroid(a, b, c);
+    }
+}
+
+void finish_top_down_tree(const Mesh& mesh, const std::vector<BvhNode>& positions, const std::vector<uint8_t>& used,
+                          std::vector<uint32_t> prim_ids, uint32_t depth_bound, PhaseTimer& timer, Bvh& out) {
     // Compact: drop unused positions, keeping depth-first order (root stays at 0).
     std::vector<uint32_t> remap(positions.size());
     uint32_t count = 0;
@@ -168,13 +180,14 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out) {
         }
         out.nodes[remap[p]] = node;
     }
-    out.prim_ids = std::move(order);
-    out.triangles.resize(n);
+    const int64_t n = static_cast<int64_t>(prim_ids.size());
+    out.prim_ids = std::move(prim_ids);
+    out.triangles.resize(static_cast<size_t>(n));
 #pragma omp parallel for schedule(static) if (n > kMinParallelWork)
     for (int64_t s = 0; s < n; ++s) {
         out.triangles[s] = core::pack_triangle(mesh.vertices.data(), mesh.triangles.data(), out.prim_ids[s]);
     }
-    out.depth_bound = kSahMaxDepth;
+    out.depth_bound = depth_bound;
     timer.end("compact");
     build_trace_layout(out);
     timer.end("trace_layout");

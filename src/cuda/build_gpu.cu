@@ -191,8 +191,8 @@ void CudaBackend::build(const BuildOptions& options) {
     depth_pending = false;
     tree_changed();
     host_phases.clear();
-    if (options.builder == Builder::sah) {
-        // The binned-SAH builder is the CPU reference: built there and uploaded, its phases named so.
+    if (is_top_down_sah(options.builder)) {
+        // The SAH builders are the CPU's references: built there and uploaded, their phases named so.
         Bvh bvh = cpu::build_tree(download_geometry(), options);
         std::vector<Phase> phases = bvh.phases;
         for (Phase& p : phases) p.name += "(cpu)";

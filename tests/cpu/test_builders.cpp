@@ -26,7 +26,7 @@ struct Config {
 };
 
 std::vector<Config> all_configs() {
-    BuildOptions lbvh30, lbvh63, sah, sah_small_leaves, hploc30, hploc63;
+    BuildOptions lbvh30, lbvh63, sah, sah_small_leaves, sweep, sweep_small_leaves, hploc30, hploc63;
     lbvh63.morton = MortonBits::bits63;
     hploc30.builder = hploc63.builder = Builder::hploc;
     hploc63.morton = MortonBits::bits63;
@@ -34,8 +34,10 @@ std::vector<Config> all_configs() {
     sah_small_leaves.builder = Builder::sah;
     sah_small_leaves.max_leaf_size = 1;
     sah_small_leaves.sah_bins = 8;
+    sweep.builder = sweep_small_leaves.builder = Builder::sweep;
+    sweep_small_leaves.max_leaf_size = 1;
     return {{"lbvh30", lbvh30}, {"lbvh63", lbvh63}, {"sah", sah}, {"sah leaf1 bins8", sah_small_leaves},
-            {"hploc30", hploc30}, {"hploc63", hploc63}};
+            {"sweep", sweep}, {"sweep leaf1", sweep_small_leaves}, {"hploc30", hploc30}, {"hploc63", hploc63}};
 }
 
 bool same_box(const Aabb& a, const Aabb& b) { return std::memcmp(&a, &b, sizeof(Aabb)) == 0; }
@@ -71,9 +73,10 @@ TEST(Builders, AdversarialCorpusValidates) {
             ASSERT_LE(s.max_depth, bvh.depth_bound) << what;
             ASSERT_EQ(s.leaves + s.internal_nodes, bvh.nodes.size()) << what;
             ASSERT_EQ(s.internal_nodes + 1, s.leaves) << what << ": a binary tree has one more leaf than inner nodes";
-            if (c.options.builder != Builder::sah) {
+            if (!is_top_down_sah(c.options.builder) || c.options.max_leaf_size == 1) {
                 ASSERT_EQ(bvh.nodes.size(), 2 * m.mesh.triangles.size() - 1) << what;
             }
+            ASSERT_LE(s.leaf_size_histogram.size(), largest_leaf_bound(c.options) + 1) << what;
         }
     }
 }
