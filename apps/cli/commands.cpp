@@ -274,14 +274,16 @@ int run_bench(Args& args) {
     const LoadOptions load = load_options_from(args);
     const CameraOptions cam_opts = camera_options_from(args);
     const RenderOptions render_opts = render_options_from(args);
-    const std::vector<std::string> builders = split_list(args.option_or("--builder", "lbvh,hploc,sah"));
+    const bool quality = args.flag("--quality");
+    // The quality report's reference is the full-sweep SAH tree, so --quality builds it too.
+    const std::vector<std::string> builders =
+        split_list(args.option_or("--builder", quality ? "lbvh,hploc,sah,sweep" : "lbvh,hploc,sah"));
     const std::string device = args.option_or("--device", "auto");
     const std::string json_path = output_option(args, "--json");
     const uint32_t builds = static_cast<uint32_t>(args.uint_option("--builds", 1, 10000).value_or(10));
     const uint32_t frames = static_cast<uint32_t>(args.uint_option("--frames", 0, 10000).value_or(10));
     const bool standard = args.flag("--standard");
     const bool brute_force = args.flag("--brute-force");
-    const bool quality = args.flag("--quality");
     const bool collapse = args.flag("--collapse");  // SAH leaf collapsing after each build, timed with it
     // The common options (--morton, --sah-bins, --max-leaf) are parsed once and apply to every builder.
     const BuildOptions common = build_options_from(args, builders.at(0));
@@ -508,27 +510,31 @@ int run_bench(Args& args) {
     // bounds and Morton codes; BVH2 = the rest of the build to the finished binary tree, its
     // leaves and, with --collapse, the collapse; each a median, so BVH2 is the median total less
     // the other two medians), the
-    // device's conversion to BVH4, SAH relative to the binned-SAH reference of the same scene
-    // (binary trees with collapsed leaves, and as BVH4), and frames relative to the LBVH tree's.
+    // device's conversion to BVH4, SAH relative to the reference tree of the same scene (binary
+    // trees with collapsed leaves, and as BVH4; the full-sweep SAH tree where it was built, else
+    // the binned one), and frames relative to the LBVH tree's and the reference's.
+    const bool have_sweep = std::any_of(rows.begin(), rows.end(), [](const Row& r) { return r.builder == "sweep"; });
+    const std::string reference_builder = have_sweep ? "sweep" : "sah";
     std::map<std::string, const Row*> reference, lbvh_row;
     for (const Row& r : rows) {
-        if (r.builder == "sah") reference[r.scene] = &r;
+        if (r.builder == reference_builder) reference[r.scene] = &r;
         if (r.builder == "lbvh") lbvh_row[r.scene] = &r;
     }
     if (quality && !reference.empty()) {
-        std::printf("\n%-14s %-6s %7s %7s %7s %8s %8s %7s %8s %8s %9s %7s %9s\n", "quality", "build", "misc", "sort",
-                    "BVH2", "build ms", "MTris/s", "conv4", "SAH xbin", "BVH4 xbin", "frame MR/s", "x lbvh",
+        std::printf("\nquality relative to the %s tree (xref)\n", have_sweep ? "full-sweep SAH" : "binned-SAH");
+        std::printf("%-14s %-6s %7s %7s %7s %8s %8s %7s %8s %9s %10s %7s %7s %9s\n", "quality", "build", "misc", "sort",
+                    "BVH2", "build ms", "MTris/s", "conv4", "SAH xref", "BVH4 xref", "frame MR/s", "x lbvh", "x ref",
                     "prim MR/s");
         for (const Row& r : rows) {
             const auto ref = reference.find(r.scene);
             const auto lb = lbvh_row.find(r.scene);
             if (ref == reference.end()) continue;
-            std::printf("%-14s %-6s %7.3f %7.3f %7.3f %8.3f %8.1f %7.3f %8.3f %9.3f %10.1f %7.3f %9.1f\n", r.scene.c_str(),
-                        r.builder.c_str(), r.misc_ms, r.sort_ms, r.build_ms - r.misc_ms - r.sort_ms, r.build_ms,
-                        r.tris / r.build_ms / 1e3, r.convert4_ms, r.sah_collapsed / ref->second->sah_collapsed,
+            std::printf("%-14s %-6s %7.3f %7.3f %7.3f %8.3f %8.1f %7.3f %8.3f %9.3f %10.1f %7.3f %7.3f %9.1f\n",
+                        r.scene.c_str(), r.builder.c_str(), r.misc_ms, r.sort_ms, r.build_ms - r.misc_ms - r.sort_ms,
+                        r.build_ms, r.tris / r.build_ms / 1e3, r.convert4_ms, r.sah_collapsed / ref->second->sah_collapsed,
                         r.sah_bvh4 / ref->second->sah_bvh4, r.frame_mrays,
                         lb != lbvh_row.end() && lb->second->frame_mrays > 0 ? r.frame_mrays / lb->second->frame_mrays : 0.0,
-                        r.primary_mrays);
+                        ref->second->frame_mrays > 0 ? r.frame_mrays / ref->second->frame_mrays : 0.0, r.primary_mrays);
         }
     }
     if (!json_path.empty()) write_json(json, json_path);

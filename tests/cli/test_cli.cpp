@@ -119,16 +119,28 @@ TEST(Cli, BenchPrintsATableAndWritesJson) {
     EXPECT_NE(r.out.find("MTris/s"), std::string::npos);
 }
 
-TEST(Cli, BenchQualityReportComparesWithTheSahTree) {
-    const Result r = run("bench procedural:triangles=6000 --device cpu --builds 1 --frames 1 --width 32 --height 24 --quality");
+TEST(Cli, BenchQualityReportComparesWithTheSweepSahTree) {
+    Result r = run("bench procedural:triangles=6000 --device cpu --builds 1 --frames 1 --width 32 --height 24 --quality");
     ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_NE(r.out.find("as BVH4"), std::string::npos) << r.out;
-    EXPECT_NE(r.out.find("SAH xbin"), std::string::npos) << r.out;
-    // The reference row is relative to itself: exactly 1.000 in both SAH columns.
-    const size_t sah_row = r.out.rfind("\nprocedural");
-    ASSERT_NE(sah_row, std::string::npos) << r.out;
-    const std::string last = r.out.substr(sah_row, r.out.find('\n', sah_row + 1) - sah_row);
-    EXPECT_NE(last.find(" sah "), std::string::npos) << last;
+    EXPECT_NE(r.out.find("relative to the full-sweep SAH tree"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("SAH xref"), std::string::npos) << r.out;
+    // The reference row (the last: lbvh, hploc, sah, sweep) is relative to itself: exactly 1.000
+    // in both SAH columns and in the frame's.
+    const auto last_row = [](const std::string& out) {
+        const size_t at = out.rfind("\nprocedural");
+        return at == std::string::npos ? std::string() : out.substr(at, out.find('\n', at + 1) - at);
+    };
+    std::string last = last_row(r.out);
+    EXPECT_NE(last.find(" sweep "), std::string::npos) << r.out;
+    EXPECT_NE(last.find("1.000     1.000"), std::string::npos) << last;
+    // Without the sweep tree, the binned one is the reference.
+    r = run("bench procedural:triangles=6000 --device cpu --builder lbvh,sah --builds 1 --frames 1 --width 32 --height 24 "
+            "--quality");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("relative to the binned-SAH tree"), std::string::npos) << r.out;
+    last = last_row(r.out);
+    EXPECT_NE(last.find(" sah "), std::string::npos) << r.out;
     EXPECT_NE(last.find("1.000     1.000"), std::string::npos) << last;
 }
 
