@@ -86,7 +86,7 @@ INSTANTIATE_TEST_SUITE_P(Devices, AccelOn, testing::ValuesIn(devices_under_test(
 TEST_P(AccelOn, ViewsOfEveryLayoutAndTypeGiveTheMeshesTree) {
     const Mesh mesh = grid_mesh(40, 30);
     const size_t nv = mesh.vertices.size(), nt = mesh.triangles.size();
-    for (Builder builder : {Builder::lbvh, Builder::hploc, Builder::sah}) {
+    for (Builder builder : {Builder::lbvh, Builder::hploc, Builder::sah, Builder::sweep}) {
         BuildOptions o;
         o.builder = builder;
         Accel reference(GetParam());

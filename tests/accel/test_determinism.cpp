@@ -63,7 +63,7 @@ BuildOptions with_builder(Builder b) {
     return o;
 }
 
-const Builder kBuilders[] = {Builder::lbvh, Builder::hploc, Builder::sah};
+const Builder kBuilders[] = {Builder::lbvh, Builder::hploc, Builder::sah, Builder::sweep};
 
 /// What one device and thread count produce for one builder.
 struct Outputs {

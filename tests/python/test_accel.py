@@ -50,7 +50,7 @@ def test_closest_hit_equals_brute_force_and_an_independent_oracle(device, grid):
     np.testing.assert_allclose(p_bary, p_ray, atol=1e-5)
 
 
-@pytest.mark.parametrize("builder", ["lbvh", "hploc", "sah"])
+@pytest.mark.parametrize("builder", ["lbvh", "hploc", "sah", "sweep"])
 def test_every_builder_answers_alike(device, grid, builder):
     v, f = grid
     o, d = random_rays(2000, 2)
