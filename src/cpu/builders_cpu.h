@@ -43,6 +43,28 @@ void build_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out);
 /// parallel over subtrees.
 void build_sweep_sah(const Mesh& mesh, const BuildOptions& options, Bvh& out);
 
+/// The top-down builders' inner node at `pos` over slots [begin, end) split at `mid`: its children
+/// at pos + 1 and pos + 2 * (mid - begin) (a subtree of n triangles owns 2n - 1 positions), then
+/// both built through build(child_pos, begin, end, depth + 1), as two OpenMP tasks when `as_tasks`.
+template <class Build>
+void split_and_build_children(std::vector<BvhNode>& nodes, std::vector<uint8_t>& used, uint32_t pos, const Aabb& bounds,
+                              uint32_t begin, uint32_t mid, uint32_t end, uint32_t depth, bool as_tasks, Build&& build) {
+    const uint32_t left_pos = pos + 1;
+    const uint32_t right_pos = pos + 2 * (mid - begin);
+    nodes[pos] = BvhNode{bounds, left_pos, right_pos};
+    used[pos] = 1;
+    if (as_tasks) {
+#pragma omp task default(shared) firstprivate(left_pos, begin, mid, depth)
+        build(left_pos, begin, mid, depth + 1);
+#pragma omp task default(shared) firstprivate(right_pos, mid, end, depth)
+        build(right_pos, mid, end, depth + 1);
+#pragma omp taskwait
+    } else {
+        build(left_pos, begin, mid, depth + 1);
+        build(right_pos, mid, end, depth + 1);
+    }
+}
+
 /// Each triangle's box and centroid (the top-down builders' references).
 void triangle_references(const Mesh& mesh, std::vector<Aabb>& boxes, std::vector<Vec3>& centroids);
 

@@ -103,20 +103,8 @@ void build_node(SahContext& ctx, uint32_t pos, uint32_t begin, uint32_t end, uin
         mid = begin + n / 2;
     }
 
-    const uint32_t left_pos = pos + 1;
-    const uint32_t right_pos = pos + 2 * (mid - begin);
-    ctx.nodes[pos] = BvhNode{bounds, left_pos, right_pos};
-    ctx.used[pos] = 1;
-    if (n >= kTaskThreshold) {
-#pragma omp task default(shared) firstprivate(left_pos, begin, mid, depth)
-        build_node(ctx, left_pos, begin, mid, depth + 1);
-#pragma omp task default(shared) firstprivate(right_pos, mid, end, depth)
-        build_node(ctx, right_pos, mid, end, depth + 1);
-#pragma omp taskwait
-    } else {
-        build_node(ctx, left_pos, begin, mid, depth + 1);
-        build_node(ctx, right_pos, mid, end, depth + 1);
-    }
+    split_and_build_children(ctx.nodes, ctx.used, pos, bounds, begin, mid, end, depth, n >= kTaskThreshold,
+                             [&ctx](uint32_t p, uint32_t b, uint32_t e, uint32_t d) { build_node(ctx, p, b, e, d); });
 }
 
 }  // namespace

@@ -136,21 +136,10 @@ void build_node(SweepContext& ctx, uint32_t pos, uint32_t begin, uint32_t end, u
     }
     partition(ctx, begin, end, split);
 
-    const uint32_t mid = begin + split.left;
-    const uint32_t left_pos = pos + 1;
-    const uint32_t right_pos = pos + 2 * split.left;
-    ctx.nodes[pos] = BvhNode{bounds, left_pos, right_pos};
-    ctx.used[pos] = 1;
-    if (n >= kSweepTaskThreshold) {
-#pragma omp task default(shared) firstprivate(left_pos, begin, mid, depth)
-        build_node(ctx, left_pos, begin, mid, depth + 1);
-#pragma omp task default(shared) firstprivate(right_pos, mid, end, depth)
-        build_node(ctx, right_pos, mid, end, depth + 1);
-#pragma omp taskwait
-    } else {
-        build_node(ctx, left_pos, begin, mid, depth + 1);
-        build_node(ctx, right_pos, mid, end, depth + 1);
-    }
+    split_and_build_children(ctx.nodes, ctx.used, pos, bounds, begin, begin + split.left, end, depth,
+                             n >= kSweepTaskThreshold, [&ctx](uint32_t p, uint32_t b, uint32_t e, uint32_t d) {
+                                 build_node(ctx, p, b, e, d);
+                             });
 }
 
 }  // namespace
