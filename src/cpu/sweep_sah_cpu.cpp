@@ -4,9 +4,10 @@
 // (a sweep from the right for the areas of the right sides, then one from the left), takes the
 // cheapest, and becomes a leaf where that is cheaper (SAH leaf termination, as the binned builder
 // does). The two other axes' sorted lists are partitioned stably, so they stay sorted without a
-// new sort: O(N log N) in all. Node positions are fixed in advance (left child right after its
-// parent, the right one 2 * n_left - 1 slots later), subtrees run as OpenMP tasks, and ties go to
-// the first axis and the first position, so the tree is the same on any thread count.
+// new sort: O(N log N) in all. Node positions are fixed in advance (the left child right after
+// its parent, the right one after the left subtree's 2 * n_left - 1 positions), subtrees run as
+// OpenMP tasks, and ties go to the first axis and the first position, so the tree is the same on
+// any thread count.
 #include <algorithm>
 #include <bit>
 #include <cstdint>
