@@ -50,8 +50,15 @@ targets=(bvhforge test_accel)
 [[ "$stages" == *7* || "$stages" == *8* ]] && targets+=(accel_bench)
 [ ${#optix[@]} -gt 0 ] && [[ "$stages" == *4* ]] && targets+=(optix_bench)
 [ ${#python[@]} -gt 0 ] && targets+=(_core)
-cmake --build "$build" -j"$(nproc)" --target "${targets[@]}" > "$out/build.log" 2>&1 ||
-  { grep -E "error" "$out/build.log" | head -30 | say; finish 1; }
+if ! cmake --build "$build" -j"$(nproc)" --target "${targets[@]}" > "$out/build.log" 2>&1; then
+  # libdeflate from .carry is new on the device: without it the build must still come.
+  grep -E "error" "$out/build.log" | head -10 | say
+  echo "-- build failed; once more without libdeflate" | say
+  "$root/scripts/device_configure.sh" "$build" "$out/configure.log" "${optix[@]}" "${python[@]}" -DBVHF_LIBDEFLATE=OFF || finish 1
+  cmake --build "$build" -j"$(nproc)" --target "${targets[@]}" > "$out/build.log" 2>&1 ||
+    { grep -E "error" "$out/build.log" | head -30 | say; finish 1; }
+fi
+grep -E "bvhforge: libdeflate" "$out/configure.log" | say
 log "built"
 cli="$build/bvhforge"
 # Registers and local memory of the traversal and conversion kernels.
