@@ -51,7 +51,9 @@ struct Split {
     uint32_t left;    // triangles on the left: the first `left` of the axis's sorted range
 };
 
-/// The cheapest split position of every axis (positions 1..n-1 of each sorted range).
+/// The cheapest split position of every axis (positions 1..n-1 of each sorted range); of equal
+/// costs the most balanced one, then the first axis (coincident triangles, whose every split
+/// costs the same, are halved instead of peeled off one by one).
 Split sweep(SweepContext& ctx, uint32_t begin, uint32_t end) {
     Split best{std::numeric_limits<double>::infinity(), -1, 0};
     const uint32_t n = end - begin;
@@ -67,7 +69,8 @@ Split sweep(SweepContext& ctx, uint32_t begin, uint32_t end) {
         for (uint32_t k = 1; k < n; ++k) {
             acc = core::merge(acc, ctx.boxes[ids[k - 1]]);
             const double cost = double(core::surface_area(acc)) * k + double(right_area[k]) * (n - k);
-            if (cost < best.cost) best = Split{cost, axis, k};
+            const auto imbalance = [n](uint32_t left) { return left > n - left ? 2 * left - n : n - 2 * left; };
+            if (cost < best.cost || (cost == best.cost && imbalance(k) < imbalance(best.left))) best = Split{cost, axis, k};
         }
     }
     return best;

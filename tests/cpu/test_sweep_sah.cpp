@@ -130,6 +130,22 @@ TEST(SweepSah, TheTreeIsTheSameOnEveryThreadCount) {
     omp_set_num_threads(before);
 }
 
+// Coincident triangles (duplicates are common in real meshes): every split costs the same, and
+// the most balanced is taken, so the tree is as shallow as its leaves allow.
+TEST(SweepSah, CoincidentTrianglesAreHalvedNotPeeled) {
+    Mesh mesh;
+    mesh.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    for (int k = 0; k < 1000; ++k) mesh.triangles.push_back({0, 1, 2});
+    for (uint32_t max_leaf : {1u, 8u}) {
+        const Bvh bvh = build_bvh_cpu(mesh, sweep_options(max_leaf));
+        ASSERT_NO_THROW(validate_bvh(bvh, mesh));
+        const BvhStats s = bvh_stats(bvh);
+        const uint32_t leaves = (1000 + max_leaf - 1) / max_leaf;
+        EXPECT_LE(s.max_depth, static_cast<uint32_t>(std::ceil(std::log2(double(leaves)))) + 1) << max_leaf;
+        EXPECT_LE(s.leaf_size_histogram.size(), max_leaf + 1) << max_leaf;
+    }
+}
+
 // Nested triangles, each twice the size of the one before and a little further along x, drive a
 // greedy sweep some 40 levels deep (a balanced tree of 120 leaves has 7); the depth stays within
 // the bound and no leaf outgrows its limit. Started larger, the last areas pass float's range
