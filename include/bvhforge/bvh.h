@@ -13,7 +13,7 @@ namespace bvhforge {
 enum class Builder {
     lbvh,  ///< Karras 2012 linear BVH over Morton codes (one triangle per leaf)
     hploc, ///< H-PLOC (Benthin et al. 2024): PLOC merging guided by the LBVH (one triangle per leaf)
-    sah,   ///< top-down binned SAH (Wald 2007), 32 bins (built on the CPU)
+    sah,   ///< top-down binned SAH (Wald 2007), BuildOptions::sah_bins bins (built on the CPU)
     sweep, ///< top-down full-sweep SAH, every split position of every axis: the papers' quality
            ///< reference (built on the CPU; slower, O(N log N))
 };
