@@ -18,6 +18,16 @@ BVHF_HD double sah_term(const BvhNode& n) {
     return n.is_leaf() ? kSahCostTriangle * area * n.leaf_count() : kSahCostInternal * area;
 }
 
+/// SAH leaf termination, relative to the node's area A: a node of n triangles is cheaper as a leaf
+/// where C_t * n <= C_i + C_t * split_cost / A, split_cost being A_L * N_L + A_R * N_R of its best
+/// split (+inf: none found, so a leaf); a node of zero area is priced as if its split halved it.
+BVHF_HD bool sah_prefers_leaf(uint32_t n, double area, double split_cost) {
+    if (!(split_cost < bits_float(0x7f800000u))) return true;
+    const double split = area > 0.0 ? kSahCostInternal + kSahCostTriangle * split_cost / area
+                                    : kSahCostInternal + kSahCostTriangle * 0.5 * n;
+    return kSahCostTriangle * n <= split;
+}
+
 inline constexpr uint32_t kMaxSahBins = 64;
 
 struct SahBin {

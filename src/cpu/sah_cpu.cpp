@@ -81,13 +81,9 @@ void build_node(SahContext& ctx, uint32_t pos, uint32_t begin, uint32_t end, uin
         }
     }
 
-    // SAH termination, relative to the node's area: leaf C_t * N vs split C_i + C_t * cost / A.
-    const float area = core::surface_area(bounds);
-    const double leaf_cost = kSahCostTriangle * n;
-    const double split_cost = best_axis < 0 ? 1e30
-                              : area > 0.0f ? kSahCostInternal + kSahCostTriangle * best.cost / area
-                                            : kSahCostInternal + kSahCostTriangle * 0.5 * n;
-    if (n <= ctx.max_leaf && leaf_cost <= split_cost) return make_leaf(ctx, pos, bounds, begin, end);
+    const double split_cost = best_axis < 0 ? double(core::bits_float(0x7f800000u)) : double(best.cost);
+    if (n <= ctx.max_leaf && core::sah_prefers_leaf(n, core::surface_area(bounds), split_cost))
+        return make_leaf(ctx, pos, bounds, begin, end);
 
     uint32_t mid;
     if (best_axis >= 0) {

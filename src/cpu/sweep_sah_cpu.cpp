@@ -16,6 +16,7 @@
 
 #include "bvhforge/error.h"
 #include "core/math/vec.h"
+#include "core/sah.h"
 #include "cpu/builders_cpu.h"
 #include "cpu/huge_pages.h"
 #include "cpu/parallel.h"
@@ -132,11 +133,7 @@ void build_node(SweepContext& ctx, uint32_t pos, uint32_t begin, uint32_t end, u
         split = sweep(ctx, begin, end);
         // Areas beyond float's range make every cost infinite: no position is cheaper than another.
         if (split.axis < 0) split = median_split(ctx, begin, end);
-        // SAH termination, relative to the node's area: leaf C_t * N against C_i + C_t * cost / A.
-        const double area = core::surface_area(bounds);
-        const double split_cost = area > 0.0 ? kSahCostInternal + kSahCostTriangle * split.cost / area
-                                             : kSahCostInternal + kSahCostTriangle * 0.5 * n;
-        if (n <= ctx.max_leaf && kSahCostTriangle * n <= split_cost) return make_leaf();
+        if (n <= ctx.max_leaf && core::sah_prefers_leaf(n, core::surface_area(bounds), split.cost)) return make_leaf();
     }
     partition(ctx, begin, end, split);
 

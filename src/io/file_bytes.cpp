@@ -1,10 +1,10 @@
 // Whole-file reads. Plain files are read as they are; gzip ones (told by their magic, not their
 // name) are inflated so that the caller can refuse the content from its first bytes and the
 // inflated size stays under a limit: a small compression bomb must cost neither the machine's
-// memory nor a message that forgets the file. The head is always inflated by zlib first; the
-// whole of a single-member stream whose trailer's size is plausible is then inflated at once by
-// libdeflate (several times zlib's speed, docs/performance.md) where the build has it, and
-// everything else (several members, padding, a size that lies, any error) by zlib piece by piece,
+// memory nor a message that forgets the file. Where the build has libdeflate (several times
+// zlib's speed, docs/performance.md), zlib inflates the head first and libdeflate then the whole
+// of a single-member stream whose trailer's size is plausible; everything else (several members,
+// padding, a size that lies, any error, a build without it) is inflated by zlib piece by piece,
 // which gives every message.
 #include <zlib.h>
 #if BVHF_HAVE_LIBDEFLATE
@@ -177,6 +177,7 @@ private:
     size_t used_ = 0;
 };
 
+#if BVHF_HAVE_LIBDEFLATE
 /// The first kSniffBytes that a gzip stream inflates to, or nothing where it ends sooner or zlib
 /// fails on it (then the piecewise Inflater tells why).
 std::optional<std::string> inflate_head(std::string_view compressed) {
@@ -195,7 +196,6 @@ std::optional<std::string> inflate_head(std::string_view compressed) {
     return head;
 }
 
-#if BVHF_HAVE_LIBDEFLATE
 /// The whole content of a one-member gzip stream inflated at once into a buffer of the size its
 /// trailer states, or nothing where that size is implausible (zero, over `limit`, beyond deflate's
 /// largest ratio of 1032:1: a lie, or a content of 4 GiB or more, which the field holds modulo
@@ -241,12 +241,12 @@ bool is_gzip(std::string_view bytes) { return bytes.size() >= 2 && bytes[0] == '
 
 std::string gunzip(std::string_view compressed, const std::string& path, const LoadOptions& options,
                    const HeadCheck& check_head) {
+#if BVHF_HAVE_LIBDEFLATE
     if (std::optional<std::string> head = inflate_head(compressed)) {
         if (check_head) check_head(*head);  // refused before the rest is inflated
-#if BVHF_HAVE_LIBDEFLATE
         if (std::optional<std::string> whole = inflate_whole(compressed, options.max_decompressed_bytes)) return std::move(*whole);
-#endif
     }
+#endif
     Inflater inflater(path, options, check_head, compressed.size());
     inflater.feed(compressed);
     return inflater.finish();
@@ -269,27 +269,19 @@ std::string read_file_bytes(const std::string& path, const LoadOptions& options,
         // The head first: both kinds are judged on it before the rest is read.
         bytes.resize(kSniffBytes);
         used = read_some(file.get(), bytes.data(), kSniffBytes, path);
-        // A gzip file no larger than the limit on what it may inflate to is read whole and
-        // inflated at once; a larger one (or one of unknown size) is inflated as it is read.
-        if (is_gzip(std::string_view(bytes.data(), used)) && known_size > used && known_size <= options.max_decompressed_bytes) {
-            asked = known_size + 1;
-            bytes.resize(static_cast<size_t>(asked));
-            while (size_t n = read_some(file.get(), bytes.data() + used, bytes.size() - used, path)) {
-                used += n;
-                if (used == bytes.size()) bytes.resize(static_cast<size_t>(asked = 2 * bytes.size()));
-            }
-            bytes.resize(used);
-            return gunzip(bytes, path, options, check_head);
-        }
-        if (is_gzip(std::string_view(bytes.data(), used))) {
+        // A gzip file no larger than the limit on what it may inflate to is read whole, as a plain
+        // file is, and inflated at once; a larger one (or one of unknown size) as it is read.
+        const bool gzip = is_gzip(std::string_view(bytes.data(), used));
+        const bool whole_gzip = gzip && known_size > used && known_size <= options.max_decompressed_bytes;
+        if (gzip && !whole_gzip) {
             Inflater inflater(path, options, check_head, known_size);
             inflater.feed(std::string_view(bytes.data(), used));
             std::string chunk(kReadChunk, '\0');
             while (size_t n = read_some(file.get(), chunk.data(), kReadChunk, path)) inflater.feed(std::string_view(chunk.data(), n));
             return inflater.finish();
         }
-        if (check_head) check_head(std::string_view(bytes.data(), used));
-        // Plain: the rest at the size on disk (+1: a full buffer means "maybe more", not EOF).
+        if (!gzip && check_head) check_head(std::string_view(bytes.data(), used));
+        // The rest at the size on disk (+1: a full buffer means "maybe more", not EOF).
         asked = std::max<uint64_t>(known_size, used) + 1;
         bytes.resize(asked);
         for (;;) {
@@ -300,6 +292,10 @@ std::string read_file_bytes(const std::string& path, const LoadOptions& options,
             const size_t n = read_some(file.get(), bytes.data() + used, bytes.size() - used, path);
             if (n == 0) break;
             used += n;
+        }
+        if (whole_gzip) {
+            bytes.resize(used);
+            return gunzip(bytes, path, options, check_head);
         }
     } catch (const std::bad_alloc&) {
         throw_out_of_memory(path, used, asked, "reading");

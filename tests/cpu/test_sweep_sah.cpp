@@ -101,8 +101,9 @@ TEST(SweepSah, LeavesFollowTheSahTerminationRule) {
                                                         double(core::surface_area(n.bounds));
             const bool leaf_is_cheaper = kSahCostTriangle * double(ids.size()) <= split;
             // (a margin for the float areas: a near tie may go either way)
-            if (std::fabs(kSahCostTriangle * double(ids.size()) - split) > 1e-4 * split)
+            if (std::fabs(kSahCostTriangle * double(ids.size()) - split) > 1e-4 * split) {
                 ASSERT_EQ(n.is_leaf(), leaf_is_cheaper) << "node " << node << " of " << ids.size();
+            }
         }
         if (n.is_leaf()) {
             ASSERT_LE(n.leaf_count(), o.max_leaf_size);
@@ -168,7 +169,9 @@ TEST(SweepSah, TheDepthBoundHoldsOnNestedTriangles) {
             ASSERT_NO_THROW(validate_bvh(bvh, mesh));
             const BvhStats s = bvh_stats(bvh);
             EXPECT_LE(s.max_depth, bvh.depth_bound) << max_leaf;
-            if (first_exponent < -30) EXPECT_GE(s.max_depth, 35u) << "expected the input to drive the sweep deep";
+            if (first_exponent < -30) {
+                EXPECT_GE(s.max_depth, 35u) << "expected the input to drive the sweep deep";
+            }
             EXPECT_LE(s.leaf_size_histogram.size(), max_leaf + 1) << max_leaf;
         }
     }
