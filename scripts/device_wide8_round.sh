@@ -18,6 +18,9 @@
 #     twin, frames, sanitizers (BVHF_TREELET_SANITIZERS, default all three)
 #   q the quality table of LBVH and H-PLOC with and without treelet restructuring beside the
 #     sweep-SAH reference (BVHF_TREELET_SCENES)
+#   a AO beyond the course (issue 17): sample ranges, radius, normals and the denoiser against the
+#     CPU (test_cuda, test_accel), the sanitizers over them, the denoiser's cost beside the frame
+#     (bench --denoise --ao-radius) and bench/ao_quality.py (errors against 4096 samples, PNGs)
 #   device run: scripts/device_wide8_round.sh [stages, e.g. 1235]     (carry .carry; BVHF_COMMIT=<hash>)
 # round.log and the tables land in $OUT; every other log and JSON file in $OUT/round.tgz.
 set -uo pipefail
@@ -47,10 +50,10 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | 
 optix=()
 [ -f "$root/.carry/optix/include/optix.h" ] && optix=(-DBVHF_OPTIX_INCLUDE="$root/.carry/optix/include")
 python=()
-[[ "$stages" == *p* ]] && python=(-DBVHF_PYTHON=ON -DPython_EXECUTABLE="$(command -v python3)")
+[[ "$stages" == *p* || "$stages" == *a* ]] && python=(-DBVHF_PYTHON=ON -DPython_EXECUTABLE="$(command -v python3)")
 "$root/scripts/device_configure.sh" "$build" "$out/configure.log" "${optix[@]}" "${python[@]}" || finish 1
 targets=(bvhforge test_accel)
-[[ "$stages" == *6* || "$stages" == *r* ]] && targets+=(test_cuda)
+[[ "$stages" == *6* || "$stages" == *r* || "$stages" == *a* ]] && targets+=(test_cuda)
 [[ "$stages" == *7* || "$stages" == *8* ]] && targets+=(accel_bench)
 [ ${#optix[@]} -gt 0 ] && [[ "$stages" == *4* ]] && targets+=(optix_bench)
 [ ${#python[@]} -gt 0 ] && targets+=(_core)
@@ -92,6 +95,34 @@ if has r 120; then
       --split-budget 0.5 --width 160 --height 90 --out /tmp/bvhf-sanitize > "$out/sanitize-$tool-split.log" 2>&1
     echo "split $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool-split.log" | tail -1)" | say
   done
+fi
+
+if has a 60; then
+  log "AO beyond the course: ranges, radius, normals, denoiser against the CPU; sanitizers; costs; quality"
+  timeout 200 "$build/tests/test_cuda" --gtest_filter='Cuda.AoRanges*' > "$out/test_cuda_ao.log" 2>&1
+  echo "test_cuda AO rc=$? $(grep -E '^\[  (PASSED|FAILED)' "$out/test_cuda_ao.log" | tr '\n' ' ')" | say
+  grep -E "Failure|FAILED  \]|Expected|Which is|differ" "$out/test_cuda_ao.log" | head -12 | say
+  timeout 120 "$build/tests/test_accel" --gtest_filter='*AoOn*/cuda' > "$out/test_accel_ao.log" 2>&1
+  echo "test_accel AO rc=$? $(grep -E '^\[  (PASSED|FAILED)' "$out/test_accel_ao.log" | tr '\n' ' ')" | say
+  grep -E "Failure|FAILED  \]|Expected|Which is" "$out/test_accel_ao.log" | head -12 | say
+  for tool in ${BVHF_AO_SANITIZERS:-memcheck racecheck synccheck}; do
+    has a 40 || break
+    timeout 120 compute-sanitizer --tool "$tool" --error-exitcode 9 "$cli" render gnome --device cuda --spp 16 --denoise \
+      --ao-radius 0.5 --frame-schedule separate-ao --width 160 --height 90 --out /tmp/bvhf-sanitize > "$out/sanitize-$tool-ao.log" 2>&1
+    echo "ao $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitize-$tool-ao.log" | tail -1)" | say
+  done
+  if has a 60; then
+    timeout 150 "$cli" bench sponza sanfrancisco dragon --device cuda --builder hploc --builds 2 --frames 20 --denoise \
+      --ao-radius 1 --json "$out/bench-ao.json" > "$out/bench-ao.log" 2>&1
+    echo "-- bench --denoise --ao-radius 1 (rc=$?)" | say
+    grep -E "^  [a-z+]+ +build " "$out/bench-ao.log" | sed 's/.*frame/frame/' | cut -c1-220 | say
+  fi
+  if has a 90; then
+    mkdir -p "$OUT/ao-quality"
+    (cd "$root" && PYTHONPATH="$build/python" timeout $((deadline - $(date +%s) - 15)) python3 bench/ao_quality.py \
+       --shared "$BVHF_SHARED_DIR" --device cuda --out "$OUT/ao-quality" > "$out/ao-quality.log" 2>&1; echo "ao_quality rc=$?") | say
+    cut -c1-160 "$out/ao-quality.log" | say
+  fi
 fi
 
 if has p 60; then

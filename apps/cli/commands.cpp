@@ -137,7 +137,11 @@ const char* device_kind(const Accel& accel) { return accel.device().is_cpu() ? "
 RenderOptions render_options_from(Args& args) {
     RenderOptions o;
     o.test = parse_option("--test", args.option_or("--test", "watertight"), parse_triangle_test);
-    o.ao_samples = static_cast<uint32_t>(args.uint_option("--ao-samples", 0, 1024).value_or(8));
+    o.ao_samples = static_cast<uint32_t>(args.uint_option("--ao-samples", 0, kMaxAoSamples).value_or(8));
+    o.ao_radius = static_cast<float>(args.real_option("--ao-radius", 1e-30, std::numeric_limits<double>::infinity())
+                                         .value_or(std::numeric_limits<double>::infinity()));
+    o.denoise.enabled = args.flag("--denoise");
+    if (o.denoise.enabled && o.ao_samples == 0) throw UsageError("--denoise needs AO samples (--ao-samples > 0)");
     if (const auto tile = args.option("--frame-tile")) {  // a benchmark knob: the GPU's pixels per block
         unsigned w = 0, h = 0;
         char extra = 0;
@@ -229,6 +233,66 @@ int run_info(Args& args) {
     return 0;
 }
 
+/// Progressive AO (render --spp): frames of options.ao_samples from sample 0 (`first` is the
+/// first of them, already rendered) accumulated to `spp` samples per pixel; with denoise, the mean
+/// is filtered on the host (the frames' own denoise filters one frame). The frame returned holds
+/// the mean (and, denoised, the noisy mean beside it); `files` gets ao_variance.npy.
+Frame accumulate_frames(Accel& accel, const Camera& camera, const RenderOptions& options, uint32_t spp, const Frame& first,
+                        std::vector<std::pair<std::string, std::string>>& files) {
+    RenderOptions o = options;
+    o.denoise.enabled = false;
+    Frame out = first;
+    AoAccumulation acc;
+    Stopwatch watch;
+    {
+        Progress progress("accumulating");
+        const uint32_t n = std::min(o.ao_samples, spp);
+        if (options.denoise.enabled || n != o.ao_samples) {  // the first frame, raw and of at most spp samples
+            o.ao_samples = n;
+            acc.add(accel.render(camera, o), n);
+        } else {
+            acc.add(first, n);
+        }
+        while (acc.samples() < spp) {
+            o.ao_first_sample = acc.samples();
+            o.ao_samples = std::min(options.ao_samples, spp - acc.samples());
+            progress.detail(std::to_string(acc.samples()) + "/" + std::to_string(spp) + " samples");
+            acc.add(accel.render(camera, o), o.ao_samples);
+        }
+    }
+    out.ao = acc.mean();
+    out.ao_noisy.clear();
+    const double ms = watch.elapsed_ms();
+    if (options.denoise.enabled) {
+        // The normals the filter needs: one primary-only frame with them.
+        const size_t pixels = out.face_ids.size();
+        std::vector<Vec3> normals(pixels);
+        FrameOutputs guides;
+        guides.normals = host_view(&normals[0].x, pixels, 3);
+        RenderOptions primary = options;
+        primary.ao_samples = 0;
+        primary.denoise.enabled = false;
+        accel.render(camera, primary, guides);
+        out.ao_noisy = out.ao;
+        out.ao = denoise_ao(camera, out.face_ids, out.t, normals, out.ao_noisy, spp, options.denoise);
+    }
+    const std::vector<float> variance = acc.variance();
+    Frame var = out;
+    var.ao = variance;
+    files.push_back({"ao_variance.npy", ao_npy_bytes(var)});
+    const FrameSummary sum = summarize(out);
+    double mean_se = 0;
+    size_t hits = 0;
+    for (size_t p = 0; p < variance.size(); ++p) {
+        if (out.face_ids[p] < 0) continue;
+        mean_se += std::sqrt(double(variance[p]));
+        ++hits;
+    }
+    std::printf("spp       %u samples per pixel in %.1f ms (frames of %u), mean AO %.4f%s, mean standard error %.4f\n", spp, ms,
+                options.ao_samples, sum.mean_ao, options.denoise.enabled ? " (denoised)" : "", hits ? mean_se / hits : 0.0);
+    return out;
+}
+
 int run_render(Args& args) {
     // Wall time of each stage, end to end (issue 14, item 5): what a first frame costs.
     std::vector<Phase> stages;
@@ -238,6 +302,10 @@ int run_render(Args& args) {
     const CameraOptions cam_opts = camera_options_from(args);
     const BuildOptions build_opts = build_options_from(args, args.option_or("--builder", "hploc"));
     const RenderOptions render_opts = render_options_from(args);
+    const std::optional<uint64_t> spp_option = args.uint_option("--spp", 1, 0xFFFFFFFFull);
+    const bool progressive = spp_option.has_value();
+    const uint32_t spp = static_cast<uint32_t>(spp_option.value_or(render_opts.ao_samples));
+    if (progressive && render_opts.ao_samples == 0) throw UsageError("--spp needs AO samples (--ao-samples > 0)");
     const std::string out_dir = args.option_or("--out", "out");
     if (out_dir.empty()) throw UsageError("--out needs a folder name");
     const std::string device = args.option_or("--device", "auto");
@@ -293,22 +361,41 @@ int run_render(Args& args) {
     stages.push_back(Phase{"frame", stage.lap_ms()});  // with the download of the frame
     const FrameSummary sum = summarize(frame);
     const double ao_rays = double(camera.width) * camera.height * render_opts.ao_samples;
-    std::printf("frame     %.1f ms (%.1f MRays/s AO metric, %s test), %.1f%% pixels hit, mean AO %.4f\n", frame_ms,
+    std::printf("frame     %.1f ms (%.1f MRays/s AO metric, %s test), %.1f%% pixels hit, mean AO %.4f%s\n", frame_ms,
                 frame_ms > 0 ? ao_rays / frame_ms / 1e3 : 0.0, triangle_test_name(render_opts.test),
-                100 * sum.hit_fraction, sum.mean_ao);
+                100 * sum.hit_fraction, sum.mean_ao, render_opts.denoise.enabled ? " (denoised)" : "");
+    std::vector<std::pair<std::string, std::string>> extra_files;
+    if (progressive) {
+        frame = accumulate_frames(accel, camera, render_opts, spp, frame, extra_files);
+        stages.push_back(Phase{"accumulation", stage.lap_ms()});
+    }
     // The four files as one step: all written beside their names, then renamed into place.
     create_output_folder(out_dir, "--out");
     const std::filesystem::path dir(out_dir);
     // The two PNGs (most of the time here: deflate) are encoded at once.
     std::future<std::string> face_png = std::async(std::launch::async, [&] { return face_id_png_bytes(frame); });
     std::string ao_png = ao_png_bytes(frame);
-    write_files_atomically({{(dir / "face_ids.png").string(), face_png.get()},
-                            {(dir / "ao.png").string(), std::move(ao_png)},
-                            {(dir / "face_ids.npy").string(), face_id_npy_bytes(frame)},
-                            {(dir / "ao.npy").string(), ao_npy_bytes(frame)}});
+    std::vector<std::pair<std::string, std::string>> files{{"face_ids.png", face_png.get()},
+                                                           {"ao.png", std::move(ao_png)},
+                                                           {"face_ids.npy", face_id_npy_bytes(frame)},
+                                                           {"ao.npy", ao_npy_bytes(frame)}};
+    if (!frame.ao_noisy.empty()) {
+        Frame noisy = frame;
+        noisy.ao = frame.ao_noisy;
+        files.push_back({"ao_noisy.png", ao_png_bytes(noisy)});
+        files.push_back({"ao_noisy.npy", ao_npy_bytes(noisy)});
+    }
+    for (auto& f : extra_files) files.push_back(std::move(f));
+    std::vector<std::pair<std::string, std::string>> paths;
+    std::string names;
+    for (auto& [name, bytes] : files) {
+        names += (names.empty() ? "" : ", ") + name;
+        paths.push_back({(dir / name).string(), std::move(bytes)});
+    }
+    write_files_atomically(paths);
     if (!save_camera.empty()) save_meshlab_camera(camera, save_camera);
     stages.push_back(Phase{"outputs", stage.lap_ms()});
-    std::printf("wrote     %s/{face_ids.png, ao.png, face_ids.npy, ao.npy}\n", out_dir.c_str());
+    std::printf("wrote     %s/{%s}\n", out_dir.c_str(), names.c_str());
     if (timings) {
         std::printf("timings   %.1f ms in all, wall clock [%s]\n", total_ms(stages), phases_text(stages).c_str());
     }
@@ -319,7 +406,13 @@ int run_bench(Args& args) {
     const std::string shared = shared_dir_from(args);
     const LoadOptions load = load_options_from(args);
     const CameraOptions cam_opts = camera_options_from(args);
-    const RenderOptions render_opts = render_options_from(args);
+    // Rows time the course's frame; --ao-radius and --denoise add the frame with the radius and the
+    // denoiser's time beside it (issue 17).
+    const RenderOptions extras = render_options_from(args);
+    RenderOptions render_opts = extras;
+    render_opts.ao_radius = std::numeric_limits<float>::infinity();
+    render_opts.denoise.enabled = false;
+    const bool with_radius = extras.ao_radius < std::numeric_limits<float>::infinity();
     const bool quality = args.flag("--quality");
     // The quality report's reference is the full-sweep SAH tree, so --quality builds it too.
     const std::vector<std::string> builders =
@@ -373,6 +466,8 @@ int run_bench(Args& args) {
         double sah_collapsed = 0, sah_bvh4 = 0, sah_bvh8 = 0;
         double convert4_ms = 0, convert8_ms = 0;  // the device's BVH2 -> BVH4 / BVH8 conversion
         double misc_ms = 0, sort_ms = 0;           // bounds + Morton codes, and the sort (medians)
+        double radius_frame_ms = 0, radius_mean_ao = 0;  // --ao-radius
+        double denoise_ms = 0;                           // --denoise: frame with the denoiser - frame
     };
     std::vector<Row> rows;
     for (const std::string& spec : scenes) {
@@ -458,6 +553,26 @@ int run_bench(Args& args) {
                 row.frame_mrays = pixels * render_opts.ao_samples / row.frame_ms / 1e3;
                 row.primary_mrays = pixels / median(primary_times) / 1e3;
                 row.hit = fs.hit_fraction;
+                const auto median_frame = [&](const RenderOptions& o, const char* what) {
+                    std::vector<double> ms;
+                    time_frame(accel, camera, o);
+                    for (uint32_t k = 0; k < frames; ++k) {
+                        progress.detail(std::string(what) + " " + std::to_string(k + 1) + "/" + std::to_string(frames));
+                        ms.push_back(time_frame(accel, camera, o));
+                    }
+                    return median(ms);
+                };
+                if (with_radius) {
+                    RenderOptions radius = render_opts;
+                    radius.ao_radius = extras.ao_radius;
+                    row.radius_mean_ao = summarize(accel.render(camera, radius)).mean_ao;
+                    row.radius_frame_ms = median_frame(radius, "radius");
+                }
+                if (extras.denoise.enabled) {
+                    RenderOptions denoised = render_opts;
+                    denoised.denoise = extras.denoise;
+                    row.denoise_ms = median_frame(denoised, "denoised") - row.frame_ms;
+                }
             }
             rows.push_back(row);
             std::printf("  %-5s build %9.3f ms %8.1f MTris/s  SAH %7.2f  depth %3u  %7.1f MB", builder.c_str(), build_ms,
@@ -465,6 +580,12 @@ int run_bench(Args& args) {
             if (frames > 0) {
                 std::printf("  frame %9.2f ms %8.1f MRays/s  primary %8.1f MRays/s  hit %.1f%%  AO %.4f", row.frame_ms,
                             row.frame_mrays, row.primary_mrays, 100 * fs.hit_fraction, fs.mean_ao);
+                if (with_radius) {
+                    std::printf("  radius %g: frame %.2f ms, AO %.4f", extras.ao_radius, row.radius_frame_ms, row.radius_mean_ao);
+                }
+                if (extras.denoise.enabled) {
+                    std::printf("  denoise %.3f ms (%.1f%% of the frame)", row.denoise_ms, 100 * row.denoise_ms / row.frame_ms);
+                }
             }
             if (brute_force && frames > 0) {
                 std::vector<double> brute_times;
@@ -549,6 +670,11 @@ int run_bench(Args& args) {
                 json.value("primary_ms_median", median(primary_times)).value("primary_mrays_per_s", row.primary_mrays);
                 json.value("hit_fraction", fs.hit_fraction).value("mean_ao", fs.mean_ao);
                 if (json_brute_ms > 0) json.value("brute_force_frame_ms", json_brute_ms);
+                if (with_radius) {
+                    json.value("ao_radius", double(extras.ao_radius)).value("radius_frame_ms_median", row.radius_frame_ms);
+                    json.value("radius_mean_ao", row.radius_mean_ao);
+                }
+                if (extras.denoise.enabled) json.value("denoise_ms", row.denoise_ms);
             }
             json.end_object();
         }

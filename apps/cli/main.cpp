@@ -48,7 +48,10 @@ common options:
   --frame-tile WxH           GPU pixels per thread block of the frame kernel (default 16x8)
   --frame-schedule S         GPU frame schedule: fused (default), persistent, separate-ao, sorted-ao
   --test watertight|moller-trumbore   triangle test (default watertight)
-  --ao-samples N             AO rays per hit pixel (default 8, as the course)
+  --ao-samples N             AO rays per hit pixel and frame (default 8, as the course; up to 65536)
+  --ao-radius R              AO rays end at distance R (default inf: the course's unbounded rays)
+  --denoise                  edge-aware filtering of the AO (SVGF's a-trous filter; render: ao.png
+                             is the filtered AO, ao_noisy.png the frame before it; bench: its time)
   --camera FILE              MeshLab camera file (ViewState XML)
   --look-at ex,ey,ez,tx,ty,tz[,ux,uy,uz]  look-at camera; --fov DEG (vertical, 45)
   --up x|y|z                 up axis of the automatic camera (default y)
@@ -58,8 +61,12 @@ common options:
 
 render:  --out DIR (default out), --save-camera FILE, --timings (the wall time of each stage:
          options, load, device set-up beyond the load it overlaps, build with upload, tree statistics,
-         frame, outputs)
-bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing),
+         frame, outputs), --spp N (progressive AO: frames of --ao-samples accumulated to N samples
+         per pixel, the first 8 the course's; also writes ao_variance.npy, the variance of each
+         pixel's mean)
+bench:   --builds N, --frames N (default 10 each; --frames 0 skips tracing), --ao-radius R and
+         --denoise (rows keep the course's frame and add the frame with the radius, its mean AO,
+         and the denoiser's time beside the frame's),
          --standard (every scene of the standard workload), --json FILE,
          --brute-force (also time brute-force frames: the oracle's speed),
          --collapse (SAH leaf collapsing to --max-leaf triangles after each build, on the

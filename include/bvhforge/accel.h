@@ -139,10 +139,12 @@ struct PointHit {
 };
 
 /// The frame's outputs, each optional: face_ids (int32, H x W, -1 for background), t (float32,
-/// the primary hit's distance, +inf for background), ao (float32, 1 for background); dense
-/// row-major arrays with pixel (i, j) at j * W + i, row 0 at the top.
+/// the primary hit's distance, +inf for background), ao (float32, 1 for background; with
+/// RenderOptions::denoise the filtered AO), normals (float32, H x W x 3: the geometric normal
+/// facing the camera, as AO uses it; 0 for background), ao_noisy (float32; with denoise only: the
+/// AO before the filter); dense row-major arrays with pixel (i, j) at j * W + i, row 0 at the top.
 struct FrameOutputs {
-    std::optional<MutableArrayView> face_ids, t, ao;
+    std::optional<MutableArrayView> face_ids, t, ao, normals, ao_noisy;
 };
 
 /// What a refit reports. The SAH cost (bvh.h) after the refit against the cost the tree had when

@@ -32,6 +32,7 @@ __all__ = [
     "Accel", "Instances", "InstanceHits", "InstancePoints", "AllHits", "ClosestPoints", "Hits", "RefitReport", "Overlaps", "Frame", "Camera", "Error", "OutOfMemoryError", "WriteError",
     "cuda_available", "cuda_device_count", "device_description", "load_mesh", "load_mesh_scene", "MeshScene", "gltf_supported", "simd8_supported", "load_camera", "save_camera", "ao_rays",
     "look_at", "primary_rays", "procedural_scene", "load_workload_scene", "write_face_id_png", "write_ao_png",
+    "denoise_ao",
 ]
 __version__ = "0.2.0"
 
@@ -131,11 +132,16 @@ class Overlaps(NamedTuple):
 
 class Frame(NamedTuple):
     """The course's frame: ``face_ids`` (H, W) int32 (-1 for background), ``t`` (H, W) float32 (the
-    primary hit's distance, inf for background) and ``ao`` (H, W) float32 (1 for background)."""
+    primary hit's distance, inf for background) and ``ao`` (H, W) float32 (1 for background; the
+    filtered AO when rendered with ``denoise=True``). With ``normals=True``, ``normals`` (H, W, 3)
+    float32 (the geometric normal facing the camera, 0 for background); with ``denoise=True``,
+    ``ao_noisy`` (H, W), the AO before the filter."""
 
     face_ids: Any
     t: Any
     ao: Any
+    normals: Any = None
+    ao_noisy: Any = None
 
 
 _BUILD_DEFAULTS = dict(builder="hploc", morton_bits=30, morton_layout="auto", sah_bins=32, max_leaf_size=8,
@@ -362,23 +368,38 @@ class Accel:
             self._core.synchronize()
         return alloc.finish(occluded)
 
-    def render(self, camera: Camera, *, ao_samples: int = 8, test: str = "watertight", brute_force: bool = False,
-               like: Any = None, stream: Any = None) -> Frame:
+    def render(self, camera: Camera, *, ao_samples: int = 8, ao_first_sample: int = 0, ao_radius: float = math.inf,
+               test: str = "watertight", brute_force: bool = False, denoise: bool = False, denoise_levels: int = 5,
+               normals: bool = False, like: Any = None, stream: Any = None) -> Frame:
         """The course's frame for a camera (bvhforge.load_camera, bvhforge.look_at): a primary ray
-        per pixel centre, then ``ao_samples`` ambient-occlusion rays per hit pixel. The arrays are
-        NumPy's, or of the framework and device of ``like``."""
+        per pixel centre, then ``ao_samples`` ambient-occlusion rays per hit pixel (up to 65536;
+        the first 8 are the course's). ``ao_first_sample``: the index of the first, so that frames
+        of consecutive ranges (0, 8, 16, ...) are independent and their AO means average to the
+        frame of all their samples; the variance of a pixel's mean of n samples is
+        ao (1 - ao) / (n - 1). ``ao_radius``: AO rays end there (default: unbounded, the
+        course's). ``denoise``: the edge-aware a-trous filter (SVGF's spatial filter,
+        ``denoise_levels`` levels), the same image on every device. The arrays are NumPy's, or of
+        the framework and device of ``like``."""
         alloc = _arrays.Allocator(like if like is not None else np.empty(0), self.device)
         shape = (camera.height, camera.width)
         face_ids = alloc.empty(shape, _arrays.INT32)
         t = alloc.empty(shape, _arrays.FLOAT32)
         ao = alloc.empty(shape, _arrays.FLOAT32)
+        normal_array = alloc.empty((camera.height * camera.width, 3), _arrays.FLOAT32) if normals else None
+        noisy = alloc.empty(shape, _arrays.FLOAT32) if denoise else None
         stream_ = _arrays.as_stream(stream) if stream is not None else (
             _arrays.current_stream(like) if like is not None else 0)
-        self._core.render(camera, ao_samples, test, brute_force, self._desc(face_ids, "face_ids"),
-                          self._desc(t, "t"), self._desc(ao, "ao"), stream_)
+        self._core.render(camera, ao_samples, ao_first_sample, ao_radius, test, brute_force, denoise, denoise_levels,
+                          self._desc(face_ids, "face_ids"), self._desc(t, "t"), self._desc(ao, "ao"),
+                          None if normal_array is None else self._desc(normal_array, "normals"),
+                          None if noisy is None else self._desc(noisy, "ao_noisy"), stream_)
         if alloc.kind == "jax":
             self._core.synchronize()
-        return Frame(alloc.finish(face_ids), alloc.finish(t), alloc.finish(ao))
+        normal_out = None
+        if normal_array is not None:
+            normal_out = alloc.finish(normal_array).reshape(camera.height, camera.width, 3)
+        return Frame(alloc.finish(face_ids), alloc.finish(t), alloc.finish(ao), normal_out,
+                     None if noisy is None else alloc.finish(noisy))
 
     def self_overlaps(self, *, margin: float = 0.0, max_pairs: Optional[int] = None,
                       skip_shared_vertex: bool = False) -> Overlaps:
@@ -729,16 +750,17 @@ def primary_rays(camera: Camera) -> Tuple[np.ndarray, np.ndarray]:
     return _core.primary_rays(camera)
 
 
-def ao_rays(camera: Camera, frame: "Frame", vertices: Any, faces: Any, samples: int = 8
-            ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def ao_rays(camera: Camera, frame: "Frame", vertices: Any, faces: Any, samples: int = 8, *, first_sample: int = 0,
+            radius: float = math.inf) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The ambient-occlusion rays a frame traces from its primary hits, exactly (the course's
     sampling): origins and directions (n, 3) float32 and each ray's pixel (n,) uint32, a hit
-    pixel's `samples` rays in a row, t from 1e-4. `frame` is :meth:`Accel.render`'s for this camera
-    over this mesh. For tracing the course's rays with another library."""
+    pixel's `samples` rays from sample `first_sample` in a row, t from 1e-4 to `radius`. `frame`
+    is :meth:`Accel.render`'s for this camera over this mesh. For tracing the course's rays with
+    another library."""
     return _core.ao_rays(camera, np.ascontiguousarray(_host(frame.face_ids), dtype=np.int32).reshape(-1),
                          np.ascontiguousarray(_host(frame.t), dtype=np.float32).reshape(-1),
                          np.ascontiguousarray(vertices, dtype=np.float32), np.ascontiguousarray(faces, dtype=np.uint32),
-                         samples)
+                         samples, first_sample, radius)
 
 
 def procedural_scene(triangles: int = 300_000, seed: int = 1) -> Tuple[np.ndarray, np.ndarray, Optional[Camera]]:
@@ -757,6 +779,25 @@ def load_workload_scene(name: str, shared_dir: str) -> Tuple[np.ndarray, np.ndar
     folder, with its camera."""
     v, f, camera_path = _core.load_workload_scene(name, shared_dir)
     return v, f, (load_camera(camera_path) if camera_path else None)
+
+
+def denoise_ao(camera: Camera, frame: "Frame", ao: Any = None, samples: int = 8, *, levels: int = 5,
+               sigma_ao: float = 4.0, normal_power: int = 16, sigma_plane: float = 1.0) -> np.ndarray:
+    """The AO denoiser on the host over a frame rendered with ``normals=True``: its face ids, t and
+    normals guide the filter of ``ao`` (default the frame's), an estimate from ``samples`` samples
+    per pixel, such as the mean of accumulated frames. With the default parameters, the image
+    ``render(denoise=True)`` gives for one frame. ``sigma_ao``: AO differences in standard
+    deviations; ``normal_power``: the normal weight's exponent (a power of two); ``sigma_plane``:
+    distance from the centre's plane in pixel footprints per pixel of offset. Returns (H, W)
+    float32."""
+    if frame.normals is None:
+        raise Error("denoise_ao: the frame needs its normals (render with normals=True)")
+    shape = (camera.height, camera.width)
+    return _core.denoise_ao(camera, np.ascontiguousarray(_host(frame.face_ids), dtype=np.int32).reshape(shape),
+                            np.ascontiguousarray(_host(frame.t), dtype=np.float32).reshape(shape),
+                            np.ascontiguousarray(_host(frame.normals), dtype=np.float32).reshape(shape + (3,)),
+                            np.ascontiguousarray(_host(frame.ao if ao is None else ao), dtype=np.float32).reshape(shape),
+                            samples, levels, sigma_ao, normal_power, sigma_plane)
 
 
 def write_face_id_png(face_ids: Any, path: str) -> None:

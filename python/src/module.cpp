@@ -431,22 +431,30 @@ NB_MODULE(_core, m) {
             "stream"_a)
         .def(
             "render",
-            [](PyAccel& self, const Camera& camera, uint32_t ao_samples, const std::string& test, bool brute_force,
-               nb::handle face_ids, nb::handle t, nb::handle ao, uintptr_t stream) {
+            [](PyAccel& self, const Camera& camera, uint32_t ao_samples, uint32_t ao_first_sample, float ao_radius,
+               const std::string& test, bool brute_force, bool denoise, uint32_t denoise_levels, nb::handle face_ids,
+               nb::handle t, nb::handle ao, nb::handle normals, nb::handle ao_noisy, uintptr_t stream) {
                 Keep keep;
                 FrameOutputs out;
                 out.face_ids = optional_view(face_ids, "face_ids", keep);
                 out.t = optional_view(t, "t", keep);
                 out.ao = optional_view(ao, "ao", keep);
+                out.normals = optional_view(normals, "normals", keep);
+                out.ao_noisy = optional_view(ao_noisy, "ao_noisy", keep);
                 RenderOptions o;
                 o.test = parse_triangle_test(test);
                 o.ao_samples = ao_samples;
+                o.ao_first_sample = ao_first_sample;
+                o.ao_radius = ao_radius;
                 o.brute_force = brute_force;
+                o.denoise.enabled = denoise;
+                o.denoise.levels = denoise_levels;
                 nb::gil_scoped_release release;
                 self.use_stream(stream);
                 self.accel.render(camera, o, out);
             },
-            "camera"_a, "ao_samples"_a, "test"_a, "brute_force"_a, "face_ids"_a.none(), "t"_a.none(), "ao"_a.none(),
+            "camera"_a, "ao_samples"_a, "ao_first_sample"_a, "ao_radius"_a, "test"_a, "brute_force"_a, "denoise"_a,
+            "denoise_levels"_a, "face_ids"_a.none(), "t"_a.none(), "ao"_a.none(), "normals"_a.none(), "ao_noisy"_a.none(),
             "stream"_a)
         .def(
             "self_overlaps",
@@ -678,7 +686,8 @@ NB_MODULE(_core, m) {
         [](const Camera& camera, nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> face_ids,
            nb::ndarray<const float, nb::ndim<1>, nb::c_contig, nb::device::cpu> t,
            nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu> vertices,
-           nb::ndarray<const uint32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu> faces, uint32_t samples) {
+           nb::ndarray<const uint32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu> faces, uint32_t samples, uint32_t first_sample,
+           float radius) {
             if (vertices.shape(1) != 3 || faces.shape(1) != 3) throw Error("ao_rays: vertices and faces must be (N, 3)");
             Frame frame;
             frame.width = camera.width;
@@ -691,7 +700,7 @@ NB_MODULE(_core, m) {
             std::memcpy(mesh.vertices.data(), vertices.data(), mesh.vertices.size() * sizeof(Vec3));
             std::memcpy(mesh.triangles.data(), faces.data(), mesh.triangles.size() * sizeof(TriangleIndices));
             std::vector<uint32_t> pixel;
-            const std::vector<Ray> rays = ao_rays(camera, frame, mesh, samples, &pixel);
+            const std::vector<Ray> rays = ao_rays(camera, frame, mesh, samples, &pixel, first_sample, radius);
             std::vector<float> o(3 * rays.size()), d(3 * rays.size());
             for (size_t k = 0; k < rays.size(); ++k) {
                 o[3 * k] = rays[k].origin.x, o[3 * k + 1] = rays[k].origin.y, o[3 * k + 2] = rays[k].origin.z;
@@ -701,7 +710,7 @@ NB_MODULE(_core, m) {
             return nb::make_tuple(numpy_array(std::move(o), {n, 3}), numpy_array(std::move(d), {n, 3}),
                                   numpy_array(std::move(pixel), {n}));
         },
-        "camera"_a, "face_ids"_a, "t"_a, "vertices"_a, "faces"_a, "samples"_a);
+        "camera"_a, "face_ids"_a, "t"_a, "vertices"_a, "faces"_a, "samples"_a, "first_sample"_a, "radius"_a);
 
     const auto mesh_arrays = [](Mesh&& mesh) {
         std::vector<float> v(3 * mesh.vertices.size());
@@ -776,6 +785,28 @@ NB_MODULE(_core, m) {
         (f.*field).assign(image.data(), image.data() + image.size());
         return f;
     };
+    m.def(
+        "denoise_ao",
+        [](const Camera& camera, const IdImage& face_ids, const AoImage& t, nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> normals,
+           const AoImage& ao, uint32_t samples, uint32_t levels, float sigma_ao, uint32_t normal_power, float sigma_plane) {
+            const size_t n = face_ids.size();
+            if (t.size() != n || ao.size() != n || normals.size() != 3 * n) {
+                throw Error("denoise_ao: face_ids, t and ao must be (H, W) and normals (H, W, 3) of one frame");
+            }
+            DenoiseOptions o;
+            o.levels = levels;
+            o.sigma_ao = sigma_ao;
+            o.normal_power = normal_power;
+            o.sigma_plane = sigma_plane;
+            std::vector<float> out = without_gil([&] {
+                return denoise_ao(camera, std::span<const int32_t>(face_ids.data(), n), std::span<const float>(t.data(), n),
+                                  std::span<const Vec3>(reinterpret_cast<const Vec3*>(normals.data()), n),
+                                  std::span<const float>(ao.data(), n), samples, o);
+            });
+            return numpy_array(std::move(out), {size_t(face_ids.shape(0)), size_t(face_ids.shape(1))});
+        },
+        "camera"_a, "face_ids"_a, "t"_a, "normals"_a, "ao"_a, "samples"_a, "levels"_a, "sigma_ao"_a, "normal_power"_a,
+        "sigma_plane"_a);
     m.def(
         "write_face_id_png",
         [frame_of](const IdImage& ids, const std::string& path) { write_face_id_png(frame_of(ids, &Frame::face_ids), path); },

@@ -295,27 +295,44 @@ std::vector<PointHit> Accel::closest_point(std::span<const Vec3> points, const P
 void Accel::render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) {
     require_queryable(*backend_, "render", options.brute_force);
     check_camera(camera);
-    if (options.ao_samples > 1024) throw Error("render: ao_samples must be at most 1024, got " + std::to_string(options.ao_samples));
+    if (options.ao_samples > kMaxAoSamples) {
+        throw Error("render: ao_samples must be at most " + std::to_string(kMaxAoSamples) + ", got " +
+                    std::to_string(options.ao_samples));
+    }
+    if (uint64_t(options.ao_first_sample) + options.ao_samples > 0xFFFFFFFFull) {
+        throw Error("render: ao_first_sample + ao_samples must stay below 2^32");
+    }
+    if (!(options.ao_radius > 0.0f)) throw Error("render: ao_radius must be positive (infinity: unbounded AO rays)");
+    if (options.denoise.enabled) {
+        check_denoise_options(options.denoise);
+        if (options.ao_samples == 0) throw Error("render: denoise needs AO samples (ao_samples > 0)");
+    } else if (out.ao_noisy) {
+        throw Error("render: the ao_noisy output is the AO before the denoiser; it needs denoise on");
+    }
     if (options.tile_width == 0 || options.tile_height == 0 || options.tile_width * options.tile_height > 1024) {
         throw Error("render: the tile must have 1..1024 pixels");
     }
     const uint64_t pixels = uint64_t(camera.width) * camera.height;
-    const auto check_frame = [&](const std::optional<MutableArrayView>& v, const char* name, ScalarType type) {
+    const auto check_frame = [&](const std::optional<MutableArrayView>& v, const char* name, ScalarType type,
+                                 uint32_t components) {
         if (!v) return;
         if (v->type != type) throw Error(std::string(name) + ": elements of " + scalar_name(v->type) + ", expected " + scalar_name(type));
-        if (v->rows * v->cols != pixels || !v->dense()) {
+        if (v->rows * v->cols != pixels * components || !v->dense()) {
             throw Error(std::string(name) + ": needs a dense array of " + std::to_string(camera.height) + " x " +
-                        std::to_string(camera.width) + " pixels");
+                        std::to_string(camera.width) + " pixels" + (components > 1 ? " x " + std::to_string(components) : ""));
         }
         MutableArrayView flat = *v;
         flat.rows = pixels;
-        flat.cols = 1;
-        flat.row_stride = int64_t(scalar_size(type));
-        check_array(flat, {name, {type}, 1}, pixels, device_);
+        flat.cols = components;
+        flat.col_stride = int64_t(scalar_size(type));
+        flat.row_stride = int64_t(scalar_size(type)) * components;
+        check_array(flat, {name, {type}, components}, pixels, device_);
     };
-    check_frame(out.face_ids, "face_ids", ScalarType::int32);
-    check_frame(out.t, "t", ScalarType::float32);
-    check_frame(out.ao, "ao", ScalarType::float32);
+    check_frame(out.face_ids, "face_ids", ScalarType::int32, 1);
+    check_frame(out.t, "t", ScalarType::float32, 1);
+    check_frame(out.ao, "ao", ScalarType::float32, 1);
+    check_frame(out.normals, "normals", ScalarType::float32, 3);
+    check_frame(out.ao_noisy, "ao_noisy", ScalarType::float32, 1);
     backend_->render(camera, options, out);
 }
 
@@ -326,6 +343,10 @@ Frame Accel::render(const Camera& camera, const RenderOptions& options) {
     out.face_ids = host_view(f.face_ids.data(), pixels);
     out.t = host_view(f.t.data(), pixels);
     if (!f.ao.empty()) out.ao = host_view(f.ao.data(), pixels);
+    if (options.denoise.enabled && !f.ao.empty()) {
+        f.ao_noisy.resize(pixels);
+        out.ao_noisy = host_view(f.ao_noisy.data(), pixels);
+    }
     render(camera, options, out);
     return f;
 }

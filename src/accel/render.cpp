@@ -9,7 +9,9 @@
 #include "accel/backend.h"
 #include "core/camera_ray.h"
 #include "core/ingest.h"
+#include "core/denoise.h"
 #include "core/render_pixel.h"
+#include "cpu/render_cpu.h"
 
 namespace bvhforge {
 
@@ -82,7 +84,9 @@ std::vector<Ray> primary_rays(const Camera& camera) {
 }
 
 std::vector<Ray> ao_rays(const Camera& camera, const Frame& frame, const Mesh& mesh, uint32_t samples,
-                         std::vector<uint32_t>* pixel) {
+                         std::vector<uint32_t>* pixel, uint32_t first_sample, float radius) {
+    if (!(radius > 0.0f)) throw Error("ao_rays: the radius must be positive");
+    const float tmax = radius < core::kFltMax ? radius : core::kFltMax;
     check_camera(camera);
     const size_t pixels = size_t(camera.width) * camera.height;
     if (frame.width != camera.width || frame.height != camera.height || frame.face_ids.size() != pixels ||
@@ -108,12 +112,91 @@ std::vector<Ray> ao_rays(const Camera& camera, const Frame& frame, const Mesh& m
         const core::AoFrame f = core::ao_frame(camera.centre, core::primary_ray_direction(camera, i, j), frame.t[p],
                                                mesh.vertices[t.v0], mesh.vertices[t.v1], mesh.vertices[t.v2]);
         const uint32_t seed = core::ao_seed(uint32_t(p), frame.t[p]);
-        for (uint32_t s = 0; s < samples; ++s) {
-            rays.push_back(Ray{f.origin, core::kAoTmin, core::ao_sample_direction(f, seed, s), core::kFltMax});
+        for (uint32_t k = 0; k < samples; ++k) {
+            rays.push_back(Ray{f.origin, core::kAoTmin, core::ao_sample_direction(f, seed, first_sample + k), tmax});
             if (pixel) pixel->push_back(uint32_t(p));
         }
     }
     return rays;
+}
+
+void check_denoise_options(const DenoiseOptions& o) {
+    if (o.levels < 1 || o.levels > 10) throw Error("denoise: levels must be 1..10, got " + std::to_string(o.levels));
+    if (!(o.sigma_ao > 0.0f) || !std::isfinite(o.sigma_ao)) throw Error("denoise: sigma_ao must be finite and positive");
+    if (!(o.sigma_plane > 0.0f) || !std::isfinite(o.sigma_plane)) throw Error("denoise: sigma_plane must be finite and positive");
+    if (o.normal_power < 1 || o.normal_power > 1024 || (o.normal_power & (o.normal_power - 1)) != 0) {
+        throw Error("denoise: normal_power must be a power of two in 1..1024, got " + std::to_string(o.normal_power));
+    }
+}
+
+std::vector<float> denoise_ao(const Camera& camera, std::span<const int32_t> face_ids, std::span<const float> t,
+                              std::span<const Vec3> normals, std::span<const float> ao, uint32_t samples,
+                              const DenoiseOptions& options) {
+    check_camera(camera);
+    check_denoise_options(options);
+    if (samples == 0) throw Error("denoise_ao: the AO must come from at least one sample per pixel");
+    const size_t pixels = size_t(camera.width) * camera.height;
+    const auto check = [&](size_t size, const char* name) {
+        if (size != pixels) {
+            throw Error(std::string("denoise_ao: ") + name + " has " + std::to_string(size) + " elements, the camera " +
+                        std::to_string(pixels) + " pixels");
+        }
+    };
+    check(face_ids.size(), "face_ids");
+    check(t.size(), "t");
+    check(normals.size(), "normals");
+    check(ao.size(), "ao");
+    std::vector<float> out(pixels);
+    denoise_ao_cpu(camera, face_ids.data(), t.data(), normals.data(), ao.data(), samples, options, out.data());
+    return out;
+}
+
+void AoAccumulation::add(const Frame& frame, uint32_t samples) {
+    const size_t pixels = size_t(frame.width) * frame.height;
+    if (frame.ao.size() != pixels || frame.face_ids.size() != pixels || pixels == 0) {
+        throw Error("AoAccumulation: the frame has no AO of its " + std::to_string(frame.width) + " x " +
+                    std::to_string(frame.height) + " pixels");
+    }
+    if (samples == 0 || samples > kMaxAoSamples) {
+        throw Error("AoAccumulation: a frame adds 1.." + std::to_string(kMaxAoSamples) + " samples, not " + std::to_string(samples));
+    }
+    if (uint64_t(samples_) + samples > 0xFFFFFFFFull) throw Error("AoAccumulation: more than 2^32 - 1 samples per pixel");
+    if (samples_ == 0) {
+        width_ = frame.width;
+        height_ = frame.height;
+        face_ids_ = frame.face_ids;
+        occluded_.assign(pixels, 0);
+    } else if (frame.width != width_ || frame.height != height_ || frame.face_ids != face_ids_) {
+        throw Error("AoAccumulation: the frame is not of the same camera and scene as the first (other size or hit pixels)");
+    }
+    // A frame's AO is ao_from_hits(h, n) = 1 - h / n rounded twice; (1 - ao) n is within n 2^-23
+    // of h, so for n <= 2^16 rounding gives h back exactly.
+    const float n = static_cast<float>(samples);
+    for (size_t p = 0; p < pixels; ++p) {
+        if (face_ids_[p] < 0) continue;
+        occluded_[p] += static_cast<uint32_t>(std::lround(double(1.0f - frame.ao[p]) * n));
+    }
+    samples_ += samples;
+}
+
+std::vector<float> AoAccumulation::mean() const {
+    std::vector<float> out(occluded_.size(), 1.0f);
+    for (size_t p = 0; p < out.size(); ++p) {
+        if (face_ids_[p] >= 0) out[p] = core::ao_from_hits(occluded_[p], samples_);
+    }
+    return out;
+}
+
+std::vector<float> AoAccumulation::variance() const {
+    std::vector<float> out(occluded_.size(), 0.0f);
+    if (samples_ < 2) return out;
+    const double n = samples_;
+    for (size_t p = 0; p < out.size(); ++p) {
+        if (face_ids_[p] < 0) continue;
+        const double m = 1.0 - occluded_[p] / n;
+        out[p] = static_cast<float>(m * (1.0 - m) / (n - 1.0));
+    }
+    return out;
 }
 
 }  // namespace bvhforge

@@ -26,6 +26,37 @@ BVHF_HD uint32_t ao_seed(uint32_t pixel_index, float t_best) {
     return 0x9E3779B9u ^ pixel_index ^ float_bits(t_best);
 }
 
+/// AO samples come in passes of the course's 8 (issue 17): pass 0 is the course's LCG stream from
+/// ao_seed, so a frame's first 8 samples are exactly its; pass k > 0 restarts the LCG from a
+/// decorrelated seed, so accumulated frames are independent draws rather than one ever longer
+/// LCG stream (whose consecutive pairs lie on a lattice).
+inline constexpr uint32_t kAoPassSamples = 8;
+
+/// A 32-bit integer hash with low bias (Wellons' "lowbias32", 2018): every input bit reaches every
+/// output bit.
+BVHF_HD uint32_t mix32(uint32_t x) {
+    x ^= x >> 16;
+    x *= 0x7feb352du;
+    x ^= x >> 15;
+    x *= 0x846ca68bu;
+    x ^= x >> 16;
+    return x;
+}
+
+/// The LCG seed of AO pass `pass` of a pixel whose course seed is `seed`.
+BVHF_HD uint32_t ao_pass_seed(uint32_t seed, uint32_t pass) {
+    return pass == 0 ? seed : mix32(seed ^ mix32(pass));
+}
+
+/// Which AO samples a frame traces: samples first .. first + samples - 1 of every hit pixel (so
+/// frames with consecutive ranges accumulate), each ray ending at `radius` (the course's rays are
+/// unbounded: FLT_MAX).
+struct AoParams {
+    uint32_t samples = 8;
+    uint32_t first = 0;
+    float radius = kFltMax;
+};
+
 /// sin and cos of x for x in [0, 2*pi], within a couple of ulp: reduction by quarter turns with
 /// a three-part pi/2 (Cody-Waite), then the single-precision minimax polynomials of Cephes'
 /// sinf/cosf on [-pi/4, pi/4]. Written with fp.h operations, so identical on host and device.
@@ -95,31 +126,36 @@ BVHF_HD float ao_from_hits(uint32_t hits, uint32_t samples) {
     return fsub(1.0f, fdiv(static_cast<float>(hits), static_cast<float>(samples)));
 }
 
-/// Direction of sample `s` alone, for passes that trace a pixel's AO rays apart: the LCG from
-/// `seed` (ao_seed) advanced past the 2 s draws of the samples before it.
+/// Direction of sample `s` alone, for passes that trace a pixel's AO rays apart: the LCG of its
+/// pass (ao_pass_seed of `seed`, the pixel's ao_seed) advanced past the draws of the samples
+/// before it in the pass.
 BVHF_HD Vec3 ao_sample_direction(const AoFrame& f, uint32_t seed, uint32_t s) {
-    uint32_t rng = seed;
-    for (uint32_t k = 0; k < 2 * s; ++k) lcg_next(rng);
+    uint32_t rng = ao_pass_seed(seed, s / kAoPassSamples);
+    for (uint32_t k = 0; k < 2 * (s % kAoPassSamples); ++k) lcg_next(rng);
     const float u1 = lcg_next(rng);
     const float u2 = lcg_next(rng);
     return ao_direction(f, u1, u2);
 }
 
-/// AO of one pixel given its primary hit, with `AnyHit(origin, dir, ignore_id) -> bool` the
-/// occlusion query of the backend. Background pixels (prim == kNoHit) get 1.
+/// AO of one pixel given its primary hit and its AO frame `f`, with `AnyHit(origin, dir,
+/// ignore_id) -> bool` the occlusion query of the backend: the visible fraction of samples
+/// ao.first .. ao.first + ao.samples - 1.
 template <class AnyHit>
-BVHF_HD float ambient_occlusion(uint32_t pixel_index, Vec3 origin, Vec3 dir, const Hit& hit,
-                                const PackedTriangle& tri, uint32_t samples, AnyHit&& any_hit) {
-    if (hit.prim == kNoHit) return 1.0f;
-    const AoFrame f = ao_frame(origin, dir, hit.t, tri.v0, tri.v1, tri.v2);
-    uint32_t rng = ao_seed(pixel_index, hit.t);
-    uint32_t hits = 0;
-    for (uint32_t s = 0; s < samples; ++s) {
+BVHF_HD float ambient_occlusion(uint32_t pixel_index, const AoFrame& f, const Hit& hit, const AoParams& ao,
+                                AnyHit&& any_hit) {
+    const uint32_t seed = ao_seed(pixel_index, hit.t);
+    uint32_t rng = 0, hits = 0;
+    for (uint32_t k = 0; k < ao.samples; ++k) {
+        const uint32_t s = ao.first + k;
+        if (k == 0 || s % kAoPassSamples == 0) {
+            rng = ao_pass_seed(seed, s / kAoPassSamples);
+            for (uint32_t skip = 0; skip < 2 * (s % kAoPassSamples); ++skip) lcg_next(rng);
+        }
         const float u1 = lcg_next(rng);
         const float u2 = lcg_next(rng);
         if (any_hit(f.origin, ao_direction(f, u1, u2), hit.prim)) ++hits;
     }
-    return ao_from_hits(hits, samples);
+    return ao_from_hits(hits, ao.samples);
 }
 
 }  // namespace bvhforge::core

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 
+#include "bvhforge/render.h"
 #include "core/ao.h"
 #include "core/camera_ray.h"
 #include "core/ray.h"
@@ -23,35 +24,50 @@ BVHF_HD void primary_outputs(const Hit& hit, int32_t& face_id, float& t) {
     t = hit.prim == kNoHit ? bits_float(0x7f800000u) : hit.t;
 }
 
-/// Whether AO sample `s` of pixel (i, j), whose primary ray hit `tri`, is occluded: one of the
-/// rays render_pixel traces, for passes that trace AO rays apart from their pixel.
+/// Whether AO sample `s` (its index among all the pixel's samples) of pixel (i, j), whose primary
+/// ray hit `tri`, is occluded within `radius`: one of the rays render_pixel traces, for passes that
+/// trace AO rays apart from their pixel.
 template <class Occluded>
 BVHF_HD bool ao_sample_occluded(const Camera& cam, uint32_t i, uint32_t j, const Hit& hit, const PackedTriangle& tri,
-                                uint32_t s, Occluded&& occluded) {
+                                uint32_t s, float radius, Occluded&& occluded) {
     const AoFrame f = ao_frame(cam.centre, primary_ray_direction(cam, i, j), hit.t, tri.v0, tri.v1, tri.v2);
     const Vec3 d = ao_sample_direction(f, ao_seed(j * cam.width + i, hit.t), s);
-    return occluded(make_ray_data(f.origin, d, kAoTmin, kFltMax), hit.prim);
+    return occluded(make_ray_data(f.origin, d, kAoTmin, radius), hit.prim);
 }
 
+/// The AO samples of checked render options.
+inline AoParams ao_params(const RenderOptions& o) {
+    return AoParams{o.ao_samples, o.ao_first_sample, o.ao_radius < kFltMax ? o.ao_radius : kFltMax};
+}
+
+/// What a frame records of one pixel.
+struct PixelResult {
+    int32_t face_id;  ///< -1 for the background
+    float t;          ///< +inf for the background
+    float ao;         ///< 1 for the background and for frames without AO samples
+    Vec3 normal;      ///< the AO frame's normal (geometric, facing the camera); 0 for the background
+};
+
 /// `closest(const RayData&) -> SlotHit` and `occluded(const RayData&, uint32_t ignore) -> bool`
-/// are the backend's queries; `tris` is indexed by the slots `closest` returns.
+/// are the backend's queries; `tris` is indexed by the slots `closest` returns. The normal is
+/// computed only with AO samples or `with_normal` (primary-only frames read no triangle).
 template <class Closest, class Occluded>
-BVHF_HD void render_pixel(const Camera& cam, uint32_t i, uint32_t j, uint32_t ao_samples,
-                          const PackedTriangle* tris, Closest&& closest, Occluded&& occluded,
-                          int32_t& face_id, float& t, float& ao) {
+BVHF_HD PixelResult render_pixel(const Camera& cam, uint32_t i, uint32_t j, const AoParams& ao,
+                                 const PackedTriangle* tris, Closest&& closest, Occluded&& occluded,
+                                 bool with_normal = false) {
     const Vec3 dir = primary_ray_direction(cam, i, j);
     const SlotHit h = primary_hit(cam, i, j, closest);
-    const uint32_t pixel = j * cam.width + i;
-    primary_outputs(h.hit, face_id, t);
-    if (ao_samples == 0) {
-        ao = 1.0f;
-        return;
-    }
-    const PackedTriangle tri = h.hit.prim == kNoHit ? PackedTriangle{} : tris[h.slot];
-    ao = ambient_occlusion(pixel, cam.centre, dir, h.hit, tri, ao_samples,
-                           [&](Vec3 o, Vec3 d, uint32_t ignore) {
-                               return occluded(make_ray_data(o, d, kAoTmin, kFltMax), ignore);
-                           });
+    PixelResult out{-1, 0.0f, 1.0f, Vec3{0.0f, 0.0f, 0.0f}};
+    primary_outputs(h.hit, out.face_id, out.t);
+    if (h.hit.prim == kNoHit || (ao.samples == 0 && !with_normal)) return out;
+    const PackedTriangle& tri = tris[h.slot];
+    const AoFrame f = ao_frame(cam.centre, dir, h.hit.t, tri.v0, tri.v1, tri.v2);
+    out.normal = f.n;
+    if (ao.samples == 0) return out;
+    out.ao = ambient_occlusion(j * cam.width + i, f, h.hit, ao, [&](Vec3 o, Vec3 d, uint32_t ignore) {
+        return occluded(make_ray_data(o, d, kAoTmin, ao.radius), ignore);
+    });
+    return out;
 }
 
 }  // namespace bvhforge::core

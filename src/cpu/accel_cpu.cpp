@@ -212,7 +212,8 @@ public:
     void render(const Camera& camera, const RenderOptions& o, const FrameOutputs& out) override {
         const auto ptr = [](const std::optional<MutableArrayView>& v) { return v ? v->data : nullptr; };
         const FramePointers p{static_cast<int32_t*>(ptr(out.face_ids)), static_cast<float*>(ptr(out.t)),
-                              static_cast<float*>(ptr(out.ao))};
+                              static_cast<float*>(ptr(out.ao)), static_cast<Vec3*>(ptr(out.normals)),
+                              static_cast<float*>(ptr(out.ao_noisy))};
         if (o.brute_force) render_brute_force_cpu(id_order(), camera, o, p);
         else render_cpu(bvh_, camera, o, p);
     }

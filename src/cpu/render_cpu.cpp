@@ -16,7 +16,7 @@ namespace {
 
 /// Renders every pixel with `query` (closest + occluded), reading hit triangles from its `tris`.
 template <class Query>
-void render_with(const Query& query, const Camera& camera, uint32_t samples, const FramePointers& out) {
+void render_with(const Query& query, const Camera& camera, const core::AoParams& ao_params, const FramePointers& out) {
     check_camera(camera);
     std::atomic<bool> overflow{false};
     // Tiles of kTile x kTile pixels, taken by the threads as they free up: neighbouring rays
@@ -29,14 +29,14 @@ void render_with(const Query& query, const Camera& camera, uint32_t samples, con
         for (uint32_t j = y0; j < std::min(y0 + kTile, camera.height); ++j) {
             for (uint32_t i = x0; i < std::min(x0 + kTile, camera.width); ++i) {
                 const size_t p = static_cast<size_t>(j) * camera.width + i;
-                int32_t face;
-                float t, ao;
-                core::render_pixel(
-                    camera, i, j, samples, query.tris, [&](const core::RayData& r) { return query.closest(r, status); },
-                    [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); }, face, t, ao);
-                if (out.face_ids) out.face_ids[p] = face;
-                if (out.t) out.t[p] = t;
-                if (out.ao) out.ao[p] = ao;
+                const core::PixelResult r = core::render_pixel(
+                    camera, i, j, ao_params, query.tris, [&](const core::RayData& ray) { return query.closest(ray, status); },
+                    [&](const core::RayData& ray, uint32_t ignore) { return query.occluded(ray, ignore, status); },
+                    out.normals != nullptr);
+                if (out.face_ids) out.face_ids[p] = r.face_id;
+                if (out.t) out.t[p] = r.t;
+                if (out.ao) out.ao[p] = r.ao;
+                if (out.normals) out.normals[p] = r.normal;
             }
         }
         if (status.stack_overflow) overflow = true;
@@ -100,17 +100,44 @@ Frame host_frame(const Camera& camera, bool with_ao, FramePointers& out) {
     return f;
 }
 
+/// `trace(pointers)` renders the frame; with denoise it renders the raw frame (into scratch for
+/// what the caller did not ask for) and filters its AO into out.ao (scratch too when not asked
+/// for: a timed frame does all its work).
+template <class Trace>
+void render_frame(const Camera& camera, const RenderOptions& options, const FramePointers& out, Trace&& trace) {
+    if (!options.denoise.enabled) {
+        FramePointers plain = out;
+        plain.ao_noisy = nullptr;
+        trace(plain);
+        return;
+    }
+    const size_t pixels = size_t(camera.width) * camera.height;
+    std::vector<int32_t> face_scratch(out.face_ids ? 0 : pixels);
+    std::vector<float> t_scratch(out.t ? 0 : pixels), noisy_scratch(out.ao_noisy ? 0 : pixels);
+    std::vector<Vec3> normal_scratch(out.normals ? 0 : pixels);
+    std::vector<float> ao_scratch(out.ao ? 0 : pixels);
+    const FramePointers raw{out.face_ids ? out.face_ids : face_scratch.data(), out.t ? out.t : t_scratch.data(),
+                            out.ao_noisy ? out.ao_noisy : noisy_scratch.data(),
+                            out.normals ? out.normals : normal_scratch.data(), nullptr};
+    trace(raw);
+    denoise_ao_cpu(camera, raw.face_ids, raw.t, raw.normals, raw.ao, options.ao_samples, options.denoise,
+                   out.ao ? out.ao : ao_scratch.data());
+}
+
 }  // namespace
 
 void render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options, const FramePointers& out) {
-    cpu::with_host_query(bvh, options.test,
-                          [&](auto query) { render_with(query, camera, options.ao_samples, out); });
+    render_frame(camera, options, out, [&](const FramePointers& p) {
+        cpu::with_host_query(bvh, options.test, [&](auto query) { render_with(query, camera, core::ao_params(options), p); });
+    });
 }
 
 void render_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const Camera& camera, const RenderOptions& options,
                             const FramePointers& out) {
-    core::with_brute_force_query(id_order.data(), static_cast<uint32_t>(id_order.size()), options.test,
-                                 [&](auto query) { render_with(query, camera, options.ao_samples, out); });
+    render_frame(camera, options, out, [&](const FramePointers& p) {
+        core::with_brute_force_query(id_order.data(), static_cast<uint32_t>(id_order.size()), options.test,
+                                     [&](auto query) { render_with(query, camera, core::ao_params(options), p); });
+    });
 }
 
 TraversalStats traversal_stats_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options, uint32_t stride) {
@@ -122,15 +149,13 @@ TraversalStats traversal_stats_cpu(const Bvh& bvh, const Camera& camera, const R
         core::TraversalStatus status;
         for (uint32_t j = 0; j < camera.height; j += stride) {
             for (uint32_t i = 0; i < camera.width; i += stride) {
-                int32_t face;
-                float t, occlusion;
                 core::render_pixel(
-                    camera, i, j, options.ao_samples, query.tris, [&](const core::RayData& r) { return query.closest(r, status); },
+                    camera, i, j, core::ao_params(options), query.tris,
+                    [&](const core::RayData& r) { return query.closest(r, status); },
                     [&](const core::RayData& r, uint32_t ignore) {
                         ++ao_rays;
                         return query.occluded(r, ignore, status);
-                    },
-                    face, t, occlusion);
+                    });
                 ++primary_rays;
             }
         }

@@ -10,12 +10,19 @@
 
 namespace bvhforge {
 
-/// Where a frame goes on the host: dense W x H arrays, each optional (nullptr: not written).
+/// Where a frame goes on the host: dense W x H arrays, each optional (nullptr: not written). With
+/// denoise, ao gets the filtered AO and ao_noisy the AO before it.
 struct FramePointers {
     int32_t* face_ids = nullptr;
     float* t = nullptr;
     float* ao = nullptr;
+    Vec3* normals = nullptr;
+    float* ao_noisy = nullptr;
 };
+
+/// The denoiser over host arrays of a camera's frame (core/denoise.h); options checked.
+void denoise_ao_cpu(const Camera& camera, const int32_t* face_ids, const float* t, const Vec3* normals, const float* ao,
+                    uint32_t samples, const DenoiseOptions& options, float* out);
 
 /// Renders through the tree: primary closest hit, then AO any-hit rays exactly as
 /// docs/conventions.md specifies.

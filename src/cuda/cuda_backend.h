@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "accel/backend.h"
+#include "core/denoise.h"
 #include "core/tree.h"
 #include "cuda/device_buffer.h"
 
@@ -212,6 +213,12 @@ public:
     DeviceBuffer<unsigned char> ao_sort_temp{"AO sort workspace"};
     DeviceBuffer<float> depth{"hit-distance framebuffer"};
     DeviceBuffer<float> ao{"AO framebuffer"};
+    DeviceBuffer<Vec3> normals{"normal framebuffer"};
+    DeviceBuffer<float> ao_noisy{"AO framebuffer before the denoiser"};
+    // The denoiser's guides and its two AO-and-variance images (denoise_gpu.cu).
+    DeviceBuffer<core::DenoiseGuide> denoise_guides{"denoiser guides"};
+    DeviceBuffer<core::AoMoments> denoise_moments[2]{DeviceBuffer<core::AoMoments>{"denoiser AO and variance"},
+                                                     DeviceBuffer<core::AoMoments>{"denoiser AO and variance"}};
     DeviceBuffer<uint32_t> flags{"status flags"};
     DeviceBuffer<PackedTriangle> id_order{"triangles in id order"};  // written by each build, read by brute force
     bool id_order_valid = false;
@@ -315,7 +322,11 @@ public:
     /// Marks the tree as replaced (a build, upload or collapse): derived state is stale.
     void tree_changed();
     /// Launches the frame kernel into the given device pointers (samples 0: primary only).
-    void launch_frame(const Camera& camera, const RenderOptions& options, int32_t* d_face_ids, float* d_t, float* d_ao);
+    void launch_frame(const Camera& camera, const RenderOptions& options, int32_t* d_face_ids, float* d_t, float* d_ao,
+                      Vec3* d_normals);
+    /// The AO denoiser (denoise_gpu.cu, core/denoise.h) over a frame in device memory, into `d_out`.
+    void denoise_ao(const Camera& camera, const int32_t* d_face_ids, const float* d_t, const Vec3* d_normals,
+                    const float* d_ao, uint32_t samples, const DenoiseOptions& options, float* d_out);
 
 private:
     void commit_geometry(uint32_t vertices, uint32_t triangles);

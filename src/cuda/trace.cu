@@ -28,25 +28,25 @@ struct FrameTargets {
     int32_t* face_ids;
     float* depth;
     float* ao;
+    Vec3* normals;
 };
 
 /// One pixel of the fused schedules: its primary ray, then its AO rays.
 template <class Query>
-__device__ void frame_pixel(const Query& query, const PackedTriangle* tris, const Camera& camera, uint32_t samples,
+__device__ void frame_pixel(const Query& query, const PackedTriangle* tris, const Camera& camera, const core::AoParams& samples,
                             uint32_t i, uint32_t j, const FrameTargets& out, core::TraversalStatus& status) {
     const size_t p = size_t(j) * camera.width + i;
-    int32_t face;
-    float t, occlusion;
-    core::render_pixel(
-        camera, i, j, samples, tris, [&](const core::RayData& r) { return query.closest(r, status); },
-        [&](const core::RayData& r, uint32_t ignore) { return query.occluded(r, ignore, status); }, face, t, occlusion);
-    if (out.face_ids) out.face_ids[p] = face;
-    if (out.depth) out.depth[p] = t;
-    if (out.ao) out.ao[p] = occlusion;
+    const core::PixelResult r = core::render_pixel(
+        camera, i, j, samples, tris, [&](const core::RayData& ray) { return query.closest(ray, status); },
+        [&](const core::RayData& ray, uint32_t ignore) { return query.occluded(ray, ignore, status); }, out.normals != nullptr);
+    if (out.face_ids) out.face_ids[p] = r.face_id;
+    if (out.depth) out.depth[p] = r.t;
+    if (out.ao) out.ao[p] = r.ao;
+    if (out.normals) out.normals[p] = r.normal;
 }
 
 template <class Query>
-__global__ void frame_kernel(Query query, const PackedTriangle* tris, Camera camera, uint32_t samples, FrameTargets out,
+__global__ void frame_kernel(Query query, const PackedTriangle* tris, Camera camera, core::AoParams samples, FrameTargets out,
                              uint32_t* flags) {
     const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
     const uint32_t j = blockIdx.y * blockDim.y + threadIdx.y;
@@ -71,7 +71,7 @@ __device__ bool tile_pixel(uint32_t q, const Camera& camera, uint32_t& i, uint32
 
 template <class Query>
 __global__ void __launch_bounds__(kRayBlock) persistent_frame_kernel(Query query, const PackedTriangle* tris, Camera camera,
-                                                                     uint32_t samples, FrameTargets out, uint32_t* next,
+                                                                     core::AoParams samples, FrameTargets out, uint32_t* next,
                                                                      uint32_t total, uint32_t* flags) {
     core::TraversalStatus status;
     const uint32_t lane = threadIdx.x & 31u;
@@ -126,6 +126,12 @@ __global__ void primary_pass_kernel(Query query, Camera camera, bool with_ao, Fr
     if (out.face_ids) out.face_ids[p] = face;
     if (out.depth) out.depth[p] = t;
     if (status.stack_overflow) atomicOr(flags, 1u);
+    if (out.normals) {  // as render_pixel gives it
+        out.normals[p] = h.hit.prim == kNoHit ? Vec3{0.0f, 0.0f, 0.0f}
+                                              : core::ao_frame(camera.centre, core::primary_ray_direction(camera, i, j),
+                                                               h.hit.t, tris[h.slot].v0, tris[h.slot].v1, tris[h.slot].v2)
+                                                    .n;
+    }
     if (!with_ao || h.hit.prim == kNoHit) {  // no AO rays: AO 1, as render_pixel gives
         if (out.ao) out.ao[p] = 1.0f;
         return;
@@ -142,22 +148,22 @@ __global__ void primary_pass_kernel(Query query, Camera camera, bool with_ao, Fr
     }
 }
 
-/// AO ray r is sample r % samples of pending pixel r / samples (of pixel order[r / samples] when
-/// sorted); the threads of the grid stride over all of them.
+/// AO ray r is sample ao.first + r % ao.samples of pending pixel r / ao.samples (of pixel
+/// order[r / ao.samples] when sorted); the threads of the grid stride over all of them.
 template <class Query>
 __global__ void __launch_bounds__(kRayBlock) ao_pass_kernel(Query query, const PackedTriangle* tris, Camera camera,
-                                                            uint32_t samples, const AoPixel* pending,
+                                                            core::AoParams ao, const AoPixel* pending,
                                                             const uint32_t* pending_count, const uint32_t* order,
                                                             uint32_t* occluded_count, uint32_t* flags) {
     core::TraversalStatus status;
-    const uint64_t rays = uint64_t(*pending_count) * samples;
+    const uint64_t rays = uint64_t(*pending_count) * ao.samples;
     for (uint64_t r = uint64_t(blockIdx.x) * kRayBlock + threadIdx.x; r < rays; r += uint64_t(gridDim.x) * kRayBlock) {
-        const uint32_t q = static_cast<uint32_t>(r / samples), s = static_cast<uint32_t>(r % samples);
+        const uint32_t q = static_cast<uint32_t>(r / ao.samples), s = ao.first + static_cast<uint32_t>(r % ao.samples);
         const uint32_t k = order ? order[q] : q;
         const AoPixel a = pending[k];
         const Hit hit{a.t, 0.0f, 0.0f, a.prim};
         const bool occluded = core::ao_sample_occluded(
-            camera, a.pixel % camera.width, a.pixel / camera.width, hit, tris[a.slot], s,
+            camera, a.pixel % camera.width, a.pixel / camera.width, hit, tris[a.slot], s, ao.radius,
             [&](const core::RayData& ray, uint32_t ignore) { return query.occluded(ray, ignore, status); });
         if (occluded) atomicAdd(&occluded_count[k], 1u);
     }
@@ -512,10 +518,11 @@ void CudaBackend::instance_closest_point(const InstanceTables& tables, const Arr
 }
 
 void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& options, int32_t* d_face_ids, float* d_t,
-                               float* d_ao) {
+                               float* d_ao, Vec3* d_normals) {
     const dim3 block(options.tile_width, options.tile_height);
     const dim3 grid(blocks_for(camera.width, block.x), blocks_for(camera.height, block.y));
-    const FrameTargets out{d_face_ids, d_t, d_ao};
+    const FrameTargets out{d_face_ids, d_t, d_ao, d_normals};
+    const core::AoParams ao_params = core::ao_params(options);
     const uint32_t samples = options.ao_samples;
     const size_t pixels = size_t(camera.width) * camera.height;
     // Counters and CUB's item counts are 32-bit.
@@ -533,7 +540,7 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
         // Hit triangles are read by slot, from the triangles the query traverses.
         switch (options.schedule) {
             case FrameSchedule::fused:
-                launch("frame", grid, block, stream_, frame_kernel<Query>, query, query.tris, camera, samples, out, flags.get());
+                launch("frame", grid, block, stream_, frame_kernel<Query>, query, query.tris, camera, ao_params, out, flags.get());
                 break;
             case FrameSchedule::persistent: {
                 uint32_t* next = frame_work.ensure(1);
@@ -541,7 +548,7 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
                 // Below 2^32 with the fetches beyond it (one per warp), for frames below 2^30 pixels.
                 const uint64_t total = uint64_t(blocks_for(camera.width, kTileW)) * blocks_for(camera.height, kTileH) * 32;
                 launch("frame_persistent", resident_grid(persistent_frame_kernel<Query>), kRayBlock, stream_,
-                       persistent_frame_kernel<Query>, query, query.tris, camera, samples, out, next, static_cast<uint32_t>(total),
+                       persistent_frame_kernel<Query>, query, query.tris, camera, ao_params, out, next, static_cast<uint32_t>(total),
                        flags.get());
                 break;
             }
@@ -575,7 +582,7 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
                     order = v.Current();
                 }
                 launch("frame_ao", resident_grid(ao_pass_kernel<Query>), kRayBlock, stream_, ao_pass_kernel<Query>, query,
-                       query.tris, camera, samples, static_cast<const AoPixel*>(pending),
+                       query.tris, camera, ao_params, static_cast<const AoPixel*>(pending),
                        static_cast<const uint32_t*>(pending_count), static_cast<const uint32_t*>(order), counts, flags.get());
                 if (d_ao) {
                     launch("frame_ao_finish", sm_count * 4, 256, stream_, ao_finish_kernel,
@@ -591,16 +598,22 @@ void CudaBackend::launch_frame(const Camera& camera, const RenderOptions& option
 void CudaBackend::render(const Camera& camera, const RenderOptions& options, const FrameOutputs& out) {
     DeviceGuard guard(device_id);
     const size_t pixels = size_t(camera.width) * camera.height;
-    // Outputs in device memory are written in place; host outputs go through the framebuffers.
-    const auto target = [&](const std::optional<MutableArrayView>& v, auto& buffer) -> decltype(buffer.get()) {
-        if (!v) return nullptr;
-        if (v->memory == MemoryKind::cuda) return static_cast<decltype(buffer.get())>(v->data);
+    const bool denoise = options.denoise.enabled;
+    // Outputs in device memory are written in place; host outputs go through the framebuffers. The
+    // denoiser needs the raw frame's face ids, t and normals, and writes the AO (into the
+    // framebuffer when not asked for: a timed frame does all its work).
+    const auto target = [&](const std::optional<MutableArrayView>& v, auto& buffer, bool needed) -> decltype(buffer.get()) {
+        if (v && v->memory == MemoryKind::cuda) return static_cast<decltype(buffer.get())>(v->data);
+        if (!v && !needed) return nullptr;
         return buffer.ensure(pixels);
     };
-    int32_t* d_face = target(out.face_ids, face_ids);
-    float* d_t = target(out.t, depth);
-    float* d_ao = target(out.ao, ao);
-    launch_frame(camera, options, d_face, d_t, d_ao);
+    int32_t* d_face = target(out.face_ids, face_ids, denoise);
+    float* d_t = target(out.t, depth, denoise);
+    float* d_ao = target(out.ao, ao, denoise);
+    Vec3* d_normals = target(out.normals, normals, denoise);
+    float* d_noisy = denoise ? target(out.ao_noisy, ao_noisy, true) : nullptr;
+    launch_frame(camera, options, d_face, d_t, denoise ? d_noisy : d_ao, d_normals);
+    if (denoise) denoise_ao(camera, d_face, d_t, d_normals, d_noisy, options.ao_samples, options.denoise, d_ao);
     bool copied = false;
     const auto back = [&](const std::optional<MutableArrayView>& v, const void* d, size_t bytes) {
         if (!v || v->memory == MemoryKind::cuda) return;
@@ -610,6 +623,8 @@ void CudaBackend::render(const Camera& camera, const RenderOptions& options, con
     back(out.face_ids, d_face, pixels * sizeof(int32_t));
     back(out.t, d_t, pixels * sizeof(float));
     back(out.ao, d_ao, pixels * sizeof(float));
+    back(out.normals, d_normals, pixels * sizeof(Vec3));
+    if (denoise) back(out.ao_noisy, d_noisy, pixels * sizeof(float));
     if (copied) check_flags("render");  // synchronises: the host arrays are complete on return
 }
 

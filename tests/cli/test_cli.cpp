@@ -190,6 +190,31 @@ TEST(Cli, SplitBuildersSplitOnlyTheirOwnRows) {
     EXPECT_EQ(run("render --builder foo+split --device cpu").code, 2);
 }
 
+TEST(Cli, ProgressiveDenoisedAndBoundedAoRenderAndBench) {
+    const std::string dir = bvhf_test::scratch_dir("cli-ao");
+    Result r = run("render procedural:triangles=3000 --device cpu --width 48 --height 32 --spp 24 --denoise --ao-radius 0.5"
+                   " --out " + dir);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("spp       24 samples per pixel"), std::string::npos) << r.out;
+    for (const char* file : {"ao.png", "ao.npy", "ao_noisy.png", "ao_noisy.npy", "ao_variance.npy", "face_ids.npy"}) {
+        EXPECT_TRUE(std::filesystem::exists(dir + "/" + file)) << file;
+    }
+    EXPECT_NE(read_all(dir + "/ao.npy"), read_all(dir + "/ao_noisy.npy")) << "the denoised AO is the noisy AO";
+    r = run("bench procedural:triangles=3000 --device cpu --builder lbvh --builds 1 --frames 2 --width 48 --height 32"
+            " --denoise --ao-radius 0.5 --json " + dir + "/b.json");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("radius 0.5: frame"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("% of the frame)"), std::string::npos) << r.out;
+    const std::string json = read_all(dir + "/b.json");
+    for (const char* key : {"\"denoise_ms\"", "\"radius_mean_ao\"", "\"ao_radius\": 0.5"}) {
+        EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
+    }
+    for (const char* bad : {"--spp 0", "--ao-radius 0", "--ao-radius -1", "--ao-radius nan", "--ao-samples 0 --denoise",
+                            "--ao-samples 70000"}) {
+        EXPECT_EQ(run(std::string("render --device cpu ") + bad).code, 2) << bad;
+    }
+}
+
 TEST(Cli, BenchCollapseTimesTheCollapseWithTheBuild) {
     const std::string dir = bvhf_test::scratch_dir("cli-collapse");
     const Result r = run("bench procedural:triangles=6000 --device cpu --builder hploc --builds 1 --frames 1 --width 32"

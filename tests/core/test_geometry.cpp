@@ -1,6 +1,7 @@
 // Ray/box and ray/triangle tests, the deterministic trigonometry and the AO frame.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -197,16 +198,24 @@ TEST(Ao, RaysTracedApartAreThePixelsOwn) {
                 return (log.size() * 2654435761u >> 7) % 3 == 0;  // some rays occluded, some not
             };
         };
-        int32_t face;
-        float t, ao;
-        render_pixel(cam, i, j, 8, &tri, [&](const RayData&) { return SlotHit{hit, 0}; }, occluded_by(inline_rays), face, t, ao);
+        // Samples 5..24: across passes, from the middle of the first.
+        const AoParams params{20, 5, 3.0f};
+        const PixelResult r =
+            render_pixel(cam, i, j, params, &tri, [&](const RayData&) { return SlotHit{hit, 0}; }, occluded_by(inline_rays));
         uint32_t hits = 0;
-        for (uint32_t s = 0; s < 8; ++s) hits += ao_sample_occluded(cam, i, j, hit, tri, s, occluded_by(apart_rays));
-        ASSERT_EQ(inline_rays.size(), 8u);
-        ASSERT_EQ(apart_rays.size(), 8u);
-        EXPECT_EQ(std::memcmp(inline_rays.data(), apart_rays.data(), 8 * sizeof(RayData)), 0) << "pixel " << i << "," << j;
-        EXPECT_EQ(float_bits(ao), float_bits(ao_from_hits(hits, 8)));
-        EXPECT_EQ(face, 7);
+        for (uint32_t s = 5; s < 25; ++s) hits += ao_sample_occluded(cam, i, j, hit, tri, s, 3.0f, occluded_by(apart_rays));
+        ASSERT_EQ(inline_rays.size(), 20u);
+        ASSERT_EQ(apart_rays.size(), 20u);
+        // Field by field: RayData has padding, whose bytes are not the rays'.
+        const auto bits = [](const RayData& r) {
+            return std::array<uint32_t, 8>{float_bits(r.origin.x), float_bits(r.origin.y), float_bits(r.origin.z),
+                                           float_bits(r.dir.x),    float_bits(r.dir.y),    float_bits(r.dir.z),
+                                           float_bits(r.tmin),     float_bits(r.tmax)};
+        };
+        for (size_t k = 0; k < 20; ++k) EXPECT_EQ(bits(inline_rays[k]), bits(apart_rays[k])) << "pixel " << i << "," << j << " ray " << k;
+        EXPECT_EQ(inline_rays[0].tmax, 3.0f);
+        EXPECT_EQ(float_bits(r.ao), float_bits(ao_from_hits(hits, 20)));
+        EXPECT_EQ(r.face_id, 7);
     }
 }
 

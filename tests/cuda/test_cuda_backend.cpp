@@ -343,3 +343,78 @@ TEST(Cuda, TreeletFramesEqualTheCpuAndBruteForce) {
     o.treelet_rounds = 3;
     expect_course_frames_equal_the_cpu_and_brute_force(o);
 }
+
+namespace {
+
+/// A frame with every output (normals, and the noisy AO with denoise) on the host.
+struct FullFrame {
+    Frame frame;
+    std::vector<Vec3> normals;
+};
+
+FullFrame render_everything(Accel& accel, const Camera& camera, const RenderOptions& o) {
+    FullFrame f;
+    f.frame = make_frame(camera, true);
+    const size_t pixels = f.frame.face_ids.size();
+    f.normals.resize(pixels);
+    FrameOutputs out;
+    out.face_ids = host_view(f.frame.face_ids.data(), pixels);
+    out.t = host_view(f.frame.t.data(), pixels);
+    out.ao = host_view(f.frame.ao.data(), pixels);
+    out.normals = host_view(&f.normals[0].x, pixels, 3);
+    if (o.denoise.enabled) {
+        f.frame.ao_noisy.resize(pixels);
+        out.ao_noisy = host_view(f.frame.ao_noisy.data(), pixels);
+    }
+    accel.render(camera, o, out);
+    return f;
+}
+
+void expect_same_bits(const std::vector<float>& gpu, const std::vector<float>& cpu, const std::string& what) {
+    ASSERT_EQ(gpu.size(), cpu.size()) << what;
+    size_t differ = 0;
+    for (size_t p = 0; p < cpu.size(); ++p) differ += std::memcmp(&gpu[p], &cpu[p], sizeof(float)) != 0;
+    EXPECT_EQ(differ, 0u) << what;
+}
+
+}  // namespace
+
+// Issue 17: AO sample ranges past the course's first pass, a radius, the normals and the denoiser
+// give the CPU's frame bit for bit in every schedule, on gnome and Sponza.
+TEST(Cuda, AoRangesRadiusNormalsAndDenoisedFramesEqualTheCpu) {
+    BVHF_REQUIRE_GPU();
+    for (const char* name : {"gnome", "sponza"}) {
+        const WorkloadScene* ws = find_workload_scene(name);
+        BVHF_SHARED_OR_SKIP(path, ws->mesh);
+        BVHF_SHARED_OR_SKIP(camera_path, ws->camera);
+        const Scene s = load_workload_scene(*ws, bvhf_test::shared_dir());
+        const Camera camera = load_meshlab_camera(camera_path);
+        Accel cpu(Device::cpu());
+        cpu.build(s.mesh);
+        bvhf_test::GpuScene scene(s.mesh);
+        scene.build();
+        RenderOptions o;
+        o.ao_samples = 12;
+        o.ao_first_sample = 5;
+        o.ao_radius = 2.0f;
+        o.denoise.enabled = true;
+        const FullFrame want = render_everything(cpu, camera, o);
+        for (FrameSchedule schedule : {FrameSchedule::fused, FrameSchedule::persistent, FrameSchedule::separate_ao,
+                                       FrameSchedule::sorted_ao}) {
+            o.schedule = schedule;
+            const std::string what = std::string(name) + " / " + frame_schedule_name(schedule);
+            const FullFrame got = render_everything(scene.accel(), camera, o);
+            EXPECT_EQ(got.frame.face_ids, want.frame.face_ids) << what;
+            expect_same_bits(got.frame.t, want.frame.t, what + ": t");
+            expect_same_bits(got.frame.ao_noisy, want.frame.ao_noisy, what + ": AO before the denoiser");
+            expect_same_bits(got.frame.ao, want.frame.ao, what + ": denoised AO");
+            EXPECT_EQ(0, std::memcmp(got.normals.data(), want.normals.data(), want.normals.size() * sizeof(Vec3))) << what;
+        }
+        // The Frame call (host outputs staged through the framebuffers) and the denoiser alone.
+        o.schedule = FrameSchedule::fused;
+        const Frame frame = scene.render(camera, o);
+        expect_same_bits(frame.ao, want.frame.ao, std::string(name) + ": Frame call");
+        expect_same_bits(denoise_ao(camera, want.frame.face_ids, want.frame.t, want.normals, want.frame.ao_noisy, 12, o.denoise),
+                         want.frame.ao, std::string(name) + ": host denoise_ao");
+    }
+}

@@ -212,3 +212,15 @@ def test_a_million_rays_from_torch(torch):
     assert len(hits.t) == 1920 * 1080
     ref = bvhforge.Accel(v, f).closest_hit(o, d)
     assert np.array_equal(hits.prim.cpu().numpy(), ref.prim)
+
+
+def test_ao_ranges_radius_and_denoise_equal_the_cpu(torch):
+    v, f = grid_mesh(40, 40)
+    cam = bvhforge.look_at((0.5, -0.6, 0.8), (0.5, 0.5, 0.0), (0, 0, 1), width=96, height=64)
+    gpu = bvhforge.Accel(v, f, device="cuda")
+    cpu = bvhforge.Accel(v, f, device="cpu")
+    kw = dict(ao_samples=24, ao_first_sample=5, ao_radius=0.3, denoise=True, normals=True)
+    g = gpu.render(cam, like=torch.empty(0, device="cuda"), **kw)
+    c = cpu.render(cam, **kw)
+    for name in ("face_ids", "t", "ao", "normals", "ao_noisy"):
+        assert np.array_equal(getattr(g, name).cpu().numpy(), getattr(c, name)), name

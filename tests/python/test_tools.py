@@ -147,3 +147,35 @@ def test_ao_rays_are_the_frames_own():
         bvhforge.ao_rays(bvhforge.look_at((0, 0, 1), (0, 0, 0), width=40, height=32), frame, v, f)
     with pytest.raises(bvhforge.Error, match="past the mesh"):
         bvhforge.ao_rays(cam, frame, v[:3], f)
+
+
+def test_progressive_ao_radius_and_denoise():
+    # Frames of consecutive sample ranges average to the frame of all their samples; the AO rays of
+    # a range and radius traced with any_hit give that frame's AO; the denoised frame is
+    # denoise_ao of its noisy frame, and lowers the error against many samples.
+    v, f, cam = bvhforge.procedural_scene(3000, 5)
+    cam.width, cam.height = 64, 36
+    cam.cx, cam.cy, cam.fx, cam.fy = cam.cx / 30, cam.cy / 30, cam.fx / 30, cam.fy / 30
+    accel = bvhforge.Accel(v, f, device="cpu")
+    parts = [accel.render(cam, ao_samples=8, ao_first_sample=8 * k) for k in range(4)]
+    whole = accel.render(cam, ao_samples=32)
+    assert np.array_equal(np.mean([p.ao for p in parts], axis=0, dtype=np.float64).astype(np.float32), whole.ao)
+    near = accel.render(cam, ao_samples=8, ao_first_sample=16, ao_radius=0.5)
+    o, d, pixel = bvhforge.ao_rays(cam, near, v, f, samples=8, first_sample=16, radius=0.5)
+    tmax = np.full(len(o), 0.5, np.float32)
+    occluded = accel.any_hit(o, d, tmin=np.full(len(o), 1e-4, np.float32), tmax=tmax,
+                             ignore=np.asarray(near.face_ids).reshape(-1)[pixel].astype(np.int32))
+    visible = np.ones(cam.width * cam.height)
+    np.add.at(visible, pixel, -np.asarray(occluded, dtype=np.float64) / 8)
+    assert np.array_equal(visible.astype(np.float32).reshape(near.ao.shape), near.ao)
+    assert near.ao.mean() > whole.ao.mean()  # a radius lets light in
+    denoised = accel.render(cam, denoise=True, normals=True)
+    assert np.array_equal(denoised.ao_noisy, accel.render(cam).ao)
+    assert denoised.normals.shape == (36, 64, 3)
+    assert np.array_equal(bvhforge.denoise_ao(cam, denoised, denoised.ao_noisy, 8), denoised.ao)
+    reference = accel.render(cam, ao_samples=1024).ao
+    assert np.mean((denoised.ao - reference) ** 2) < np.mean((denoised.ao_noisy - reference) ** 2) / 2
+    with pytest.raises(bvhforge.Error):
+        accel.render(cam, ao_radius=0.0)
+    with pytest.raises(bvhforge.Error):
+        accel.render(cam, ao_samples=0, denoise=True)

@@ -71,15 +71,13 @@ __device__ __forceinline__ void frame_pixel(uint32_t samples) {
     memcpy(&cam, params.camera, sizeof cam);
     if (i >= cam.width || j >= cam.height) return;
     PackedTriangle tri{};
-    int32_t face;
-    float t, occlusion;
-    core::render_pixel(
-        cam, i, j, samples, &tri, [&](const core::RayData& r) { return trace_closest(r, tri); },
-        [&](const core::RayData& r, uint32_t ignore) { return trace_occluded<kIgnore>(r, ignore); }, face, t, occlusion);
+    const core::PixelResult r = core::render_pixel(
+        cam, i, j, core::AoParams{samples}, &tri, [&](const core::RayData& ray) { return trace_closest(ray, tri); },
+        [&](const core::RayData& ray, uint32_t ignore) { return trace_occluded<kIgnore>(ray, ignore); });
     const size_t p = size_t(j) * cam.width + i;
-    if (params.face_ids) params.face_ids[p] = face;
-    if (params.t) params.t[p] = t;
-    if (params.ao && samples) params.ao[p] = occlusion;
+    if (params.face_ids) params.face_ids[p] = r.face_id;
+    if (params.t) params.t[p] = r.t;
+    if (params.ao && samples) params.ao[p] = r.ao;
 }
 
 }  // namespace
