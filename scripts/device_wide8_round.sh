@@ -50,7 +50,9 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | 
 optix=()
 [ -f "$root/.carry/optix/include/optix.h" ] && optix=(-DBVHF_OPTIX_INCLUDE="$root/.carry/optix/include")
 python=()
-[[ "$stages" == *p* || "$stages" == *a* ]] && python=(-DBVHF_PYTHON=ON -DPython_EXECUTABLE="$(command -v python3)")
+# Stage a's quality study (BVHF_AO_QUALITY=0 skips it) needs the Python module too.
+[[ "$stages" == *p* || ( "$stages" == *a* && "${BVHF_AO_QUALITY:-1}" != 0 ) ]] &&
+  python=(-DBVHF_PYTHON=ON -DPython_EXECUTABLE="$(command -v python3)")
 "$root/scripts/device_configure.sh" "$build" "$out/configure.log" "${optix[@]}" "${python[@]}" || finish 1
 targets=(bvhforge test_accel)
 [[ "$stages" == *6* || "$stages" == *r* || "$stages" == *a* ]] && targets+=(test_cuda)
@@ -117,7 +119,7 @@ if has a 60; then
     echo "-- bench --denoise --ao-radius 1 (rc=$?)" | say
     grep -E "^  [a-z+]+ +build " "$out/bench-ao.log" | sed 's/.*frame/frame/' | cut -c1-220 | say
   fi
-  if has a 90; then
+  if [ "${BVHF_AO_QUALITY:-1}" != 0 ] && has a 90; then
     mkdir -p "$OUT/ao-quality"
     (cd "$root" && PYTHONPATH="$build/python" timeout $((deadline - $(date +%s) - 15)) python3 bench/ao_quality.py \
        --shared "$BVHF_SHARED_DIR" --device cuda --out "$OUT/ao-quality" > "$out/ao-quality.log" 2>&1; echo "ao_quality rc=$?") | say

@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "core/layout.h"
+#include "core/math/bits.h"
 #include "core/math/vec.h"
 
 namespace bvhforge::core {
@@ -32,20 +33,9 @@ BVHF_HD uint32_t ao_seed(uint32_t pixel_index, float t_best) {
 /// LCG stream (whose consecutive pairs lie on a lattice).
 inline constexpr uint32_t kAoPassSamples = 8;
 
-/// A 32-bit integer hash with low bias (Wellons' "lowbias32", 2018): every input bit reaches every
-/// output bit.
-BVHF_HD uint32_t mix32(uint32_t x) {
-    x ^= x >> 16;
-    x *= 0x7feb352du;
-    x ^= x >> 15;
-    x *= 0x846ca68bu;
-    x ^= x >> 16;
-    return x;
-}
-
 /// The LCG seed of AO pass `pass` of a pixel whose course seed is `seed`.
 BVHF_HD uint32_t ao_pass_seed(uint32_t seed, uint32_t pass) {
-    return pass == 0 ? seed : mix32(seed ^ mix32(pass));
+    return pass == 0 ? seed : lowbias32(seed ^ lowbias32(pass));
 }
 
 /// Which AO samples a frame traces: samples first .. first + samples - 1 of every hit pixel (so

@@ -17,16 +17,18 @@
 
 namespace bvhforge::core {
 
-/// What the filter knows of a pixel's surface.
-struct DenoiseGuide {
+/// What the filter knows of a pixel's surface (32 bytes, aligned so a GPU thread reads a tap's
+/// guide in two 16-byte loads).
+struct alignas(16) DenoiseGuide {
     Vec3 position;    ///< the primary hit point
     Vec3 normal;      ///< the AO frame's normal
     int32_t face;     ///< -1 for the background (never filtered, never a tap)
     float footprint;  ///< the world size of one pixel at the hit: t / fx
 };
+static_assert(sizeof(DenoiseGuide) == 32);
 
 /// A pixel's AO estimate and the variance of that estimate.
-struct AoMoments {
+struct alignas(8) AoMoments {
     float ao;
     float variance;
 };
@@ -55,21 +57,20 @@ inline DenoiseParams denoise_params(const DenoiseOptions& o) {
 BVHF_HD float exp_nonpositive(float x) {
     if (!(x > -80.0f)) return 0.0f;
     if (x >= 0.0f) return 1.0f;
-    const int n = -static_cast<int>(ffma(-x, 1.44269504089f, 0.5f));  // round(x / ln 2), in [-116, 0]
+    // Separate multiplies and adds, not ffma: the host's std::fma is a library call, slow where
+    // the compiler may not assume an FMA unit.
+    const int n = -static_cast<int>(fadd(fmul(-x, 1.44269504089f), 0.5f));  // round(x / ln 2), in [-116, 0]
     const float fn = static_cast<float>(n);
-    const float r = ffma(fn, 2.12194440e-4f, ffma(fn, -0.693359375f, x));
-    float p = 1.9875691500e-4f;  // Horner's rule in fused multiply-adds (rounded once on both devices)
-    p = ffma(p, r, 1.3981999507e-3f);
-    p = ffma(p, r, 8.3334519073e-3f);
-    p = ffma(p, r, 4.1665795894e-2f);
-    p = ffma(p, r, 1.6666665459e-1f);
-    p = ffma(p, r, 5.0000001201e-1f);
-    const float e = fadd(ffma(fmul(p, r), r, r), 1.0f);
+    const float r = fsub(fsub(x, fmul(fn, 0.693359375f)), fmul(fn, -2.12194440e-4f));
+    float p = 1.9875691500e-4f;
+    p = fadd(fmul(p, r), 1.3981999507e-3f);
+    p = fadd(fmul(p, r), 8.3334519073e-3f);
+    p = fadd(fmul(p, r), 4.1665795894e-2f);
+    p = fadd(fmul(p, r), 1.6666665459e-1f);
+    p = fadd(fmul(p, r), 5.0000001201e-1f);
+    const float e = fadd(fadd(fmul(fmul(p, r), r), r), 1.0f);
     return fmul(e, bits_float(static_cast<unsigned>(n + 127) << 23));
 }
-
-/// a . b in fused multiply-adds.
-BVHF_HD float dot_fma(Vec3 a, Vec3 b) { return ffma(a.x, b.x, ffma(a.y, b.y, fmul(a.z, b.z))); }
 
 /// The guide of pixel (i, j) from its frame's face id, t and normal.
 BVHF_HD DenoiseGuide denoise_guide(const Camera& cam, uint32_t i, uint32_t j, int32_t face, float t, Vec3 normal) {
@@ -112,7 +113,8 @@ BVHF_HD AoMoments denoise_pixel(const DenoiseGuide* guides, const AoMoments* in,
             var_weight = fadd(var_weight, k);
         }
     }
-    // Reciprocals once per pixel: the taps multiply.
+    // The centre's plane n . x = plane_offset, and reciprocals once per pixel: the taps multiply.
+    const float plane_offset = dot(gp.normal, gp.position);
     const float inv_ao_scale = fdiv(1.0f, fadd(fmul(params.sigma_ao, fsqrt(fdiv(var_sum, var_weight))), 1e-6f));
     const float inv_plane_scale = fdiv(1.0f, fmul(fmul(params.sigma_plane, gp.footprint), static_cast<float>(step)));
     constexpr float kB3[5] = {1.0f / 16, 1.0f / 4, 3.0f / 8, 1.0f / 4, 1.0f / 16};
@@ -133,19 +135,22 @@ BVHF_HD AoMoments denoise_pixel(const DenoiseGuide* guides, const AoMoments* in,
             const AoMoments mq = in[q];
             float w = fmul(kB3[dx + 2], kB3[dy + 2]);
             if (q != p) {
-                if (gq.face != gp.face) {  // the same triangle is the same plane: weights of 1
-                    float wn = fmax_nn(dot_fma(gp.normal, gq.normal), 0.0f);
+                // The plane and AO factors as one exp of the sum of their exponents.
+                float exponent = fmul(fabs_(fsub(mq.ao, mp.ao)), inv_ao_scale);
+                if (gq.face != gp.face) {  // the same triangle is the same plane: factors of 1
+                    float wn = fmax_nn(dot(gp.normal, gq.normal), 0.0f);
                     for (uint32_t k = 0; k < params.normal_power_log2; ++k) wn = fmul(wn, wn);
                     if (wn == 0.0f) continue;  // a weight of 0 adds nothing
-                    const float plane = fabs_(dot_fma(gp.normal, gq.position - gp.position));
-                    w = fmul(w, fmul(wn, exp_nonpositive(-fmul(fmul(plane, inv_plane_scale), kInvDistance[dy + 2][dx + 2]))));
+                    w = fmul(w, wn);
+                    const float plane = fabs_(fsub(dot(gp.normal, gq.position), plane_offset));
+                    exponent = fadd(exponent, fmul(fmul(plane, inv_plane_scale), kInvDistance[dy + 2][dx + 2]));
                 }
-                // AO of a few samples takes few values: equal neighbours are common, e^0 is 1.
-                if (mq.ao != mp.ao) w = fmul(w, exp_nonpositive(-fmul(fabs_(fsub(mq.ao, mp.ao)), inv_ao_scale)));
+                // AO of a few samples takes few values: equal neighbours on one face are common.
+                if (exponent != 0.0f) w = fmul(w, exp_nonpositive(-exponent));
             }
             sum_w = fadd(sum_w, w);
-            sum_ao = ffma(w, mq.ao, sum_ao);
-            sum_var = ffma(fmul(w, w), mq.variance, sum_var);
+            sum_ao = fadd(sum_ao, fmul(w, mq.ao));
+            sum_var = fadd(sum_var, fmul(fmul(w, w), mq.variance));
         }
     }
     // The centre's own weight (9 / 64) keeps sum_w positive.

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "bvhforge/types.h"
+#include "core/math/bits.h"
 
 namespace bvhforge::procedural {
 
@@ -156,14 +157,7 @@ private:
     uint64_t state_;
 };
 
-inline uint32_t hash_u32(uint32_t x) {
-    x ^= x >> 16;
-    x *= 0x7FEB352Du;
-    x ^= x >> 15;
-    x *= 0x846CA68Bu;
-    x ^= x >> 16;
-    return x;
-}
+inline uint32_t hash_u32(uint32_t x) { return core::lowbias32(x); }
 
 // ---------------------------------------------------------------------------------------------
 // Gradient noise (Perlin 2002 "improved noise": quintic fade, 12 edge gradients) on a hashed

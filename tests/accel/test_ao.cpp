@@ -60,30 +60,6 @@ Camera room_camera(uint32_t width = 96, uint32_t height = 72) {
     return camera_from_look_at(look, width, height);
 }
 
-/// What a frame renders with its normals (FrameOutputs, host arrays).
-struct FullFrame {
-    Frame frame;
-    std::vector<Vec3> normals;
-};
-
-FullFrame render_full(Accel& accel, const Camera& camera, const RenderOptions& o) {
-    FullFrame f;
-    f.frame = make_frame(camera, true);
-    const size_t pixels = f.frame.face_ids.size();
-    f.normals.resize(pixels);
-    FrameOutputs out;
-    out.face_ids = host_view(f.frame.face_ids.data(), pixels);
-    out.t = host_view(f.frame.t.data(), pixels);
-    out.ao = host_view(f.frame.ao.data(), pixels);
-    out.normals = host_view(&f.normals[0].x, pixels, 3);
-    if (o.denoise.enabled) {
-        f.frame.ao_noisy.resize(pixels);
-        out.ao_noisy = host_view(f.frame.ao_noisy.data(), pixels);
-    }
-    accel.render(camera, o, out);
-    return f;
-}
-
 /// The course's LCG, written out again: the reference for the first pass.
 float course_lcg(uint32_t& s) {
     s = s * 1664525u + 1013904223u;
@@ -222,9 +198,9 @@ TEST_P(AoOn, TheDenoisedFrameIsTheFilterOfItsNoisyFrame) {
     accel.build(mesh);
     const Camera camera = room_camera();
     RenderOptions o;
-    const FullFrame plain = render_full(accel, camera, o);
+    const bvhf_test::FullFrame plain = bvhf_test::render_every_output(accel, camera, o);
     o.denoise.enabled = true;
-    const FullFrame denoised = render_full(accel, camera, o);
+    const bvhf_test::FullFrame denoised = bvhf_test::render_every_output(accel, camera, o);
     EXPECT_EQ(denoised.frame.ao_noisy, plain.frame.ao);
     EXPECT_EQ(denoised.frame.face_ids, plain.frame.face_ids);
     const std::vector<float> expected =
@@ -378,7 +354,7 @@ TEST(Denoiser, EqualsADoublePrecisionFilterOfTheSameFormulas) {
     accel.build(mesh);
     const Camera camera = room_camera();
     RenderOptions o;
-    const FullFrame f = render_full(accel, camera, o);
+    const bvhf_test::FullFrame f = bvhf_test::render_every_output(accel, camera, o);
     for (uint32_t levels : {1u, 3u, 5u}) {
         DenoiseOptions d;
         d.levels = levels;

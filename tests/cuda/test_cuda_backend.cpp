@@ -346,30 +346,6 @@ TEST(Cuda, TreeletFramesEqualTheCpuAndBruteForce) {
 
 namespace {
 
-/// A frame with every output (normals, and the noisy AO with denoise) on the host.
-struct FullFrame {
-    Frame frame;
-    std::vector<Vec3> normals;
-};
-
-FullFrame render_everything(Accel& accel, const Camera& camera, const RenderOptions& o) {
-    FullFrame f;
-    f.frame = make_frame(camera, true);
-    const size_t pixels = f.frame.face_ids.size();
-    f.normals.resize(pixels);
-    FrameOutputs out;
-    out.face_ids = host_view(f.frame.face_ids.data(), pixels);
-    out.t = host_view(f.frame.t.data(), pixels);
-    out.ao = host_view(f.frame.ao.data(), pixels);
-    out.normals = host_view(&f.normals[0].x, pixels, 3);
-    if (o.denoise.enabled) {
-        f.frame.ao_noisy.resize(pixels);
-        out.ao_noisy = host_view(f.frame.ao_noisy.data(), pixels);
-    }
-    accel.render(camera, o, out);
-    return f;
-}
-
 void expect_same_bits(const std::vector<float>& gpu, const std::vector<float>& cpu, const std::string& what) {
     ASSERT_EQ(gpu.size(), cpu.size()) << what;
     size_t differ = 0;
@@ -398,12 +374,12 @@ TEST(Cuda, AoRangesRadiusNormalsAndDenoisedFramesEqualTheCpu) {
         o.ao_first_sample = 5;
         o.ao_radius = 2.0f;
         o.denoise.enabled = true;
-        const FullFrame want = render_everything(cpu, camera, o);
+        const bvhf_test::FullFrame want = bvhf_test::render_every_output(cpu, camera, o);
         for (FrameSchedule schedule : {FrameSchedule::fused, FrameSchedule::persistent, FrameSchedule::separate_ao,
                                        FrameSchedule::sorted_ao}) {
             o.schedule = schedule;
             const std::string what = std::string(name) + " / " + frame_schedule_name(schedule);
-            const FullFrame got = render_everything(scene.accel(), camera, o);
+            const bvhf_test::FullFrame got = bvhf_test::render_every_output(scene.accel(), camera, o);
             EXPECT_EQ(got.frame.face_ids, want.frame.face_ids) << what;
             expect_same_bits(got.frame.t, want.frame.t, what + ": t");
             expect_same_bits(got.frame.ao_noisy, want.frame.ao_noisy, what + ": AO before the denoiser");

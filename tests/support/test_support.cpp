@@ -66,4 +66,23 @@ std::string device_name(const testing::TestParamInfo<bvhforge::Device>& info) {
     return info.param.is_cpu() ? "cpu" : "cuda";
 }
 
+FullFrame render_every_output(bvhforge::Accel& accel, const bvhforge::Camera& camera, const bvhforge::RenderOptions& o) {
+    using namespace bvhforge;
+    FullFrame f;
+    f.frame = make_frame(camera, true);
+    const size_t pixels = f.frame.face_ids.size();
+    f.normals.resize(pixels);
+    FrameOutputs out;
+    out.face_ids = host_view(f.frame.face_ids.data(), pixels);
+    out.t = host_view(f.frame.t.data(), pixels);
+    out.ao = host_view(f.frame.ao.data(), pixels);
+    out.normals = host_view(&f.normals[0].x, pixels, 3);
+    if (o.denoise.enabled) {
+        f.frame.ao_noisy.resize(pixels);
+        out.ao_noisy = host_view(f.frame.ao_noisy.data(), pixels);
+    }
+    accel.render(camera, o, out);
+    return f;
+}
+
 }  // namespace bvhf_test

@@ -44,6 +44,13 @@ void write_file(const std::string& path, const std::string& bytes);
 /// whose AO value differs), compared bit for bit.
 size_t count_frame_differences(const bvhforge::Frame& a, const bvhforge::Frame& b, bool ao);
 
+/// A frame with every output on the host: normals, and with denoise the AO before the filter.
+struct FullFrame {
+    bvhforge::Frame frame;
+    std::vector<bvhforge::Vec3> normals;
+};
+FullFrame render_every_output(bvhforge::Accel& accel, const bvhforge::Camera& camera, const bvhforge::RenderOptions& options);
+
 /// The devices of this machine, for tests parameterised by device: the CPU always, CUDA device 0
 /// where there is a GPU.
 std::vector<bvhforge::Device> devices_under_test();
