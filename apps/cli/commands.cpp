@@ -531,7 +531,8 @@ int run_bench(Args& args) {
                     (width == 4 ? row.convert4_ms : row.convert8_ms) = median(ms);
                 }
             }
-            std::vector<double> frame_times, primary_times;
+            std::vector<double> frame_times;
+            double primary_ms = 0;
             double json_brute_ms = 0;
             FrameSummary fs;
             if (frames > 0) {
@@ -541,18 +542,7 @@ int run_bench(Args& args) {
                     progress.detail("frame " + std::to_string(k + 1) + "/" + std::to_string(frames));
                     frame_times.push_back(time_frame(accel, camera, render_opts));
                 }
-                RenderOptions primary = render_opts;
-                primary.ao_samples = 0;
-                time_frame(accel, camera, primary);
-                for (uint32_t k = 0; k < frames; ++k) {
-                    progress.detail("primary " + std::to_string(k + 1) + "/" + std::to_string(frames));
-                    primary_times.push_back(time_frame(accel, camera, primary));
-                }
-                const double pixels = double(camera.width) * camera.height;
-                row.frame_ms = median(frame_times);
-                row.frame_mrays = pixels * render_opts.ao_samples / row.frame_ms / 1e3;
-                row.primary_mrays = pixels / median(primary_times) / 1e3;
-                row.hit = fs.hit_fraction;
+                // The median of `frames` frames of `o` after a warm-up.
                 const auto median_frame = [&](const RenderOptions& o, const char* what) {
                     std::vector<double> ms;
                     time_frame(accel, camera, o);
@@ -562,6 +552,14 @@ int run_bench(Args& args) {
                     }
                     return median(ms);
                 };
+                RenderOptions primary = render_opts;
+                primary.ao_samples = 0;
+                primary_ms = median_frame(primary, "primary");
+                const double pixels = double(camera.width) * camera.height;
+                row.frame_ms = median(frame_times);
+                row.frame_mrays = pixels * render_opts.ao_samples / row.frame_ms / 1e3;
+                row.primary_mrays = pixels / primary_ms / 1e3;
+                row.hit = fs.hit_fraction;
                 if (with_radius) {
                     RenderOptions radius = render_opts;
                     radius.ao_radius = extras.ao_radius;
@@ -667,7 +665,7 @@ int run_bench(Args& args) {
                 json.value("width", uint64_t(camera.width)).value("height", uint64_t(camera.height));
                 json.value("camera", camera_source);
                 json.value("frame_ms_median", row.frame_ms).value("frame_mrays_per_s", row.frame_mrays);
-                json.value("primary_ms_median", median(primary_times)).value("primary_mrays_per_s", row.primary_mrays);
+                json.value("primary_ms_median", primary_ms).value("primary_mrays_per_s", row.primary_mrays);
                 json.value("hit_fraction", fs.hit_fraction).value("mean_ao", fs.mean_ao);
                 if (json_brute_ms > 0) json.value("brute_force_frame_ms", json_brute_ms);
                 if (with_radius) {

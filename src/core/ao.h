@@ -38,6 +38,14 @@ BVHF_HD uint32_t ao_pass_seed(uint32_t seed, uint32_t pass) {
     return pass == 0 ? seed : lowbias32(seed ^ lowbias32(pass));
 }
 
+/// The LCG state that draws sample `s` of a pixel whose course seed is `seed`: its pass's seed
+/// advanced past the draws of the samples before it in the pass.
+BVHF_HD uint32_t ao_sample_rng(uint32_t seed, uint32_t s) {
+    uint32_t rng = ao_pass_seed(seed, s / kAoPassSamples);
+    for (uint32_t k = 0; k < 2 * (s % kAoPassSamples); ++k) lcg_next(rng);
+    return rng;
+}
+
 /// Which AO samples a frame traces: samples first .. first + samples - 1 of every hit pixel (so
 /// frames with consecutive ranges accumulate), each ray ending at `radius` (the course's rays are
 /// unbounded: FLT_MAX).
@@ -120,8 +128,7 @@ BVHF_HD float ao_from_hits(uint32_t hits, uint32_t samples) {
 /// pass (ao_pass_seed of `seed`, the pixel's ao_seed) advanced past the draws of the samples
 /// before it in the pass.
 BVHF_HD Vec3 ao_sample_direction(const AoFrame& f, uint32_t seed, uint32_t s) {
-    uint32_t rng = ao_pass_seed(seed, s / kAoPassSamples);
-    for (uint32_t k = 0; k < 2 * (s % kAoPassSamples); ++k) lcg_next(rng);
+    uint32_t rng = ao_sample_rng(seed, s);
     const float u1 = lcg_next(rng);
     const float u2 = lcg_next(rng);
     return ao_direction(f, u1, u2);
@@ -137,10 +144,7 @@ BVHF_HD float ambient_occlusion(uint32_t pixel_index, const AoFrame& f, const Hi
     uint32_t rng = 0, hits = 0;
     for (uint32_t k = 0; k < ao.samples; ++k) {
         const uint32_t s = ao.first + k;
-        if (k == 0 || s % kAoPassSamples == 0) {
-            rng = ao_pass_seed(seed, s / kAoPassSamples);
-            for (uint32_t skip = 0; skip < 2 * (s % kAoPassSamples); ++skip) lcg_next(rng);
-        }
+        if (k == 0 || s % kAoPassSamples == 0) rng = ao_sample_rng(seed, s);
         const float u1 = lcg_next(rng);
         const float u2 = lcg_next(rng);
         if (any_hit(f.origin, ao_direction(f, u1, u2), hit.prim)) ++hits;

@@ -33,25 +33,6 @@ struct alignas(8) AoMoments {
     float variance;
 };
 
-/// The filter's parameters (DenoiseOptions, checked by the front).
-struct DenoiseParams {
-    uint32_t levels = 5;
-    float sigma_ao = 4.0f;           ///< SVGF's sigma_l
-    uint32_t normal_power_log2 = 4;  ///< the normal weight is dot^(2^4)
-    float sigma_plane = 1.0f;        ///< plane distance, in pixel footprints per pixel of tap offset
-};
-
-/// The parameters of checked options (check_denoise_options).
-inline DenoiseParams denoise_params(const DenoiseOptions& o) {
-    DenoiseParams p;
-    p.levels = o.levels;
-    p.sigma_ao = o.sigma_ao;
-    p.normal_power_log2 = 0;
-    while ((1u << p.normal_power_log2) < o.normal_power) ++p.normal_power_log2;
-    p.sigma_plane = o.sigma_plane;
-    return p;
-}
-
 /// e^x for x <= 0 within a few ulp, 0 below -80 (and for NaN): Cody-Waite reduction by ln 2 and
 /// Cephes' expf polynomial, in fp.h operations, so identical on host and device.
 BVHF_HD float exp_nonpositive(float x) {
@@ -93,7 +74,7 @@ BVHF_HD AoMoments initial_moments(float ao, uint32_t samples) {
 /// One a-trous level at pixel (i, j) of a width x height frame: the taps (i + dx * step, j + dy *
 /// step) for dx, dy in -2..2, over `in`, giving the pixel's filtered AO and variance.
 BVHF_HD AoMoments denoise_pixel(const DenoiseGuide* guides, const AoMoments* in, uint32_t width, uint32_t height, uint32_t i,
-                                uint32_t j, uint32_t step, const DenoiseParams& params) {
+                                uint32_t j, uint32_t step, const DenoiseOptions& params) {
     const size_t p = size_t(j) * width + i;
     const DenoiseGuide gp = guides[p];
     const AoMoments mp = in[p];
@@ -139,7 +120,7 @@ BVHF_HD AoMoments denoise_pixel(const DenoiseGuide* guides, const AoMoments* in,
                 float exponent = fmul(fabs_(fsub(mq.ao, mp.ao)), inv_ao_scale);
                 if (gq.face != gp.face) {  // the same triangle is the same plane: factors of 1
                     float wn = fmax_nn(dot(gp.normal, gq.normal), 0.0f);
-                    for (uint32_t k = 0; k < params.normal_power_log2; ++k) wn = fmul(wn, wn);
+                    for (uint32_t power = 1; power < params.normal_power; power *= 2) wn = fmul(wn, wn);  // a power of two
                     if (wn == 0.0f) continue;  // a weight of 0 adds nothing
                     w = fmul(w, wn);
                     const float plane = fabs_(fsub(dot(gp.normal, gq.position), plane_offset));

@@ -11,7 +11,6 @@ void denoise_ao_cpu(const Camera& camera, const int32_t* face_ids, const float* 
                     uint32_t samples, const DenoiseOptions& options, float* out) {
     const uint32_t w = camera.width, h = camera.height;
     const size_t pixels = size_t(w) * h;
-    const core::DenoiseParams params = core::denoise_params(options);
     std::vector<core::DenoiseGuide> guides(pixels);
     std::vector<core::AoMoments> a(pixels), b(pixels);
     cpu::parallel_for_dynamic(int64_t(h), 8, [&](int64_t j) {
@@ -21,10 +20,10 @@ void denoise_ao_cpu(const Camera& camera, const int32_t* face_ids, const float* 
             a[p] = core::initial_moments(ao[p], samples);
         }
     });
-    for (uint32_t level = 0; level < params.levels; ++level) {
+    for (uint32_t level = 0; level < options.levels; ++level) {
         cpu::parallel_for_dynamic(int64_t(h), 8, [&](int64_t j) {
             for (uint32_t i = 0; i < w; ++i) {
-                b[size_t(j) * w + i] = core::denoise_pixel(guides.data(), a.data(), w, h, i, uint32_t(j), 1u << level, params);
+                b[size_t(j) * w + i] = core::denoise_pixel(guides.data(), a.data(), w, h, i, uint32_t(j), 1u << level, options);
             }
         });
         a.swap(b);

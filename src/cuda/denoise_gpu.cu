@@ -10,7 +10,7 @@ namespace bvhforge::cuda {
 namespace {
 
 __global__ void denoise_level_kernel(const core::DenoiseGuide* guides, const core::AoMoments* in, core::AoMoments* out,
-                                     uint32_t width, uint32_t height, uint32_t step, core::DenoiseParams params) {
+                                     uint32_t width, uint32_t height, uint32_t step, DenoiseOptions params) {
     const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
     const uint32_t j = blockIdx.y * blockDim.y + threadIdx.y;
     if (i >= width || j >= height) return;
@@ -23,7 +23,6 @@ void CudaBackend::denoise_ao(const Camera& camera, const int32_t* d_face_ids, co
                              const float* d_ao, uint32_t samples, const DenoiseOptions& options, float* d_out) {
     const uint32_t w = camera.width, h = camera.height;
     const size_t pixels = size_t(w) * h;
-    const core::DenoiseParams params = core::denoise_params(options);
     core::DenoiseGuide* guides = denoise_guides.ensure(pixels);
     core::AoMoments* a = denoise_moments[0].ensure(pixels);
     core::AoMoments* b = denoise_moments[1].ensure(pixels);
@@ -34,9 +33,9 @@ void CudaBackend::denoise_ao(const Camera& camera, const int32_t* d_face_ids, co
     });
     const dim3 block(16, 8);
     const dim3 grid(blocks_for(w, block.x), blocks_for(h, block.y));
-    for (uint32_t level = 0; level < params.levels; ++level) {
+    for (uint32_t level = 0; level < options.levels; ++level) {
         launch("denoise_level", grid, block, stream_, denoise_level_kernel, static_cast<const core::DenoiseGuide*>(guides),
-               static_cast<const core::AoMoments*>(a), b, w, h, 1u << level, params);
+               static_cast<const core::AoMoments*>(a), b, w, h, 1u << level, options);
         std::swap(a, b);
     }
     const core::AoMoments* result = a;
