@@ -92,6 +92,18 @@ HWY_INLINE uint32_t mask_bits(M m) {
     return bytes[0];
 }
 
+/// Bits of the node's leaf children (kLeafFlag set; empty slots too, which no ray enters).
+HWY_INLINE uint32_t leaf_children(const Simd8Node& node) {
+    const D d;
+    const hn::RebindToSigned<D> di;
+    uint32_t bits = 0;
+    for (size_t c = 0; c < kWidth; c += kN) {
+        const auto child = hn::BitCast(di, hn::LoadU(hn::RebindToUnsigned<D>(), node.child + c));
+        bits |= mask_bits(hn::RebindMask(d, hn::Lt(child, hn::Zero(di)))) << c;
+    }
+    return bits;
+}
+
 /// core::intersect_box for the node's 8 children at once: bit j of the result says child j is
 /// entered, at t_entry[j].
 HWY_INLINE uint32_t intersect_children(const Simd8Node& node, const RayLanes& r, float tmax, float* t_entry) {
@@ -270,15 +282,31 @@ HWY_INLINE bool for_each_leaf_block(const TriangleBlock* blocks, uint32_t ref, u
     return false;
 }
 
-/// Orders entries by entry distance, nearest first or (kFarthestFirst) farthest first
-/// (insertion sort: at most 8).
-template <bool kFarthestFirst>
+/// Orders entries by entry distance, nearest first (insertion sort: at most 8).
 HWY_INLINE void sort_by_distance(Entry* e, uint32_t n) {
     for (uint32_t i = 1; i < n; ++i) {
         const Entry x = e[i];
         uint32_t j = i;
-        for (; j > 0 && (kFarthestFirst ? e[j - 1].t < x.t : e[j - 1].t > x.t); --j) e[j] = e[j - 1];
+        for (; j > 0 && e[j - 1].t > x.t; --j) e[j] = e[j - 1];
         e[j] = x;
+    }
+}
+
+/// The any-hit walk's order of a node's entered inner children `bits` (at least three): their
+/// indices written to ref[0..n-1] by entry distance ascending (an insertion sort as they are
+/// gathered), so that ref[n-1], the farthest, is taken next and the others are pushed as they lie.
+/// (A branch-free bitonic network over the 8 lanes was no faster: docs/performance.md, issue 15.)
+HWY_INLINE void order_children(const Simd8Node& node, const float* t_entry, uint32_t bits, uint32_t* ref) {
+    float t[kWidth];
+    for (uint32_t m = 0; bits; bits &= bits - 1, ++m) {
+        const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
+        uint32_t i = m;
+        for (; i > 0 && t[i - 1] > t_entry[j]; --i) {
+            ref[i] = ref[i - 1];
+            t[i] = t[i - 1];
+        }
+        ref[i] = node.child[j];
+        t[i] = t_entry[j];
     }
 }
 
@@ -298,16 +326,12 @@ HWY_INLINE bool leaf_hit(const TriangleBlock* blocks, uint32_t ref, uint32_t cou
     });
 }
 
-/// The one traversal loop of both queries. Closest hit: a node's entered children (leaves too)
-/// sorted nearest first, the nearest taken next and the others pushed, an entry popped beyond the
-/// best hit skipped (core::entry_within); `best` gets the hit core::hit_precedes puts first.
-/// Any hit (kAnyHit): a node's leaf children tested as soon as they are found (as traverse_bvh2
-/// does), its inner children taken farthest first, which on the standard scenes' AO rays beats
-/// nearest first by 1.3-1.5x (the nearest box holds the ray's own surface, which seldom occludes;
-/// docs/performance.md); the first hit of a triangle other than `ignore` ends the walk.
-template <core::TestKind kTest, bool kAnyHit, bool kCount = false>
-bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::SlotHit& best,
-              core::TraversalStatus& status, Simd8Counts* counts = nullptr) {
+/// The closest hit: a node's entered children (leaves too) sorted nearest first, the nearest taken
+/// next and the others pushed, an entry popped beyond the best hit skipped (core::entry_within);
+/// `best` gets the hit core::hit_precedes puts first.
+template <core::TestKind kTest, bool kCount = false>
+void closest_walk(const Simd8Bvh& wide, const core::RayData& ray, core::SlotHit& best, core::TraversalStatus& status,
+                  Simd8Counts* counts = nullptr) {
     const RayLanes lanes = ray_lanes(ray);
     const Simd8Node* nodes = wide.nodes.data();
     const TriangleBlock* blocks = wide.blocks.data();
@@ -323,32 +347,44 @@ bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
             if constexpr (kCount) ++counts->nodes;
             uint32_t bits = intersect_children(node, lanes, tmax, t_entry);
             if (bits != 0) {
+                // One child entered (the most common case) or two: no gather and sort (1.02-1.09x on
+                // primary rays, docs/performance.md, issue 15).
+                if ((bits & (bits - 1)) == 0) {
+                    const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
+                    cur = Entry{node.child[j], node.count[j], t_entry[j]};
+                    continue;
+                }
+                if (std::popcount(bits) == 2) {
+                    if (sp + 1 > kStackSize) {
+                        status.stack_overflow = true;
+                        return;
+                    }
+                    const uint32_t a = static_cast<uint32_t>(__builtin_ctz(bits));
+                    const uint32_t b = static_cast<uint32_t>(__builtin_ctz(bits & (bits - 1)));
+                    const bool a_next = t_entry[a] <= t_entry[b];
+                    const uint32_t next = a_next ? a : b, other = a_next ? b : a;
+                    stack[sp++] = Entry{node.child[other], node.count[other], t_entry[other]};
+                    cur = Entry{node.child[next], node.count[next], t_entry[next]};
+                    continue;
+                }
                 Entry found[kWidth];
                 uint32_t n = 0;
-                while (bits) {
+                for (; bits; bits &= bits - 1) {
                     const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
-                    bits &= bits - 1;
-                    // Any hit: leaves right away, the likeliest and cheapest way to finish.
-                    if (kAnyHit && (node.child[j] & kLeafFlag)) {
-                        if constexpr (kCount) counts->triangles += node.count[j];
-                        if (leaf_hit<kTest>(blocks, node.child[j], node.count[j], ray, tmax, ignore)) return true;
-                        continue;
-                    }
                     found[n++] = Entry{node.child[j], node.count[j], t_entry[j]};
                 }
-                if (n == 0) goto pop;
                 if (n > 1) {
-                    sort_by_distance<kAnyHit>(found, n);
+                    sort_by_distance(found, n);
                     if (sp + n - 1 > kStackSize) {
                         status.stack_overflow = true;
-                        return false;
+                        return;
                     }
                     for (uint32_t k = n; k-- > 1;) stack[sp++] = found[k];
                 }
                 cur = found[0];
                 continue;
             }
-        } else if constexpr (!kAnyHit) {  // (any hit never pushes a leaf)
+        } else {
             if constexpr (kCount) counts->triangles += cur.count;
             for_each_leaf_block(blocks, cur.ref, cur.count, [&](const TriangleBlock& b, uint32_t live) {
                 intersect_block<kTest>(b, live, ray, tmax, hits);
@@ -363,26 +399,81 @@ bool traverse(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
                 return false;
             });
         }
-    pop:  // the next entry whose box the ray enters no farther than the best hit
-        for (;;) {
-            if (sp == 0) return false;
+        for (;;) {  // pop the next entry whose box the ray enters no farther than the best hit
+            if (sp == 0) return;
             cur = stack[--sp];
-            if (kAnyHit || core::entry_within(cur.t, tmax)) break;
+            if (core::entry_within(cur.t, tmax)) break;
         }
+    }
+}
+
+/// Whether the ray hits a triangle other than `ignore`. A node's leaf children are tested as soon
+/// as they are found (as traverse_bvh2 does), its inner children taken farthest first, which on
+/// the standard scenes' AO rays beats nearest first by 1.3-1.5x (the nearest box holds the ray's
+/// own surface, which seldom occludes; docs/performance.md). Few branches per node, since the walk
+/// is bound by its branches and its chain of dependent loads rather than by arithmetic (1.05-1.13x
+/// on AO rays from this shape, docs/performance.md, issue 15): the leaf children come from the
+/// node's child row at once, one entered inner child (40% of visits) is taken as it is, two by one
+/// compare, more sorted; only inner nodes are pushed.
+template <core::TestKind kTest, bool kCount = false>
+bool any_walk(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::TraversalStatus& status,
+              Simd8Counts* counts = nullptr) {
+    const RayLanes lanes = ray_lanes(ray);
+    const Simd8Node* nodes = wide.nodes.data();
+    const TriangleBlock* blocks = wide.blocks.data();
+    const float tmax = ray.tmax;
+    uint32_t stack_ref[kStackSize];  // node indices: no entry distance, as no popped entry is skipped
+    uint32_t sp = 0, cur = 0;
+    alignas(32) float t_entry[kWidth];
+    for (;;) {
+        const Simd8Node& node = nodes[cur];
+        if constexpr (kCount) ++counts->nodes;
+        uint32_t bits = intersect_children(node, lanes, tmax, t_entry);
+        const uint32_t leaves = leaf_children(node);
+        for (uint32_t hit_leaves = bits & leaves; hit_leaves; hit_leaves &= hit_leaves - 1) {
+            const uint32_t j = static_cast<uint32_t>(__builtin_ctz(hit_leaves));
+            if constexpr (kCount) counts->triangles += node.count[j];
+            if (leaf_hit<kTest>(blocks, node.child[j], node.count[j], ray, tmax, ignore)) return true;
+        }
+        bits &= ~leaves;
+        if (bits != 0) {
+            if ((bits & (bits - 1)) == 0) {  // one inner child, the most common case
+                cur = node.child[__builtin_ctz(bits)];
+                continue;
+            }
+            const uint32_t n = static_cast<uint32_t>(std::popcount(bits));
+            if (sp + n > kStackSize) {  // (order_children writes all n)
+                status.stack_overflow = true;
+                return false;
+            }
+            if (n == 2) {
+                const uint32_t a = static_cast<uint32_t>(__builtin_ctz(bits));
+                const uint32_t b = static_cast<uint32_t>(__builtin_ctz(bits & (bits - 1)));
+                const bool a_next = t_entry[a] > t_entry[b];
+                stack_ref[sp++] = node.child[a_next ? b : a];
+                cur = node.child[a_next ? a : b];
+                continue;
+            }
+            order_children(node, t_entry, bits, stack_ref + sp);
+            sp += n - 1;
+            cur = stack_ref[sp];
+            continue;
+        }
+        if (sp == 0) return false;
+        cur = stack_ref[--sp];
     }
 }
 
 template <core::TestKind kTest>
 core::SlotHit closest_hit(const Simd8Bvh& wide, const core::RayData& ray, core::TraversalStatus& status) {
     core::SlotHit best{Hit{ray.tmax, 0.0f, 0.0f, kNoHit}, 0};
-    traverse<kTest, false>(wide, ray, kNoHit, best, status);
+    closest_walk<kTest>(wide, ray, best, status);
     return best;
 }
 
 template <core::TestKind kTest>
 bool any_hit(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::TraversalStatus& status) {
-    core::SlotHit unused{};
-    return traverse<kTest, true>(wide, ray, ignore, unused, status);
+    return any_walk<kTest>(wide, ray, ignore, status);
 }
 
 core::SlotHit closest_watertight(const Simd8Bvh& w, const core::RayData& r, core::TraversalStatus& s) {
@@ -404,15 +495,16 @@ core::SlotHit counted(const Simd8Bvh& w, const core::RayData& r, bool any, uint3
                       Simd8Counts& counts) {
     core::SlotHit best{Hit{r.tmax, 0.0f, 0.0f, kNoHit}, 0};
     core::TraversalStatus status;
-    bool hit;
-    if (test == TriangleTest::watertight) {
-        hit = any ? traverse<core::TestKind::watertight, true, true>(w, r, ignore, best, status, &counts)
-                  : traverse<core::TestKind::watertight, false, true>(w, r, ignore, best, status, &counts);
+    if (any) {
+        const bool hit = test == TriangleTest::watertight
+                             ? any_walk<core::TestKind::watertight, true>(w, r, ignore, status, &counts)
+                             : any_walk<core::TestKind::moller_trumbore, true>(w, r, ignore, status, &counts);
+        best.hit.prim = hit ? 0u : kNoHit;
+    } else if (test == TriangleTest::watertight) {
+        closest_walk<core::TestKind::watertight, true>(w, r, best, status, &counts);
     } else {
-        hit = any ? traverse<core::TestKind::moller_trumbore, true, true>(w, r, ignore, best, status, &counts)
-                  : traverse<core::TestKind::moller_trumbore, false, true>(w, r, ignore, best, status, &counts);
+        closest_walk<core::TestKind::moller_trumbore, true>(w, r, best, status, &counts);
     }
-    if (any) best.hit.prim = hit ? 0u : kNoHit;
     return best;
 }
 
