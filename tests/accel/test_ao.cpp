@@ -175,11 +175,15 @@ TEST_P(AoOn, TheRadiusBoundsTheRaysAsAFloorUnderACeilingShows) {
         double sum = 0;
         for (size_t p = 0; p < f.ao.size(); ++p) {
             ASSERT_EQ(f.face_ids[p] >= 0 && f.face_ids[p] % 4 < 2, true) << "every pixel sees the floor";
-            if (radius < 1) ASSERT_EQ(f.ao[p], 1.0f) << "pixel " << p;
+            if (radius < 1) {
+                ASSERT_EQ(f.ao[p], 1.0f) << "pixel " << p;
+            }
             sum += f.ao[p];
         }
         const double mean = sum / double(f.ao.size());
-        if (radius > 1) EXPECT_NEAR(mean, 1.0 / radius, 0.01) << "radius " << radius;
+        if (radius > 1) {
+            EXPECT_NEAR(mean, 1.0 / radius, 0.01) << "radius " << radius;
+        }
         o.ao_samples = 8;
         const Frame tree = accel.render(camera, o);
         o.brute_force = true;

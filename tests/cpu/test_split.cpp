@@ -147,7 +147,9 @@ TEST(SplitTriangles, EveryPointOfATriangleLiesInOneOfItsReferences) {
         std::vector<uint32_t> first(n + 1, 0), count(n, 0);
         for (size_t r = 0; r < refs.triangles.size(); ++r) {
             ASSERT_LT(refs.triangles[r], n);
-            if (r > 0) ASSERT_GE(refs.triangles[r], refs.triangles[r - 1]);
+            if (r > 0) {
+                ASSERT_GE(refs.triangles[r], refs.triangles[r - 1]);
+            }
             ++count[refs.triangles[r]];
         }
         for (uint32_t t = 0; t < n; ++t) {

@@ -225,7 +225,9 @@ TEST(TreeletDp, TheSizeTableListsEverySubsetOnceBySize) {
     for (uint32_t k = 0; k <= core::kTreeletLeaves; ++k) {
         for (uint32_t i = t.start[k]; i < t.start[k + 1]; ++i) {
             EXPECT_EQ(core::bit_count(t.sets[i]), k);
-            if (i > t.start[k]) EXPECT_LT(t.sets[i - 1], t.sets[i]);
+            if (i > t.start[k]) {
+                EXPECT_LT(t.sets[i - 1], t.sets[i]);
+            }
             ++seen[t.sets[i]];
         }
     }
