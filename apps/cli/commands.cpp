@@ -531,32 +531,27 @@ int run_bench(Args& args) {
                     (width == 4 ? row.convert4_ms : row.convert8_ms) = median(ms);
                 }
             }
-            std::vector<double> frame_times;
             double primary_ms = 0;
             double json_brute_ms = 0;
             FrameSummary fs;
+            // The median of `count` frames of `o` after a warm-up.
+            const auto median_frame = [&](Progress& progress, const RenderOptions& o, const char* what, uint32_t count) {
+                std::vector<double> ms;
+                time_frame(accel, camera, o);
+                for (uint32_t k = 0; k < count; ++k) {
+                    progress.detail(std::string(what) + " " + std::to_string(k + 1) + "/" + std::to_string(count));
+                    ms.push_back(time_frame(accel, camera, o));
+                }
+                return median(ms);
+            };
             if (frames > 0) {
                 Progress progress("tracing " + scene.name + " with " + builder);
-                fs = summarize(accel.render(camera, render_opts));  // warm-up, and the frame's figures
-                for (uint32_t k = 0; k < frames; ++k) {
-                    progress.detail("frame " + std::to_string(k + 1) + "/" + std::to_string(frames));
-                    frame_times.push_back(time_frame(accel, camera, render_opts));
-                }
-                // The median of `frames` frames of `o` after a warm-up.
-                const auto median_frame = [&](const RenderOptions& o, const char* what) {
-                    std::vector<double> ms;
-                    time_frame(accel, camera, o);
-                    for (uint32_t k = 0; k < frames; ++k) {
-                        progress.detail(std::string(what) + " " + std::to_string(k + 1) + "/" + std::to_string(frames));
-                        ms.push_back(time_frame(accel, camera, o));
-                    }
-                    return median(ms);
-                };
+                fs = summarize(accel.render(camera, render_opts));  // the frame's figures
+                row.frame_ms = median_frame(progress, render_opts, "frame", frames);
                 RenderOptions primary = render_opts;
                 primary.ao_samples = 0;
-                primary_ms = median_frame(primary, "primary");
+                primary_ms = median_frame(progress, primary, "primary", frames);
                 const double pixels = double(camera.width) * camera.height;
-                row.frame_ms = median(frame_times);
                 row.frame_mrays = pixels * render_opts.ao_samples / row.frame_ms / 1e3;
                 row.primary_mrays = pixels / primary_ms / 1e3;
                 row.hit = fs.hit_fraction;
@@ -564,12 +559,12 @@ int run_bench(Args& args) {
                     RenderOptions radius = render_opts;
                     radius.ao_radius = extras.ao_radius;
                     row.radius_mean_ao = summarize(accel.render(camera, radius)).mean_ao;
-                    row.radius_frame_ms = median_frame(radius, "radius");
+                    row.radius_frame_ms = median_frame(progress, radius, "radius", frames);
                 }
                 if (extras.denoise.enabled) {
                     RenderOptions denoised = render_opts;
                     denoised.denoise = extras.denoise;
-                    row.denoise_ms = median_frame(denoised, "denoised") - row.frame_ms;
+                    row.denoise_ms = median_frame(progress, denoised, "denoised", frames) - row.frame_ms;
                 }
             }
             rows.push_back(row);
@@ -586,13 +581,10 @@ int run_bench(Args& args) {
                 }
             }
             if (brute_force && frames > 0) {
-                std::vector<double> brute_times;
                 Progress progress("brute-force frames of " + scene.name);
                 RenderOptions brute = render_opts;
                 brute.brute_force = true;
-                time_frame(accel, camera, brute);
-                for (uint32_t k = 0; k < std::min<uint32_t>(frames, 3); ++k) brute_times.push_back(time_frame(accel, camera, brute));
-                const double brute_ms = median(brute_times);
+                const double brute_ms = median_frame(progress, brute, "frame", std::min<uint32_t>(frames, 3));
                 std::printf("\n        brute force: frame %.2f ms (%.1f MRays/s), BVH %.1fx faster", brute_ms,
                             double(camera.width) * camera.height * render_opts.ao_samples / brute_ms / 1e3,
                             brute_ms / row.frame_ms);

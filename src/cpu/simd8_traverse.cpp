@@ -282,32 +282,33 @@ HWY_INLINE bool for_each_leaf_block(const TriangleBlock* blocks, uint32_t ref, u
     return false;
 }
 
-/// Orders entries by entry distance, nearest first (insertion sort: at most 8).
-HWY_INLINE void sort_by_distance(Entry* e, uint32_t n) {
+/// A node's entered children `bits` (n of them) as entries sorted by entry distance, nearest
+/// first (gathered, then an insertion sort: at most 8). Returns n.
+HWY_INLINE uint32_t sorted_children(const Simd8Node& node, const float* t_entry, uint32_t bits, Entry* e) {
+    uint32_t n = 0;
+    for (; bits; bits &= bits - 1) {
+        const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
+        e[n++] = Entry{node.child[j], node.count[j], t_entry[j]};
+    }
     for (uint32_t i = 1; i < n; ++i) {
         const Entry x = e[i];
-        uint32_t j = i;
-        for (; j > 0 && e[j - 1].t > x.t; --j) e[j] = e[j - 1];
-        e[j] = x;
+        uint32_t k = i;
+        for (; k > 0 && e[k - 1].t > x.t; --k) e[k] = e[k - 1];
+        e[k] = x;
     }
+    return n;
 }
 
-/// The any-hit walk's order of a node's entered inner children `bits` (at least three): their
-/// indices written to ref[0..n-1] by entry distance ascending (an insertion sort as they are
-/// gathered), so that ref[n-1], the farthest, is taken next and the others are pushed as they lie.
-/// (A branch-free bitonic network over the 8 lanes was no faster: docs/performance.md, issue 15.)
-HWY_INLINE void order_children(const Simd8Node& node, const float* t_entry, uint32_t bits, uint32_t* ref) {
-    float t[kWidth];
-    for (uint32_t m = 0; bits; bits &= bits - 1, ++m) {
-        const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
-        uint32_t i = m;
-        for (; i > 0 && t[i - 1] > t_entry[j]; --i) {
-            ref[i] = ref[i - 1];
-            t[i] = t[i - 1];
-        }
-        ref[i] = node.child[j];
-        t[i] = t_entry[j];
-    }
+/// Of exactly two entered children `bits`, the lane taken next (the nearer, or with kFarthestNext
+/// the farther; a tie takes the lower lane next for the nearer, the higher for the farther) and
+/// the lane pushed: one compare instead of the gather and sort.
+template <bool kFarthestNext>
+HWY_INLINE void order_two(uint32_t bits, const float* t_entry, uint32_t& next, uint32_t& other) {
+    const uint32_t a = static_cast<uint32_t>(__builtin_ctz(bits));
+    const uint32_t b = static_cast<uint32_t>(__builtin_ctz(bits & (bits - 1)));
+    const bool a_next = kFarthestNext ? t_entry[a] > t_entry[b] : t_entry[a] <= t_entry[b];
+    next = a_next ? a : b;
+    other = a_next ? b : a;
 }
 
 /// Whether a leaf (kLeafFlag | first lane, `count` triangles) holds a hit other than `ignore`.
@@ -359,28 +360,19 @@ void closest_walk(const Simd8Bvh& wide, const core::RayData& ray, core::SlotHit&
                         status.stack_overflow = true;
                         return;
                     }
-                    const uint32_t a = static_cast<uint32_t>(__builtin_ctz(bits));
-                    const uint32_t b = static_cast<uint32_t>(__builtin_ctz(bits & (bits - 1)));
-                    const bool a_next = t_entry[a] <= t_entry[b];
-                    const uint32_t next = a_next ? a : b, other = a_next ? b : a;
+                    uint32_t next, other;
+                    order_two<false>(bits, t_entry, next, other);
                     stack[sp++] = Entry{node.child[other], node.count[other], t_entry[other]};
                     cur = Entry{node.child[next], node.count[next], t_entry[next]};
                     continue;
                 }
                 Entry found[kWidth];
-                uint32_t n = 0;
-                for (; bits; bits &= bits - 1) {
-                    const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
-                    found[n++] = Entry{node.child[j], node.count[j], t_entry[j]};
+                const uint32_t n = sorted_children(node, t_entry, bits, found);
+                if (sp + n - 1 > kStackSize) {
+                    status.stack_overflow = true;
+                    return;
                 }
-                if (n > 1) {
-                    sort_by_distance(found, n);
-                    if (sp + n - 1 > kStackSize) {
-                        status.stack_overflow = true;
-                        return;
-                    }
-                    for (uint32_t k = n; k-- > 1;) stack[sp++] = found[k];
-                }
+                for (uint32_t k = n; k-- > 1;) stack[sp++] = found[k];
                 cur = found[0];
                 continue;
             }
@@ -414,7 +406,7 @@ void closest_walk(const Simd8Bvh& wide, const core::RayData& ray, core::SlotHit&
 /// is bound by its branches and its chain of dependent loads rather than by arithmetic (1.05-1.13x
 /// on AO rays from this shape, docs/performance.md, issue 15): the leaf children come from the
 /// node's child row at once, one entered inner child (40% of visits) is taken as it is, two by one
-/// compare, more sorted; only inner nodes are pushed.
+/// compare, more sorted (sorted_children, as the closest hit); only inner nodes are pushed.
 template <core::TestKind kTest, bool kCount = false>
 bool any_walk(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::TraversalStatus& status,
               Simd8Counts* counts = nullptr) {
@@ -441,22 +433,21 @@ bool any_walk(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
                 cur = node.child[__builtin_ctz(bits)];
                 continue;
             }
-            const uint32_t n = static_cast<uint32_t>(std::popcount(bits));
-            if (sp + n > kStackSize) {  // (order_children writes all n)
+            if (sp + static_cast<uint32_t>(std::popcount(bits)) - 1 > kStackSize) {
                 status.stack_overflow = true;
                 return false;
             }
-            if (n == 2) {
-                const uint32_t a = static_cast<uint32_t>(__builtin_ctz(bits));
-                const uint32_t b = static_cast<uint32_t>(__builtin_ctz(bits & (bits - 1)));
-                const bool a_next = t_entry[a] > t_entry[b];
-                stack_ref[sp++] = node.child[a_next ? b : a];
-                cur = node.child[a_next ? a : b];
+            if (std::popcount(bits) == 2) {
+                uint32_t next, other;
+                order_two<true>(bits, t_entry, next, other);
+                stack_ref[sp++] = node.child[other];
+                cur = node.child[next];
                 continue;
             }
-            order_children(node, t_entry, bits, stack_ref + sp);
-            sp += n - 1;
-            cur = stack_ref[sp];
+            Entry found[kWidth];  // farthest first: the nearest pushed deepest
+            const uint32_t n = sorted_children(node, t_entry, bits, found);
+            for (uint32_t k = 0; k + 1 < n; ++k) stack_ref[sp++] = found[k].ref;
+            cur = found[n - 1].ref;
             continue;
         }
         if (sp == 0) return false;
