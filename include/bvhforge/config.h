@@ -7,7 +7,9 @@
 #if defined(__CUDACC__)
 #define BVHF_HD __host__ __device__ __forceinline__
 #else
-#define BVHF_HD inline
+// Inlined on the host as on the device: the per-ray helpers (ray setup, AO directions) were left
+// as calls by GCC's heuristics (docs/performance.md, issue 15).
+#define BVHF_HD inline __attribute__((always_inline))
 #endif
 
 /// True while compiling device code (nvcc's device pass).

@@ -73,12 +73,12 @@ BVHF_HD void sincos_det(float x, float& s, float& c) {
                                                                 -1.388731625493765e-3f),
                                                            r2),
                                                       4.166664568298827e-2f)));
-    switch (static_cast<int>(q) & 3) {
-        case 0: s = sp; c = cp; break;
-        case 1: s = cp; c = -sp; break;
-        case 2: s = -sp; c = -cp; break;
-        default: s = -cp; c = sp; break;
-    }
+    // The quadrant by masks of the bits, not a switch: AO angles are random, and the switch was a
+    // branch mispredicted on about half the samples (docs/performance.md, issue 15). Quadrants
+    // 0..3 give (s, c) = (sp, cp), (cp, -sp), (-sp, -cp), (-cp, sp).
+    const int quadrant = static_cast<int>(q) & 3;
+    s = negate_if((quadrant & 2) != 0, select_bits((quadrant & 1) != 0, cp, sp));
+    c = negate_if(((quadrant + 1) & 2) != 0, select_bits((quadrant & 1) != 0, sp, cp));
 }
 
 /// The frame AO rays leave from.

@@ -92,6 +92,17 @@ HWY_INLINE uint32_t mask_bits(M m) {
     return bytes[0];
 }
 
+/// Asks for the four cache lines of a node the walk will visit, as soon as it is known to be entered
+/// (as Embree's traversal does), so that they arrive together and, for a pushed node, before it is
+/// popped.
+HWY_INLINE void prefetch_node(const Simd8Node* node) {
+    const char* p = reinterpret_cast<const char*>(node);
+    __builtin_prefetch(p);
+    __builtin_prefetch(p + 64);
+    __builtin_prefetch(p + 128);
+    __builtin_prefetch(p + 192);
+}
+
 /// Bits of the node's leaf children (kLeafFlag set; empty slots too, which no ray enters).
 HWY_INLINE uint32_t leaf_children(const Simd8Node& node) {
     const D d;
@@ -155,6 +166,30 @@ struct BlockHits {
     alignas(32) float t[kLanes], u[kLanes], v[kLanes];
 };
 
+/// The lanes `fallback` of a block through the scalar watertight test (an edge function of exactly
+/// zero needs its double-precision recomputation): `bits` with those lanes' answers. Rare, so out
+/// of line, which keeps the block test small enough to stay inlined into the walks.
+[[gnu::noinline, gnu::cold]] uint32_t watertight_fallback(const TriangleBlock& b, uint32_t fallback, uint32_t bits,
+                                                          const core::RayData& r, float tmax, BlockHits& out) {
+    while (fallback) {
+        const uint32_t k = static_cast<uint32_t>(__builtin_ctz(fallback));
+        fallback &= fallback - 1;
+        const Vec3 v0{b.v[0][0][k], b.v[0][1][k], b.v[0][2][k]};
+        const Vec3 v1{b.v[1][0][k], b.v[1][1][k], b.v[1][2][k]};
+        const Vec3 v2{b.v[2][0][k], b.v[2][1][k], b.v[2][2][k]};
+        core::TriangleHit h;
+        if (core::intersect_watertight(r.origin, r.woop, v0, v1, v2, r.tmin, tmax, h)) {
+            bits |= 1u << k;
+            out.t[k] = h.t;
+            out.u[k] = h.u;
+            out.v[k] = h.v;
+        } else {
+            bits &= ~(1u << k);
+        }
+    }
+    return bits;
+}
+
 /// core::intersect_watertight on the block's `live` lanes (bit k: lane k).
 HWY_INLINE void watertight_block(const TriangleBlock& b, uint32_t live, const core::RayData& r, float tmax,
                                  BlockHits& out) {
@@ -203,22 +238,7 @@ HWY_INLINE void watertight_block(const TriangleBlock& b, uint32_t live, const co
     bits &= live;
     fallback &= live;
     // An edge function of exactly zero: the scalar test, with its double-precision recomputation.
-    while (fallback) {
-        const uint32_t k = static_cast<uint32_t>(__builtin_ctz(fallback));
-        fallback &= fallback - 1;
-        const Vec3 v0{b.v[0][0][k], b.v[0][1][k], b.v[0][2][k]};
-        const Vec3 v1{b.v[1][0][k], b.v[1][1][k], b.v[1][2][k]};
-        const Vec3 v2{b.v[2][0][k], b.v[2][1][k], b.v[2][2][k]};
-        core::TriangleHit h;
-        if (core::intersect_watertight(r.origin, r.woop, v0, v1, v2, r.tmin, tmax, h)) {
-            bits |= 1u << k;
-            out.t[k] = h.t;
-            out.u[k] = h.u;
-            out.v[k] = h.v;
-        } else {
-            bits &= ~(1u << k);
-        }
-    }
+    if (fallback) bits = watertight_fallback(b, fallback, bits, r, tmax, out);
     out.bits = bits;
 }
 
@@ -428,6 +448,7 @@ bool any_walk(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
             if (leaf_hit<kTest>(blocks, node.child[j], node.count[j], ray, tmax, ignore)) return true;
         }
         bits &= ~leaves;
+        for (uint32_t b = bits; b; b &= b - 1) prefetch_node(nodes + node.child[__builtin_ctz(b)]);
         if (bits != 0) {
             if ((bits & (bits - 1)) == 0) {  // one inner child, the most common case
                 cur = node.child[__builtin_ctz(bits)];

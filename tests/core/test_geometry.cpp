@@ -150,6 +150,79 @@ TEST(Trig, DeterministicSinCosIsAccurate) {
     EXPECT_LT(worst, 3e-7);
 }
 
+// The quadrant of sincos_det by integer selects (issue 15) against the switch it replaced, bit
+// for bit, on angles around every quadrant boundary and at random.
+TEST(Trig, SinCosQuadrantsAreTheSwitchBitForBit) {
+    const auto reference = [](float x, float& s, float& c) {  // the switch form, written out here
+        const float q = static_cast<float>(static_cast<int>(x * 0.636619772f + 0.5f));
+        float r = x - q * 1.5703125f;
+        r = r - q * 4.837512969970703125e-4f;
+        r = r - q * 7.549789954891882e-8f;
+        const float r2 = r * r;
+        const float sp = ((-1.9515295891e-4f * r2 + 8.3321608736e-3f) * r2 + -1.6666654611e-1f) * (r2 * r) + r;
+        const float cp = (1.0f - 0.5f * r2) + (r2 * r2) * ((2.443315711809948e-5f * r2 + -1.388731625493765e-3f) * r2 +
+                                                          4.166664568298827e-2f);
+        switch (static_cast<int>(q) & 3) {
+            case 0: s = sp; c = cp; break;
+            case 1: s = cp; c = -sp; break;
+            case 2: s = -sp; c = -cp; break;
+            default: s = -cp; c = sp; break;
+        }
+    };
+    std::mt19937 rng(15);
+    std::uniform_real_distribution<float> u(0.0f, 6.2831853f);
+    std::vector<float> angles;
+    for (int q = 0; q <= 8; ++q) {
+        const float edge = float(q * M_PI / 4);
+        float x = std::nextafter(std::nextafter(edge, -1.0f), -1.0f);  // two floats below the edge
+        for (int k = 0; k < 6; ++k, x = std::nextafter(x, 10.0f)) angles.push_back(x);
+    }
+    for (int k = 0; k < 100000; ++k) angles.push_back(u(rng));
+    for (const float x : angles) {
+        float s, c, rs, rc;
+        sincos_det(x, s, c);
+        reference(x, rs, rc);
+        ASSERT_EQ(float_bits(s), float_bits(rs)) << "sin of " << x;
+        ASSERT_EQ(float_bits(c), float_bits(rc)) << "cos of " << x;
+    }
+}
+
+// make_ray_data's setup (the axes by masks, five divisions in two steps; issue 15) against the
+// definitions: the inverse direction 1 / d per axis and the paper's watertight setup written out
+// with branches (Woop et al. 2013, section 3.1), bit for bit, ties and signed zeros included.
+TEST(RaySetup, InverseDirectionAndShearAreTheDefinitionsBitForBit) {
+    std::mt19937 rng(16);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    std::vector<Vec3> dirs;
+    const float special[] = {0.0f, -0.0f, 1.0f, -1.0f, 0.5f, -0.5f, 1e-30f, -1e-30f, 3e38f};
+    for (const float x : special)
+        for (const float y : special)
+            for (const float z : special)
+                if (x != 0.0f || y != 0.0f || z != 0.0f) dirs.push_back(Vec3{x, y, z});
+    for (int k = 0; k < 100000; ++k) dirs.push_back(Vec3{u(rng), u(rng), u(rng)});
+    for (const Vec3 d : dirs) {
+        const float c[3] = {d.x, d.y, d.z};
+        int kz = 2;
+        if (std::fabs(d.x) > std::fabs(d.y) && std::fabs(d.x) > std::fabs(d.z)) kz = 0;
+        else if (std::fabs(d.y) > std::fabs(d.z)) kz = 1;
+        int kx = (kz + 1) % 3, ky = (kx + 1) % 3;
+        if (c[kz] < 0.0f) std::swap(kx, ky);
+        const RayData r = make_ray_data(Vec3{0, 0, 0}, d, 0.0f, 1.0f);
+        const WatertightRay w = watertight_setup(d);
+        for (const WatertightRay& got : {r.woop, w}) {
+            ASSERT_EQ(got.kz, kz) << d.x << " " << d.y << " " << d.z;
+            ASSERT_EQ(got.kx, kx);
+            ASSERT_EQ(got.ky, ky);
+            ASSERT_EQ(float_bits(got.sx), float_bits(c[kx] / c[kz]));
+            ASSERT_EQ(float_bits(got.sy), float_bits(c[ky] / c[kz]));
+            ASSERT_EQ(float_bits(got.sz), float_bits(1.0f / c[kz]));
+        }
+        ASSERT_EQ(float_bits(r.inv_dir.x), float_bits(1.0f / d.x));
+        ASSERT_EQ(float_bits(r.inv_dir.y), float_bits(1.0f / d.y));
+        ASSERT_EQ(float_bits(r.inv_dir.z), float_bits(1.0f / d.z));
+    }
+}
+
 TEST(Ao, SamplesAreUnitAndInTheHemisphere) {
     std::mt19937 rng(9);
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);

@@ -15,23 +15,34 @@ struct WatertightRay {
     float sx, sy, sz;
 };
 
+/// watertight_setup's axes and the numerators and denominator of its shear: nx = dir[kx],
+/// ny = dir[ky], dz = dir[kz] (so that sx = nx / dz, sy = ny / dz, sz = 1 / dz).
+struct WatertightAxes {
+    int kx, ky, kz;
+    float nx, ny, dz;
+};
+
+BVHF_HD WatertightAxes watertight_axes(Vec3 dir) {
+    // Masks and arithmetic, not branches: the axes of incoherent rays (AO) are random, and the
+    // branches were mispredicted on about half of them (docs/performance.md, issue 15).
+    const float ax = magnitude(dir.x), ay = magnitude(dir.y), az = magnitude(dir.z);
+    const bool x_largest = (ax > ay) & (ax > az);
+    const bool y_largest = !x_largest & (ay > az);
+    const int kz = 2 - 2 * static_cast<int>(x_largest) - static_cast<int>(y_largest);
+    const float dz = select_bits(x_largest, dir.x, select_bits(y_largest, dir.y, dir.z));
+    // The other two axes in cyclic order (kz + 1, kz + 2), swapped when dir[kz] < 0.
+    const float d1 = select_bits(x_largest, dir.y, select_bits(y_largest, dir.z, dir.x));
+    const float d2 = select_bits(x_largest, dir.z, select_bits(y_largest, dir.x, dir.y));
+    const int k1 = kz + 1 - 3 * static_cast<int>(kz == 2);
+    const int k2 = kz + 2 - 3 * static_cast<int>(kz != 0);
+    const bool flip = dz < 0.0f;
+    const int swap = (k1 ^ k2) & -static_cast<int>(flip);
+    return WatertightAxes{k1 ^ swap, k2 ^ swap, kz, select_bits(flip, d2, d1), select_bits(flip, d1, d2), dz};
+}
+
 BVHF_HD WatertightRay watertight_setup(Vec3 dir) {
-    const float ax = fabs_(dir.x), ay = fabs_(dir.y), az = fabs_(dir.z);
-    int kz = 2;
-    if (ax > ay && ax > az) {
-        kz = 0;
-    } else if (ay > az) {
-        kz = 1;
-    }
-    int kx = kz == 2 ? 0 : kz + 1;
-    int ky = kx == 2 ? 0 : kx + 1;
-    const float dz = get(dir, kz);
-    if (dz < 0.0f) {
-        const int tmp = kx;
-        kx = ky;
-        ky = tmp;
-    }
-    return WatertightRay{kx, ky, kz, fdiv(get(dir, kx), dz), fdiv(get(dir, ky), dz), fdiv(1.0f, dz)};
+    const WatertightAxes a = watertight_axes(dir);
+    return WatertightRay{a.kx, a.ky, a.kz, fdiv(a.nx, a.dz), fdiv(a.ny, a.dz), fdiv(1.0f, a.dz)};
 }
 
 BVHF_HD bool intersect_watertight(Vec3 origin, const WatertightRay& r, Vec3 v0, Vec3 v1, Vec3 v2,

@@ -11,6 +11,10 @@
 
 #include "bvhforge/config.h"
 
+#if !BVHF_DEVICE_PASS && defined(__SSE__)
+#include <xmmintrin.h>
+#endif
+
 namespace bvhforge::core {
 
 BVHF_HD float fadd(float a, float b) {
@@ -51,6 +55,25 @@ BVHF_HD float fdiv(float a, float b) {
     return __fdiv_rn(a, b);
 #else
     return a / b;
+#endif
+}
+
+/// qk = nk / dk for k < 4, each correctly rounded as fdiv: on an x86 host one divps, whose lanes
+/// round as divss does (the per-ray setup's five divisions in two instructions instead of six:
+/// docs/performance.md, issue 15).
+BVHF_HD void fdiv4(float n0, float n1, float n2, float n3, float d0, float d1, float d2, float d3, float& q0,
+                   float& q1, float& q2, float& q3) {
+#if !BVHF_DEVICE_PASS && defined(__SSE__)
+    const __m128 q = _mm_div_ps(_mm_set_ps(n3, n2, n1, n0), _mm_set_ps(d3, d2, d1, d0));
+    q0 = _mm_cvtss_f32(q);
+    q1 = _mm_cvtss_f32(_mm_shuffle_ps(q, q, 1));
+    q2 = _mm_cvtss_f32(_mm_shuffle_ps(q, q, 2));
+    q3 = _mm_cvtss_f32(_mm_shuffle_ps(q, q, 3));
+#else
+    q0 = fdiv(n0, d0);
+    q1 = fdiv(n1, d1);
+    q2 = fdiv(n2, d2);
+    q3 = fdiv(n3, d3);
 #endif
 }
 
@@ -120,6 +143,18 @@ BVHF_HD float bits_float(unsigned u) {
     return f;
 #endif
 }
+
+/// c ? a : b by masking the bits: a ternary may become a branch (GCC makes one even of integer
+/// selects that share a condition), which costs a misprediction where c is random (the axes and
+/// angles of AO rays; docs/performance.md, issue 15).
+BVHF_HD float select_bits(bool c, float a, float b) {
+    const unsigned m = 0u - static_cast<unsigned>(c);
+    return bits_float((float_bits(a) & m) | (float_bits(b) & ~m));
+}
+/// -a where c, else a (the sign bit flipped, as negation does), without a branch.
+BVHF_HD float negate_if(bool c, float a) { return bits_float(float_bits(a) ^ (static_cast<unsigned>(c) << 31)); }
+/// |a| with the sign bit cleared (-0 becomes +0, unlike fabs_; the same under every comparison).
+BVHF_HD float magnitude(float a) { return bits_float(float_bits(a) & 0x7fffffffu); }
 
 /// Neither NaN nor infinite (from the bits, so fast-math flags cannot fold it away).
 BVHF_HD bool is_finite(float f) { return (float_bits(f) & 0x7f800000u) != 0x7f800000u; }
