@@ -20,3 +20,10 @@ target_compile_options(watertight_proof PRIVATE ${BVHF_HOST_FLAGS})
 if(BVHF_HAVE_CUDA AND BVHF_OPTIX_INCLUDE)
   add_subdirectory(peers/optix)
 endif()
+
+# What making one AO ray costs on the CPU, apart from tracing it (issue 15).
+add_executable(ao_ray_cost ao_ray_cost.cpp)
+target_link_libraries(ao_ray_cost PRIVATE bvhforge_tools)
+target_include_directories(ao_ray_cost PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
+add_dependencies(ao_ray_cost bvhf_git_version)
+target_compile_options(ao_ray_cost PRIVATE ${BVHF_HOST_FLAGS})

@@ -20,19 +20,13 @@ BVHF_HD RayData make_ray_data(Vec3 origin, Vec3 dir, float tmin, float tmax) {
     RayData r;
     r.origin = origin;
     r.dir = dir;
-    // The inverse direction and watertight_setup's shear with their five divisions in two steps
-    // (fdiv4); sz = 1 / dir[kz] is the inverse direction's own component.
-    const WatertightAxes a = watertight_axes(dir);
-    float sx;
-    fdiv4(1.0f, 1.0f, 1.0f, a.nx, dir.x, dir.y, dir.z, a.dz, r.inv_dir.x, r.inv_dir.y, r.inv_dir.z, sx);
+    r.woop = watertight_setup(dir, r.inv_dir);
     r.tmin = tmin;
     r.tmax = tmax;
     // signbit, not "< 0": a direction of -0.0 has inverse -inf and must enter through hi.
     r.neg_x = (float_bits(r.inv_dir.x) >> 31) != 0;
     r.neg_y = (float_bits(r.inv_dir.y) >> 31) != 0;
     r.neg_z = (float_bits(r.inv_dir.z) >> 31) != 0;
-    const float sz = select_bits(a.kz == 0, r.inv_dir.x, select_bits(a.kz == 1, r.inv_dir.y, r.inv_dir.z));
-    r.woop = WatertightRay{a.kx, a.ky, a.kz, sx, fdiv(a.ny, a.dz), sz};
     return r;
 }
 

@@ -448,10 +448,10 @@ bool any_walk(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
             if (leaf_hit<kTest>(blocks, node.child[j], node.count[j], ray, tmax, ignore)) return true;
         }
         bits &= ~leaves;
-        for (uint32_t b = bits; b; b &= b - 1) prefetch_node(nodes + node.child[__builtin_ctz(b)]);
         if (bits != 0) {
             if ((bits & (bits - 1)) == 0) {  // one inner child, the most common case
                 cur = node.child[__builtin_ctz(bits)];
+                prefetch_node(nodes + cur);
                 continue;
             }
             if (sp + static_cast<uint32_t>(std::popcount(bits)) - 1 > kStackSize) {
@@ -463,12 +463,18 @@ bool any_walk(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
                 order_two<true>(bits, t_entry, next, other);
                 stack_ref[sp++] = node.child[other];
                 cur = node.child[next];
+                prefetch_node(nodes + cur);
+                prefetch_node(nodes + node.child[other]);
                 continue;
             }
             Entry found[kWidth];  // farthest first: the nearest pushed deepest
             const uint32_t n = sorted_children(node, t_entry, bits, found);
-            for (uint32_t k = 0; k + 1 < n; ++k) stack_ref[sp++] = found[k].ref;
+            for (uint32_t k = 0; k + 1 < n; ++k) {
+                stack_ref[sp++] = found[k].ref;
+                prefetch_node(nodes + found[k].ref);
+            }
             cur = found[n - 1].ref;
+            prefetch_node(nodes + cur);
             continue;
         }
         if (sp == 0) return false;

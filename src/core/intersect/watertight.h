@@ -25,7 +25,7 @@ struct WatertightAxes {
 BVHF_HD WatertightAxes watertight_axes(Vec3 dir) {
     // Masks and arithmetic, not branches: the axes of incoherent rays (AO) are random, and the
     // branches were mispredicted on about half of them (docs/performance.md, issue 15).
-    const float ax = magnitude(dir.x), ay = magnitude(dir.y), az = magnitude(dir.z);
+    const float ax = fabs_(dir.x), ay = fabs_(dir.y), az = fabs_(dir.z);
     const bool x_largest = (ax > ay) & (ax > az);
     const bool y_largest = !x_largest & (ay > az);
     const int kz = 2 - 2 * static_cast<int>(x_largest) - static_cast<int>(y_largest);
@@ -33,16 +33,28 @@ BVHF_HD WatertightAxes watertight_axes(Vec3 dir) {
     // The other two axes in cyclic order (kz + 1, kz + 2), swapped when dir[kz] < 0.
     const float d1 = select_bits(x_largest, dir.y, select_bits(y_largest, dir.z, dir.x));
     const float d2 = select_bits(x_largest, dir.z, select_bits(y_largest, dir.x, dir.y));
-    const int k1 = kz + 1 - 3 * static_cast<int>(kz == 2);
-    const int k2 = kz + 2 - 3 * static_cast<int>(kz != 0);
+    // k1 = (kz + 1) % 3 and k2 = (kz + 2) % 3 read from 2-bit tables by a shift: GCC made
+    // branches on kz of "kz + 1 - 3 * (kz == 2)" (mispredicted on AO rays, docs/performance.md).
+    const int k1 = (0x09 >> (2 * kz)) & 3;  // 1, 2, 0
+    const int k2 = (0x12 >> (2 * kz)) & 3;  // 2, 0, 1
     const bool flip = dz < 0.0f;
     const int swap = (k1 ^ k2) & -static_cast<int>(flip);
     return WatertightAxes{k1 ^ swap, k2 ^ swap, kz, select_bits(flip, d2, d1), select_bits(flip, d1, d2), dz};
 }
 
-BVHF_HD WatertightRay watertight_setup(Vec3 dir) {
+/// The shear, and the ray's inverse direction 1 / dir with it (the box test's): their five
+/// divisions in two steps (fdiv4), sz = 1 / dir[kz] being the inverse direction's own component.
+BVHF_HD WatertightRay watertight_setup(Vec3 dir, Vec3& inv_dir) {
     const WatertightAxes a = watertight_axes(dir);
-    return WatertightRay{a.kx, a.ky, a.kz, fdiv(a.nx, a.dz), fdiv(a.ny, a.dz), fdiv(1.0f, a.dz)};
+    float sx;
+    fdiv4(1.0f, 1.0f, 1.0f, a.nx, dir.x, dir.y, dir.z, a.dz, inv_dir.x, inv_dir.y, inv_dir.z, sx);
+    const float sz = select_bits(a.kz == 0, inv_dir.x, select_bits(a.kz == 1, inv_dir.y, inv_dir.z));
+    return WatertightRay{a.kx, a.ky, a.kz, sx, fdiv(a.ny, a.dz), sz};
+}
+
+BVHF_HD WatertightRay watertight_setup(Vec3 dir) {
+    Vec3 inv_dir;
+    return watertight_setup(dir, inv_dir);
 }
 
 BVHF_HD bool intersect_watertight(Vec3 origin, const WatertightRay& r, Vec3 v0, Vec3 v1, Vec3 v2,

@@ -122,8 +122,6 @@ BVHF_HD double ddiv(double a, double b) {
 BVHF_HD float fmin_nn(float a, float b) { return a < b ? a : b; }
 BVHF_HD float fmax_nn(float a, float b) { return a > b ? a : b; }
 
-BVHF_HD float fabs_(float a) { return a < 0.0f ? -a : a; }
-
 BVHF_HD unsigned float_bits(float f) {
 #if BVHF_DEVICE_PASS
     return __float_as_uint(f);
@@ -153,8 +151,8 @@ BVHF_HD float select_bits(bool c, float a, float b) {
 }
 /// -a where c, else a (the sign bit flipped, as negation does), without a branch.
 BVHF_HD float negate_if(bool c, float a) { return bits_float(float_bits(a) ^ (static_cast<unsigned>(c) << 31)); }
-/// |a| with the sign bit cleared (-0 becomes +0, unlike fabs_; the same under every comparison).
-BVHF_HD float magnitude(float a) { return bits_float(float_bits(a) & 0x7fffffffu); }
+/// |a| as fabsf: the sign bit cleared (one andps, no compare and branch; -0 becomes +0).
+BVHF_HD float fabs_(float a) { return bits_float(float_bits(a) & 0x7fffffffu); }
 
 /// Neither NaN nor infinite (from the bits, so fast-math flags cannot fold it away).
 BVHF_HD bool is_finite(float f) { return (float_bits(f) & 0x7f800000u) != 0x7f800000u; }
