@@ -1,14 +1,16 @@
 // What making one AO ray costs on the CPU, apart from tracing it: core's own ambient_occlusion
 // (the LCG, ao_direction's trigonometry, make_ray_data's watertight setup and divisions) over
 // random AO frames, with a query that only hands each ray to the compiler as used (every field kept)
-// and traces nothing. One thread; median and best of the repetitions. In a frame this cost comes
-// on top of the traversal (issue 15: a quarter of an AO ray's time on the bunny).
+// and traces nothing, its rays made by core (scalar) and by the simd8 maker the CPU frame uses.
+// One thread; median and best of the repetitions. In a frame this cost comes on top of the
+// traversal (issue 15: scalar, a quarter of an AO ray's time on the bunny).
 //   ao_ray_cost [--pixels N (200000)] [--repeat R (11)] [--json FILE]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "bvhf_git_version.h"
@@ -17,6 +19,7 @@
 #include "bvhforge/tools/output_files.h"
 #include "core/ao.h"
 #include "core/ray.h"
+#include "cpu/simd8.h"
 #include "report/json.h"
 
 using namespace bvhforge;
@@ -51,36 +54,46 @@ int main(int argc, char** argv) {
             hits[p] = Hit{t, 0.0f, 0.0f, static_cast<uint32_t>(p)};
         }
         const core::AoParams ao;
-        std::vector<double> ns_per_ray;
         uint64_t kept = 0;
-        for (uint64_t r = 0; r < repeat + 1; ++r) {  // the first round warms up
-            const auto t0 = std::chrono::steady_clock::now();
-            for (uint64_t p = 0; p < pixels; ++p) {
-                const float visible = core::ambient_occlusion(
-                    static_cast<uint32_t>(p), frames[p], hits[p], ao, [&](Vec3 o, Vec3 d, uint32_t) {
-                        core::RayData ray = core::make_ray_data(o, d, core::kAoTmin, ao.radius);
-                        asm volatile("" : : "m"(ray));  // every field made, none traced
-                        return ray.woop.sz > 0.0f;
-                    });
-                kept += visible > 0.5f;
+        // Median and best ns per AO ray of `repeat` rounds (after one to warm up) with one maker.
+        const auto time_maker = [&](const auto& make_rays) {
+            std::vector<double> ns;
+            for (uint64_t r = 0; r < repeat + 1; ++r) {
+                const auto t0 = std::chrono::steady_clock::now();
+                for (uint64_t p = 0; p < pixels; ++p) {
+                    const float visible = core::ambient_occlusion(
+                        static_cast<uint32_t>(p), frames[p], hits[p], ao,
+                        [&](const core::RayData& ray, uint32_t) {
+                            asm volatile("" : : "m"(ray));  // every field made, none traced
+                            return ray.woop.sz > 0.0f;
+                        },
+                        make_rays);
+                    kept += visible > 0.5f;
+                }
+                const auto t1 = std::chrono::steady_clock::now();
+                if (r > 0) ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / (pixels * ao.samples));
             }
-            const auto t1 = std::chrono::steady_clock::now();
-            if (r > 0) ns_per_ray.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / (pixels * ao.samples));
-        }
-        std::sort(ns_per_ray.begin(), ns_per_ray.end());
-        const double median = ns_per_ray[ns_per_ray.size() / 2], best = ns_per_ray.front();
+            std::sort(ns.begin(), ns.end());
+            return std::pair<double, double>{ns[ns.size() / 2], ns.front()};
+        };
+        const auto scalar = time_maker(core::MakeAoRays{});
+        const auto simd = time_maker(cpu::Simd8MakeAoRays{});
         const std::string hardware = device_description(Device{});
         std::printf("ao_ray_cost on %s, commit %s: %llu pixels x %u AO rays, %llu repetitions (one thread)\n",
                     hardware.c_str(), BVHF_GIT_COMMIT, (unsigned long long)pixels, ao.samples,
                     (unsigned long long)repeat);
-        std::printf("%-22s %10s %10s\n", "", "median ns", "best ns");
-        std::printf("%-22s %10.2f %10.2f\n", "making one AO ray", median, best);
+        std::printf("%-34s %10s %10s\n", "making one AO ray", "median ns", "best ns");
+        std::printf("%-34s %10.2f %10.2f\n", "core (scalar)", scalar.first, scalar.second);
+        const std::string simd_name = std::string("simd8 (") + cpu::simd8_target() + ")";
+        std::printf("%-34s %10.2f %10.2f\n", simd_name.c_str(), simd.first, simd.second);
         if (!json_path.empty()) {
             JsonWriter json;
             json.begin_object();
             json.value("program", "ao_ray_cost").value("hardware", hardware).value("commit", BVHF_GIT_COMMIT);
             json.value("pixels", pixels).value("repeat", repeat).value("samples", uint64_t(ao.samples));
-            json.value("ns_per_ao_ray_median", median).value("ns_per_ao_ray_best", best);
+            json.value("simd8_target", cpu::simd8_target());
+            json.value("scalar_ns_per_ao_ray_median", scalar.first).value("scalar_ns_per_ao_ray_best", scalar.second);
+            json.value("simd8_ns_per_ao_ray_median", simd.first).value("simd8_ns_per_ao_ray_best", simd.second);
             json.value("checksum", kept);
             json.end_object();
             write_file_atomically(json_path, json.str() + "\n");

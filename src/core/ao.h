@@ -9,6 +9,7 @@
 #include "core/layout.h"
 #include "core/math/bits.h"
 #include "core/math/vec.h"
+#include "core/ray.h"
 
 namespace bvhforge::core {
 
@@ -55,24 +56,26 @@ struct AoParams {
     float radius = kFltMax;
 };
 
+/// sincos_det's constants, and ao_direction's 2*pi: named, as the host's SIMD AO rays
+/// (src/cpu/simd8_ao_rays.cpp) repeat these operations lane by lane.
+inline constexpr float kAoTwoPi = 6.28318530718f;
+inline constexpr float kTwoOverPi = 0.636619772f;
+inline constexpr float kHalfPiHi = 1.5703125f, kHalfPiMid = 4.837512969970703125e-4f, kHalfPiLo = 7.549789954891882e-8f;
+inline constexpr float kSinC0 = -1.9515295891e-4f, kSinC1 = 8.3321608736e-3f, kSinC2 = -1.6666654611e-1f;
+inline constexpr float kCosC0 = 2.443315711809948e-5f, kCosC1 = -1.388731625493765e-3f, kCosC2 = 4.166664568298827e-2f;
+
 /// sin and cos of x for x in [0, 2*pi], within a couple of ulp: reduction by quarter turns with
 /// a three-part pi/2 (Cody-Waite), then the single-precision minimax polynomials of Cephes'
 /// sinf/cosf on [-pi/4, pi/4]. Written with fp.h operations, so identical on host and device.
 BVHF_HD void sincos_det(float x, float& s, float& c) {
-    const float q = static_cast<float>(static_cast<int>(fadd(fmul(x, 0.636619772f), 0.5f)));
-    float r = fsub(x, fmul(q, 1.5703125f));
-    r = fsub(r, fmul(q, 4.837512969970703125e-4f));
-    r = fsub(r, fmul(q, 7.549789954891882e-8f));
+    const float q = static_cast<float>(static_cast<int>(fadd(fmul(x, kTwoOverPi), 0.5f)));
+    float r = fsub(x, fmul(q, kHalfPiHi));
+    r = fsub(r, fmul(q, kHalfPiMid));
+    r = fsub(r, fmul(q, kHalfPiLo));
     const float r2 = fmul(r, r);
-    const float sp = fadd(fmul(fadd(fmul(fadd(fmul(-1.9515295891e-4f, r2), 8.3321608736e-3f), r2),
-                                    -1.6666654611e-1f),
-                               fmul(r2, r)),
-                          r);
+    const float sp = fadd(fmul(fadd(fmul(fadd(fmul(kSinC0, r2), kSinC1), r2), kSinC2), fmul(r2, r)), r);
     const float cp = fadd(fsub(1.0f, fmul(0.5f, r2)),
-                          fmul(fmul(r2, r2), fadd(fmul(fadd(fmul(2.443315711809948e-5f, r2),
-                                                                -1.388731625493765e-3f),
-                                                           r2),
-                                                      4.166664568298827e-2f)));
+                          fmul(fmul(r2, r2), fadd(fmul(fadd(fmul(kCosC0, r2), kCosC1), r2), kCosC2)));
     // The quadrant by masks of the bits, not a switch: AO angles are random, and the switch was a
     // branch mispredicted on about half the samples (docs/performance.md, issue 15). Quadrants
     // 0..3 give (s, c) = (sp, cp), (cp, -sp), (-sp, -cp), (-cp, sp).
@@ -109,7 +112,7 @@ BVHF_HD AoFrame ao_frame(Vec3 origin, Vec3 dir, float t, Vec3 a, Vec3 b, Vec3 c)
 /// phi = 2*pi*u2, r = sqrt(1 - z^2), d = T r cos(phi) + B r sin(phi) + n z.
 BVHF_HD Vec3 ao_direction(const AoFrame& f, float u1, float u2) {
     const float z = u1;
-    const float phi = fmul(6.28318530718f, u2);
+    const float phi = fmul(kAoTwoPi, u2);
     const float r = fsqrt(fmax_nn(fsub(1.0f, fmul(z, z)), 0.0f));
     float s, c;
     sincos_det(phi, s, c);
@@ -134,20 +137,45 @@ BVHF_HD Vec3 ao_sample_direction(const AoFrame& f, uint32_t seed, uint32_t s) {
     return ao_direction(f, u1, u2);
 }
 
-/// AO of one pixel given its primary hit and its AO frame `f`, with `AnyHit(origin, dir,
+/// AO rays made at a time before they are traced: on the host a pass's 8, which a backend may
+/// make in the lanes of one vector (src/cpu/simd8_ao_rays.cpp: scalar, making an AO ray is a
+/// quarter of its cost in a frame; docs/performance.md, issue 15); on the device one.
+#if BVHF_DEVICE_PASS
+inline constexpr uint32_t kAoRaysAhead = 1;
+#else
+inline constexpr uint32_t kAoRaysAhead = kAoPassSamples;
+#endif
+
+/// The rays of n <= kAoRaysAhead AO samples whose uniforms are (u1[a], u2[a]), leaving frame f,
+/// each on [kAoTmin, radius]. A backend may pass ambient_occlusion its own maker that gives the
+/// same rays bit for bit.
+struct MakeAoRays {
+    BVHF_HD void operator()(const AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
+                            RayData* rays) const {
+        for (uint32_t a = 0; a < n; ++a) rays[a] = make_ray_data(f.origin, ao_direction(f, u1[a], u2[a]), kAoTmin, radius);
+    }
+};
+
+/// AO of one pixel given its primary hit and its AO frame `f`, with `AnyHit(const RayData&,
 /// ignore_id) -> bool` the occlusion query of the backend: the visible fraction of samples
-/// ao.first .. ao.first + ao.samples - 1.
-template <class AnyHit>
+/// ao.first .. ao.first + ao.samples - 1, their rays made by `make_rays` (MakeAoRays).
+template <class AnyHit, class MakeRays = MakeAoRays>
 BVHF_HD float ambient_occlusion(uint32_t pixel_index, const AoFrame& f, const Hit& hit, const AoParams& ao,
-                                AnyHit&& any_hit) {
+                                AnyHit&& any_hit, const MakeRays& make_rays = MakeRays{}) {
     const uint32_t seed = ao_seed(pixel_index, hit.t);
     uint32_t rng = 0, hits = 0;
-    for (uint32_t k = 0; k < ao.samples; ++k) {
-        const uint32_t s = ao.first + k;
-        if (k == 0 || s % kAoPassSamples == 0) rng = ao_sample_rng(seed, s);
-        const float u1 = lcg_next(rng);
-        const float u2 = lcg_next(rng);
-        if (any_hit(f.origin, ao_direction(f, u1, u2), hit.prim)) ++hits;
+    float u1[kAoRaysAhead], u2[kAoRaysAhead];
+    RayData rays[kAoRaysAhead];
+    for (uint32_t k0 = 0; k0 < ao.samples; k0 += kAoRaysAhead) {
+        const uint32_t n = ao.samples - k0 < kAoRaysAhead ? ao.samples - k0 : kAoRaysAhead;
+        for (uint32_t a = 0; a < n; ++a) {
+            const uint32_t k = k0 + a, s = ao.first + k;
+            if (k == 0 || s % kAoPassSamples == 0) rng = ao_sample_rng(seed, s);
+            u1[a] = lcg_next(rng);
+            u2[a] = lcg_next(rng);
+        }
+        make_rays(f, u1, u2, n, ao.radius, rays);
+        for (uint32_t a = 0; a < n; ++a) hits += any_hit(rays[a], hit.prim) ? 1u : 0u;
     }
     return ao_from_hits(hits, ao.samples);
 }

@@ -50,11 +50,12 @@ struct PixelResult {
 
 /// `closest(const RayData&) -> SlotHit` and `occluded(const RayData&, uint32_t ignore) -> bool`
 /// are the backend's queries; `tris` is indexed by the slots `closest` returns. The normal is
-/// computed only with AO samples or `with_normal` (primary-only frames read no triangle).
-template <class Closest, class Occluded>
+/// computed only with AO samples or `with_normal` (primary-only frames read no triangle). The AO
+/// rays are made by `make_ao_rays` (core::MakeAoRays, or a backend's equal of it).
+template <class Closest, class Occluded, class MakeRays = MakeAoRays>
 BVHF_HD PixelResult render_pixel(const Camera& cam, uint32_t i, uint32_t j, const AoParams& ao,
                                  const PackedTriangle* tris, Closest&& closest, Occluded&& occluded,
-                                 bool with_normal = false) {
+                                 bool with_normal = false, const MakeRays& make_ao_rays = MakeRays{}) {
     const Vec3 dir = primary_ray_direction(cam, i, j);
     const SlotHit h = primary_hit(cam, i, j, closest);
     PixelResult out{-1, 0.0f, 1.0f, Vec3{0.0f, 0.0f, 0.0f}};
@@ -64,9 +65,7 @@ BVHF_HD PixelResult render_pixel(const Camera& cam, uint32_t i, uint32_t j, cons
     const AoFrame f = ao_frame(cam.centre, dir, h.hit.t, tri.v0, tri.v1, tri.v2);
     out.normal = f.n;
     if (ao.samples == 0) return out;
-    out.ao = ambient_occlusion(j * cam.width + i, f, h.hit, ao, [&](Vec3 o, Vec3 d, uint32_t ignore) {
-        return occluded(make_ray_data(o, d, kAoTmin, ao.radius), ignore);
-    });
+    out.ao = ambient_occlusion(j * cam.width + i, f, h.hit, ao, occluded, make_ao_rays);
     return out;
 }
 

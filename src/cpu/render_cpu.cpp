@@ -10,13 +10,16 @@
 #include "cpu/id_order.h"
 #include "cpu/parallel.h"
 #include "cpu/query_cpu.h"
+#include "cpu/simd8.h"
 
 namespace bvhforge {
 namespace {
 
-/// Renders every pixel with `query` (closest + occluded), reading hit triangles from its `tris`.
-template <class Query>
-void render_with(const Query& query, const Camera& camera, const core::AoParams& ao_params, const FramePointers& out) {
+/// Renders every pixel with `query` (closest + occluded), reading hit triangles from its `tris`,
+/// its AO rays made by `make_ao_rays` (the same rays from either maker).
+template <class Query, class MakeRays>
+void render_with(const Query& query, const Camera& camera, const core::AoParams& ao_params, const FramePointers& out,
+                 const MakeRays& make_ao_rays) {
     check_camera(camera);
     std::atomic<bool> overflow{false};
     // Tiles of kTile x kTile pixels, taken by the threads as they free up: neighbouring rays
@@ -32,7 +35,7 @@ void render_with(const Query& query, const Camera& camera, const core::AoParams&
                 const core::PixelResult r = core::render_pixel(
                     camera, i, j, ao_params, query.tris, [&](const core::RayData& ray) { return query.closest(ray, status); },
                     [&](const core::RayData& ray, uint32_t ignore) { return query.occluded(ray, ignore, status); },
-                    out.normals != nullptr);
+                    out.normals != nullptr, make_ao_rays);
                 if (out.face_ids) out.face_ids[p] = r.face_id;
                 if (out.t) out.t[p] = r.t;
                 if (out.ao) out.ao[p] = r.ao;
@@ -128,7 +131,9 @@ void render_frame(const Camera& camera, const RenderOptions& options, const Fram
 
 void render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options, const FramePointers& out) {
     render_frame(camera, options, out, [&](const FramePointers& p) {
-        cpu::with_host_query(bvh, options.test, [&](auto query) { render_with(query, camera, core::ao_params(options), p); });
+        cpu::with_host_query(bvh, options.test, [&](auto query) {
+            render_with(query, camera, core::ao_params(options), p, cpu::Simd8MakeAoRays{});
+        });
     });
 }
 
@@ -136,7 +141,10 @@ void render_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const C
                             const FramePointers& out) {
     render_frame(camera, options, out, [&](const FramePointers& p) {
         core::with_brute_force_query(id_order.data(), static_cast<uint32_t>(id_order.size()), options.test,
-                                     [&](auto query) { render_with(query, camera, core::ao_params(options), p); });
+                                     [&](auto query) {
+                                         // core's own AO rays: the oracle shares no code with the SIMD path
+                                         render_with(query, camera, core::ao_params(options), p, core::MakeAoRays{});
+                                     });
     });
 }
 

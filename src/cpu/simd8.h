@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "bvhforge/mesh.h"
+#include "core/ao.h"
 #include "core/query.h"
 #include "core/tree.h"
 
@@ -82,6 +83,19 @@ struct Simd8Query {
     template <class Leaf>
     void visit_all(const core::RayData& r, Leaf& leaf, core::TraversalStatus& st) const {
         bvh2.visit_all(r, leaf, st);
+    }
+};
+
+/// core::MakeAoRays in the lanes of SIMD vectors (src/cpu/simd8_ao_rays.cpp): the rays of n <= 8
+/// AO samples with uniforms (u1[a], u2[a]) leaving frame f, each on [kAoTmin, radius], bit for bit
+/// core's (the same IEEE operations in the same order, lane by lane). Without Highway, core's.
+void simd8_make_ao_rays(const core::AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
+                        core::RayData* rays);
+/// The maker core::ambient_occlusion and core::render_pixel take.
+struct Simd8MakeAoRays {
+    void operator()(const core::AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
+                    core::RayData* rays) const {
+        simd8_make_ao_rays(f, u1, u2, n, radius, rays);
     }
 };
 

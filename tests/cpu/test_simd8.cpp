@@ -2,12 +2,13 @@
 // size, and every instruction set the library was built for (Highway's targets this CPU runs)
 // answers closest-hit and any-hit queries exactly as brute force does, bit for bit, on the
 // adversarial corpus and on rays made to hit edges and vertices (the watertight test's
-// double-precision fallback).
+// double-precision fallback); its AO rays are core's bit for bit.
 #include <gtest/gtest.h>
 #include <omp.h>
 
 #include <cmath>
 #include <cstring>
+#include <iterator>
 #include <limits>
 #include <random>
 #include <string>
@@ -16,6 +17,7 @@
 #include "bvhforge/accel.h"
 #include "bvhforge/error.h"
 #include "bvhforge/render.h"
+#include "core/ao.h"
 #include "core/layout.h"
 #include "core/math/vec.h"
 #include "core/ray.h"
@@ -317,4 +319,75 @@ TEST(Simd8, TheCpuAccelTracesItByDefaultAndCountsItsOwnWork) {
     EXPECT_GT(ws.nodes_per_primary, 1.0);
     EXPECT_LT(2.0 * ws.nodes_per_primary, bs.nodes_per_primary);
     EXPECT_LT(2.0 * ws.nodes_per_ao, bs.nodes_per_ao);
+}
+
+namespace {
+
+/// Every field of two rays, bit for bit.
+void expect_same_ray(const core::RayData& got, const core::RayData& want, const std::string& what) {
+    const auto bits = [](float f) { return core::float_bits(f); };
+    const float g[] = {got.origin.x, got.origin.y, got.origin.z, got.dir.x,     got.dir.y,     got.dir.z,  got.inv_dir.x,
+                       got.inv_dir.y, got.inv_dir.z, got.tmin,   got.tmax,      got.woop.sx,   got.woop.sy, got.woop.sz};
+    const float w[] = {want.origin.x, want.origin.y, want.origin.z, want.dir.x,   want.dir.y,   want.dir.z,   want.inv_dir.x,
+                       want.inv_dir.y, want.inv_dir.z, want.tmin,   want.tmax,    want.woop.sx, want.woop.sy, want.woop.sz};
+    for (size_t k = 0; k < std::size(g); ++k) ASSERT_EQ(bits(g[k]), bits(w[k])) << what << ", float field " << k;
+    ASSERT_EQ(got.neg_x, want.neg_x) << what;
+    ASSERT_EQ(got.neg_y, want.neg_y) << what;
+    ASSERT_EQ(got.neg_z, want.neg_z) << what;
+    ASSERT_EQ(got.woop.kx, want.woop.kx) << what;
+    ASSERT_EQ(got.woop.ky, want.woop.ky) << what;
+    ASSERT_EQ(got.woop.kz, want.woop.kz) << what;
+}
+
+}  // namespace
+
+TEST(Simd8AoRays, AreCoresBitForBit) {
+    SIMD8_OR_SKIP();
+    // AO frames on random triangles and on triangles facing each axis both ways (the tangent's
+    // other up vector, directions with zero components); uniforms from the course's LCG and at
+    // the edges: 0, the largest below 1, the quarter turns of phi and their neighbours.
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    std::vector<core::AoFrame> frames;
+    const Vec3 eye{0.3f, -0.2f, 5.0f};
+    for (int k = 0; k < 400; ++k) {
+        const Vec3 a{u(rng), u(rng), u(rng)}, b{u(rng), u(rng), u(rng)}, c{u(rng), u(rng), u(rng)};
+        frames.push_back(core::ao_frame(eye, core::normalize(Vec3{u(rng), u(rng), -1.0f}), 4.0f + u(rng), a, b, c));
+    }
+    const Vec3 o{0, 0, 0}, x{1, 0, 0}, y{0, 1, 0}, z{0, 0, 1};
+    for (const Vec3 dir : {Vec3{0, 0, -1}, Vec3{0, 0, 1}, Vec3{-1, 0, 0}, Vec3{0, 1, 0}}) {
+        frames.push_back(core::ao_frame(eye, dir, 2.0f, o, x, y));
+        frames.push_back(core::ao_frame(eye, dir, 2.0f, o, y, z));
+        frames.push_back(core::ao_frame(eye, dir, 2.0f, o, z, x));
+    }
+    std::vector<float> uniforms;
+    uint32_t s = 12345;
+    for (int k = 0; k < 64; ++k) uniforms.push_back(core::lcg_next(s));
+    for (const float e : {0.0f, 1.0f - 1.0f / 16777216.0f, 0.125f, 0.25f, 0.375f, 0.5f, 0.625f, 0.75f, 0.875f}) {
+        uniforms.push_back(e);
+        uniforms.push_back(std::nextafter(e, 1.0f));
+        if (e > 0.0f) uniforms.push_back(std::nextafter(e, 0.0f));
+    }
+    const size_t m = uniforms.size();
+    for (const std::string& target : cpu::simd8_targets()) {
+        const TargetScope scope(target);
+        for (size_t fi = 0; fi < frames.size(); ++fi) {
+            for (const uint32_t n : {8u, 5u, 1u}) {
+                for (size_t start = 0; start < m; start += 7) {
+                    float u1[8], u2[8];
+                    for (uint32_t a = 0; a < n; ++a) {
+                        u1[a] = uniforms[(start + a) % m];
+                        u2[a] = uniforms[(start + 3 * a + fi) % m];
+                    }
+                    core::RayData got[8], want[8];
+                    cpu::simd8_make_ao_rays(frames[fi], u1, u2, n, 7.5f, got);
+                    core::MakeAoRays{}(frames[fi], u1, u2, n, 7.5f, want);
+                    for (uint32_t a = 0; a < n; ++a) {
+                        expect_same_ray(got[a], want[a], target + " frame " + std::to_string(fi) + " n " + std::to_string(n) +
+                                                             " lane " + std::to_string(a));
+                    }
+                }
+            }
+        }
+    }
 }
