@@ -16,18 +16,28 @@ struct RayData {
     WatertightRay woop;
 };
 
-BVHF_HD RayData make_ray_data(Vec3 origin, Vec3 dir, float tmin, float tmax) {
+/// A ray's traversal data from its parts, the inverse direction and the watertight setup already
+/// made (by make_ray_data, or lane by lane by cpu::Simd8MakeAoRays).
+BVHF_HD RayData ray_data_from(Vec3 origin, Vec3 dir, Vec3 inv_dir, const WatertightRay& woop, float tmin,
+                              float tmax) {
     RayData r;
     r.origin = origin;
     r.dir = dir;
-    r.woop = watertight_setup(dir, r.inv_dir);
+    r.inv_dir = inv_dir;
     r.tmin = tmin;
     r.tmax = tmax;
     // signbit, not "< 0": a direction of -0.0 has inverse -inf and must enter through hi.
-    r.neg_x = (float_bits(r.inv_dir.x) >> 31) != 0;
-    r.neg_y = (float_bits(r.inv_dir.y) >> 31) != 0;
-    r.neg_z = (float_bits(r.inv_dir.z) >> 31) != 0;
+    r.neg_x = (float_bits(inv_dir.x) >> 31) != 0;
+    r.neg_y = (float_bits(inv_dir.y) >> 31) != 0;
+    r.neg_z = (float_bits(inv_dir.z) >> 31) != 0;
+    r.woop = woop;
     return r;
+}
+
+BVHF_HD RayData make_ray_data(Vec3 origin, Vec3 dir, float tmin, float tmax) {
+    Vec3 inv_dir;
+    const WatertightRay woop = watertight_setup(dir, inv_dir);
+    return ray_data_from(origin, dir, inv_dir, woop, tmin, tmax);
 }
 
 BVHF_HD RayData make_ray_data(const Ray& ray) {

@@ -86,17 +86,13 @@ struct Simd8Query {
     }
 };
 
-/// core::MakeAoRays in the lanes of SIMD vectors (src/cpu/simd8_ao_rays.cpp): the rays of n <= 8
-/// AO samples with uniforms (u1[a], u2[a]) leaving frame f, each on [kAoTmin, radius], bit for bit
-/// core's (the same IEEE operations in the same order, lane by lane). Without Highway, core's.
-void simd8_make_ao_rays(const core::AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
-                        core::RayData* rays);
-/// The maker core::ambient_occlusion and core::render_pixel take.
+/// core::MakeAoRays in the lanes of SIMD vectors (src/cpu/simd8_ao_rays.cpp), the maker
+/// core::ambient_occlusion and core::render_pixel take: the rays of n <= 8 AO samples with
+/// uniforms (u1[a], u2[a]) leaving frame f, each on [kAoTmin, radius], bit for bit core's (the
+/// same IEEE operations in the same order, lane by lane). Without Highway, core's.
 struct Simd8MakeAoRays {
     void operator()(const core::AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
-                    core::RayData* rays) const {
-        simd8_make_ao_rays(f, u1, u2, n, radius, rays);
-    }
+                    core::RayData* rays) const;
 };
 
 }  // namespace bvhforge::cpu

@@ -1,4 +1,4 @@
-// The AO rays of a pass made in the lanes of SIMD vectors (cpu/simd8.h simd8_make_ao_rays), with
+// The AO rays of a pass made in the lanes of SIMD vectors (cpu/simd8.h Simd8MakeAoRays), with
 // Google Highway, compiled once per instruction set as src/cpu/simd8_traverse.cpp is. Scalar,
 // making an AO ray (core::ao_direction's trigonometry and core::make_ray_data's watertight setup
 // and divisions, ~250 instructions) is a quarter of its cost in a CPU frame (docs/performance.md,
@@ -115,18 +115,9 @@ void make_ao_rays(const core::AoFrame& f, const float* u1_in, const float* u2_in
         hn::Store(iy, d, inv[1] + c);
         hn::Store(iz, d, inv[2] + c);
     }
-    for (uint32_t a = 0; a < n; ++a) {  // core::make_ray_data's fields
-        core::RayData& ray = rays[a];
-        ray.origin = f.origin;
-        ray.dir = Vec3{dir[0][a], dir[1][a], dir[2][a]};
-        ray.inv_dir = Vec3{inv[0][a], inv[1][a], inv[2][a]};
-        ray.tmin = core::kAoTmin;
-        ray.tmax = radius;
-        ray.neg_x = (core::float_bits(inv[0][a]) >> 31) != 0;
-        ray.neg_y = (core::float_bits(inv[1][a]) >> 31) != 0;
-        ray.neg_z = (core::float_bits(inv[2][a]) >> 31) != 0;
-        ray.woop = core::WatertightRay{kx[a], ky[a], kz[a], sx[a], sy[a], sz[a]};
-    }
+    for (uint32_t a = 0; a < n; ++a)
+        rays[a] = core::ray_data_from(f.origin, Vec3{dir[0][a], dir[1][a], dir[2][a]}, Vec3{inv[0][a], inv[1][a], inv[2][a]},
+                                      core::WatertightRay{kx[a], ky[a], kz[a], sx[a], sy[a], sz[a]}, core::kAoTmin, radius);
 }
 
 }  // namespace HWY_NAMESPACE
@@ -138,8 +129,8 @@ namespace bvhforge::cpu {
 
 HWY_EXPORT(make_ao_rays);
 
-void simd8_make_ao_rays(const core::AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
-                        core::RayData* rays) {
+void Simd8MakeAoRays::operator()(const core::AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
+                                 core::RayData* rays) const {
     HWY_DYNAMIC_DISPATCH(make_ao_rays)(f, u1, u2, n, radius, rays);
 }
 
@@ -150,8 +141,8 @@ void simd8_make_ao_rays(const core::AoFrame& f, const float* u1, const float* u2
 
 namespace bvhforge::cpu {
 
-void simd8_make_ao_rays(const core::AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
-                        core::RayData* rays) {
+void Simd8MakeAoRays::operator()(const core::AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
+                                 core::RayData* rays) const {
     core::MakeAoRays{}(f, u1, u2, n, radius, rays);
 }
 

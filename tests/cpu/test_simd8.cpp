@@ -380,7 +380,7 @@ TEST(Simd8AoRays, AreCoresBitForBit) {
                         u2[a] = uniforms[(start + 3 * a + fi) % m];
                     }
                     core::RayData got[8], want[8];
-                    cpu::simd8_make_ao_rays(frames[fi], u1, u2, n, 7.5f, got);
+                    cpu::Simd8MakeAoRays{}(frames[fi], u1, u2, n, 7.5f, got);
                     core::MakeAoRays{}(frames[fi], u1, u2, n, 7.5f, want);
                     for (uint32_t a = 0; a < n; ++a) {
                         expect_same_ray(got[a], want[a], target + " frame " + std::to_string(fi) + " n " + std::to_string(n) +
