@@ -92,6 +92,17 @@ def run_scenes(shared: str, scenes: list[str], threads: int, repeat: int) -> lis
     return rows
 
 
+def checkout_commit() -> str:
+    """The commit of the checkout this script runs from (with -dirty for local changes), as the
+    C++ benchmarks name theirs; "unknown" outside a git checkout."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        return subprocess.run(["git", "-C", here, "describe", "--always", "--dirty", "--abbrev=12"], check=True,
+                              capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--shared", required=True)
@@ -112,7 +123,9 @@ def main() -> None:
                               str(args.repeat), "--worker", str(threads)], env=env, check=True, capture_output=True, text=True)
         rows += json.loads(out.stdout)
     hardware = bvhforge.device_description("cpu")
-    print(f"{hardware}; bvhforge {bvhforge.__version__}, simd8 on {bvhforge.simd8_supported()}; median of {args.repeat}")
+    commit = checkout_commit()
+    print(f"{hardware}; bvhforge {bvhforge.__version__} ({commit}), simd8 on {bvhforge.simd8_supported()}; "
+          f"median of {args.repeat}")
     print(f"{'scene':<14} {'library':<20} {'thr':>3} {'build ms':>9} {'frame MR/s':>11} {'primary MR/s':>13} {'ratio':>6}")
     for k in range(0, len(rows), 2):
         ours, peer = rows[k], rows[k + 1]
@@ -122,7 +135,8 @@ def main() -> None:
                   f"{r['primary_mrays']:>13.2f} {ratio:>6.2f}")
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"hardware": hardware, "bvhforge": bvhforge.__version__, "rows": rows}, fh, indent=1)
+            json.dump({"hardware": hardware, "bvhforge": bvhforge.__version__, "commit": commit, "rows": rows}, fh,
+                      indent=1)
 
 
 if __name__ == "__main__":

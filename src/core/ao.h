@@ -57,7 +57,7 @@ struct AoParams {
 };
 
 /// sincos_det's constants, and ao_direction's 2*pi: named, as the host's SIMD AO rays
-/// (src/cpu/simd8_ao_rays.cpp) repeat these operations lane by lane.
+/// (src/cpu/simd8_rays.cpp) repeat these operations lane by lane.
 inline constexpr float kAoTwoPi = 6.28318530718f;
 inline constexpr float kTwoOverPi = 0.636619772f;
 inline constexpr float kHalfPiHi = 1.5703125f, kHalfPiMid = 4.837512969970703125e-4f, kHalfPiLo = 7.549789954891882e-8f;
@@ -138,7 +138,7 @@ BVHF_HD Vec3 ao_sample_direction(const AoFrame& f, uint32_t seed, uint32_t s) {
 }
 
 /// AO rays made at a time before they are traced: on the host a pass's 8, which a backend may
-/// make in the lanes of one vector (src/cpu/simd8_ao_rays.cpp: scalar, making an AO ray is a
+/// make in the lanes of one vector (src/cpu/simd8_rays.cpp: scalar, making an AO ray is a
 /// quarter of its cost in a frame; docs/performance.md, issue 15); on the device one.
 #if BVHF_DEVICE_PASS
 inline constexpr uint32_t kAoRaysAhead = 1;

@@ -30,7 +30,15 @@ BVHF_HD RayData ray_data_from(Vec3 origin, Vec3 dir, Vec3 inv_dir, const Waterti
     r.neg_x = (float_bits(inv_dir.x) >> 31) != 0;
     r.neg_y = (float_bits(inv_dir.y) >> 31) != 0;
     r.neg_z = (float_bits(inv_dir.z) >> 31) != 0;
-    r.woop = woop;
+    // Field by field: an aggregate copy of woop became a 16-byte load of the scalar stores that
+    // had just made it, which cannot forward (a ~15-cycle stall per ray on Zen 3, 7% of primary
+    // rays; docs/performance.md, issue 15).
+    r.woop.kx = woop.kx;
+    r.woop.ky = woop.ky;
+    r.woop.kz = woop.kz;
+    r.woop.sx = woop.sx;
+    r.woop.sy = woop.sy;
+    r.woop.sz = woop.sz;
     return r;
 }
 
@@ -43,6 +51,14 @@ BVHF_HD RayData make_ray_data(Vec3 origin, Vec3 dir, float tmin, float tmax) {
 BVHF_HD RayData make_ray_data(const Ray& ray) {
     return make_ray_data(ray.origin, ray.dir, ray.tmin, ray.tmax);
 }
+
+/// make_ray_data of n rays: core's maker of a block of rays; a backend may have its own that
+/// gives the same rays bit for bit (cpu::Simd8MakeRays).
+struct MakeRays {
+    BVHF_HD void operator()(const Ray* in, uint32_t n, RayData* out) const {
+        for (uint32_t a = 0; a < n; ++a) out[a] = make_ray_data(in[a]);
+    }
+};
 
 /// Relative slack of the box test. It makes the test conservative against the rounding of the
 /// slab distances themselves (Ize, "Robust BVH Ray Traversal", JCGT 2(2) 2013, needs 2*gamma(3))

@@ -61,17 +61,20 @@ BVHF_HD void closest_hit_of_ray(const Query& query, const RaySource& rays, const
     store_hit(out, i, h);
 }
 
+/// The triangle ray i's any hit skips: ignore[i], none (kNoHit) for a negative or too large id or
+/// without an ignore list.
+BVHF_HD uint32_t ignored_id(const Strided& ignore, uint64_t i) {
+    if (!ignore.present()) return kNoHit;
+    const int64_t id = load_integer(ignore, i);
+    return id < 0 || id > 0xFFFFFFFFll ? kNoHit : static_cast<uint32_t>(id);
+}
+
 /// Any hit of ray i, skipping triangle ignore[i] when an ignore list is given (-1: none).
 template <class Query>
 BVHF_HD void any_hit_of_ray(const Query& query, const RaySource& rays, const StridedOut& occluded,
                             const Strided& ignore, uint64_t i, TraversalStatus& status) {
     const Ray r = load_ray(rays, i);
-    uint32_t skip = kNoHit;
-    if (ignore.present()) {
-        const int64_t id = load_integer(ignore, i);
-        skip = id < 0 || id > 0xFFFFFFFFll ? kNoHit : static_cast<uint32_t>(id);
-    }
-    store_flag(occluded, i, ray_is_traceable(r) && query.occluded(make_ray_data(r), skip, status));
+    store_flag(occluded, i, ray_is_traceable(r) && query.occluded(make_ray_data(r), ignored_id(ignore, i), status));
 }
 
 }  // namespace bvhforge::core

@@ -12,10 +12,15 @@
 
 namespace bvhforge::core {
 
+/// Pixel (i, j)'s primary ray.
+BVHF_HD Ray primary_ray(const Camera& cam, uint32_t i, uint32_t j) {
+    return Ray{cam.centre, kPrimaryTmin, primary_ray_direction(cam, i, j), kFltMax};
+}
+
 /// The closest hit of pixel (i, j)'s primary ray; `closest(const RayData&) -> SlotHit`.
 template <class Closest>
 BVHF_HD SlotHit primary_hit(const Camera& cam, uint32_t i, uint32_t j, Closest&& closest) {
-    return closest(make_ray_data(cam.centre, primary_ray_direction(cam, i, j), kPrimaryTmin, kFltMax));
+    return closest(make_ray_data(primary_ray(cam, i, j)));
 }
 
 /// The face id and t a frame records for a primary hit (-1 and +inf for the background).
@@ -48,16 +53,13 @@ struct PixelResult {
     Vec3 normal;      ///< the AO frame's normal (geometric, facing the camera); 0 for the background
 };
 
-/// `closest(const RayData&) -> SlotHit` and `occluded(const RayData&, uint32_t ignore) -> bool`
-/// are the backend's queries; `tris` is indexed by the slots `closest` returns. The normal is
-/// computed only with AO samples or `with_normal` (primary-only frames read no triangle). The AO
-/// rays are made by `make_ao_rays` (core::MakeAoRays, or a backend's equal of it).
-template <class Closest, class Occluded, class MakeRays = MakeAoRays>
-BVHF_HD PixelResult render_pixel(const Camera& cam, uint32_t i, uint32_t j, const AoParams& ao,
-                                 const PackedTriangle* tris, Closest&& closest, Occluded&& occluded,
-                                 bool with_normal = false, const MakeRays& make_ao_rays = MakeRays{}) {
-    const Vec3 dir = primary_ray_direction(cam, i, j);
-    const SlotHit h = primary_hit(cam, i, j, closest);
+/// What a frame records of pixel (i, j) whose primary ray in direction `dir` found `h`: the
+/// second half of render_pixel, for a backend that traces its primary rays apart (the CPU makes
+/// them 8 at a time). `occluded`, `tris`, `with_normal` and `make_ao_rays` as render_pixel's.
+template <class Occluded, class MakeRays = MakeAoRays>
+BVHF_HD PixelResult shade_pixel(const Camera& cam, uint32_t i, uint32_t j, Vec3 dir, const SlotHit& h, const AoParams& ao,
+                                const PackedTriangle* tris, Occluded&& occluded, bool with_normal = false,
+                                const MakeRays& make_ao_rays = MakeRays{}) {
     PixelResult out{-1, 0.0f, 1.0f, Vec3{0.0f, 0.0f, 0.0f}};
     primary_outputs(h.hit, out.face_id, out.t);
     if (h.hit.prim == kNoHit || (ao.samples == 0 && !with_normal)) return out;
@@ -67,6 +69,18 @@ BVHF_HD PixelResult render_pixel(const Camera& cam, uint32_t i, uint32_t j, cons
     if (ao.samples == 0) return out;
     out.ao = ambient_occlusion(j * cam.width + i, f, h.hit, ao, occluded, make_ao_rays);
     return out;
+}
+
+/// `closest(const RayData&) -> SlotHit` and `occluded(const RayData&, uint32_t ignore) -> bool`
+/// are the backend's queries; `tris` is indexed by the slots `closest` returns. The normal is
+/// computed only with AO samples or `with_normal` (primary-only frames read no triangle). The AO
+/// rays are made by `make_ao_rays` (core::MakeAoRays, or a backend's equal of it).
+template <class Closest, class Occluded, class MakeRays = MakeAoRays>
+BVHF_HD PixelResult render_pixel(const Camera& cam, uint32_t i, uint32_t j, const AoParams& ao,
+                                 const PackedTriangle* tris, Closest&& closest, Occluded&& occluded,
+                                 bool with_normal = false, const MakeRays& make_ao_rays = MakeRays{}) {
+    const Ray r = primary_ray(cam, i, j);
+    return shade_pixel(cam, i, j, r.dir, closest(make_ray_data(r)), ao, tris, occluded, with_normal, make_ao_rays);
 }
 
 }  // namespace bvhforge::core

@@ -10,6 +10,7 @@
 #include "core/ray_batch.h"
 #include "cpu/parallel.h"
 #include "cpu/id_order.h"
+#include "cpu/simd8.h"
 
 namespace bvhforge {
 namespace {
@@ -27,15 +28,48 @@ void for_each_ray(const char* what, const Query& query, uint64_t count, PerRay&&
     if (overflow) throw Error(std::string(what) + ": traversal stack overflow (tree deeper than its bound)");
 }
 
+/// Runs block(query, first, n, status) for the batch's rays in blocks of n <= Simd8MakeRays::kRays
+/// (first, first + 1, ...), so that a block's rays are set up together (cpu::Simd8MakeRays); the
+/// rest as for_each_ray.
+template <class Query, class PerBlock>
+void for_each_ray_block(const char* what, const Query& query, uint64_t count, PerBlock&& block) {
+    constexpr uint32_t kRays = cpu::Simd8MakeRays::kRays;
+    std::atomic<bool> overflow{false};
+    cpu::parallel_for_dynamic(static_cast<int64_t>((count + kRays - 1) / kRays), 32, [&](int64_t b) {
+        core::TraversalStatus status;
+        const uint64_t first = static_cast<uint64_t>(b) * kRays;
+        block(query, first, static_cast<uint32_t>(count - first < kRays ? count - first : kRays), status);
+        if (status.stack_overflow) overflow = true;
+    });
+    if (overflow) throw Error(std::string(what) + ": traversal stack overflow (tree deeper than its bound)");
+}
+
+/// Rays first .. first + n - 1 of the batch loaded, and their traversal data (core::make_ray_data)
+/// made in SIMD lanes.
+struct RayBlock {
+    Ray rays[cpu::Simd8MakeRays::kRays];
+    core::RayData data[cpu::Simd8MakeRays::kRays];
+    RayBlock(const core::RaySource& src, uint64_t first, uint32_t n) {
+        for (uint32_t a = 0; a < n; ++a) rays[a] = core::load_ray(src, first + a);
+        cpu::Simd8MakeRays{}(rays, n, data);
+    }
+};
+
 }  // namespace
 
 void closest_hit_cpu(const Bvh& bvh, const RayBatch& rays, const HitOutputs& out, TriangleTest test) {
     const core::RaySource src = detail::ray_source(rays);
     const core::HitSink sink = detail::hit_sink(out);
     cpu::with_host_query(bvh, test, [&](auto query) {
-        for_each_ray("closest_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
-            core::closest_hit_of_ray(q, src, sink, i, st);
-        });
+        for_each_ray_block("closest_hit", query, rays.origins.rows,
+                           [&](const auto& q, uint64_t first, uint32_t n, core::TraversalStatus& st) {
+                               const RayBlock block(src, first, n);
+                               for (uint32_t a = 0; a < n; ++a) {  // core::closest_hit_of_ray
+                                   Hit h{0.0f, 0.0f, 0.0f, kNoHit};
+                                   if (core::ray_is_traceable(block.rays[a])) h = q.closest(block.data[a], st).hit;
+                                   core::store_hit(sink, first + a, h);
+                               }
+                           });
     });
 }
 
@@ -45,9 +79,15 @@ void any_hit_cpu(const Bvh& bvh, const RayBatch& rays, const MutableArrayView& o
     const core::StridedOut occ = detail::strided(occluded);
     const core::Strided skip = detail::strided(ignore);
     cpu::with_host_query(bvh, test, [&](auto query) {
-        for_each_ray("any_hit", query, rays.origins.rows, [&](const auto& q, uint64_t i, core::TraversalStatus& st) {
-            core::any_hit_of_ray(q, src, occ, skip, i, st);
-        });
+        for_each_ray_block("any_hit", query, rays.origins.rows,
+                           [&](const auto& q, uint64_t first, uint32_t n, core::TraversalStatus& st) {
+                               const RayBlock block(src, first, n);
+                               for (uint32_t a = 0; a < n; ++a) {  // core::any_hit_of_ray
+                                   const uint64_t i = first + a;
+                                   core::store_flag(occ, i, core::ray_is_traceable(block.rays[a]) &&
+                                                                q.occluded(block.data[a], core::ignored_id(skip, i), st));
+                               }
+                           });
     });
 }
 

@@ -1,4 +1,5 @@
-// CPU frames: one OpenMP loop over tiles of pixels around core::render_pixel.
+// CPU frames: one OpenMP loop over tiles of pixels around core::shade_pixel (core::render_pixel
+// with the primary rays of 8 pixels made at once).
 #include "cpu/render_cpu.h"
 
 #include <algorithm>
@@ -15,31 +16,42 @@
 namespace bvhforge {
 namespace {
 
-/// Renders every pixel with `query` (closest + occluded), reading hit triangles from its `tris`,
-/// its AO rays made by `make_ao_rays` (the same rays from either maker).
-template <class Query, class MakeRays>
+/// Renders every pixel with `query` (closest + occluded), reading hit triangles from its `tris`:
+/// the primary rays of 8 neighbouring pixels made by `make_rays` at once (core::MakeRays or
+/// cpu::Simd8MakeRays), then each pixel shaded (core::shade_pixel, its AO rays made by
+/// `make_ao_rays`). Either pair of makers gives the same rays, so the frame is render_pixel's.
+template <class Query, class MakeRays, class MakeAoRays>
 void render_with(const Query& query, const Camera& camera, const core::AoParams& ao_params, const FramePointers& out,
-                 const MakeRays& make_ao_rays) {
+                 const MakeRays& make_rays, const MakeAoRays& make_ao_rays) {
     check_camera(camera);
     std::atomic<bool> overflow{false};
     // Tiles of kTile x kTile pixels, taken by the threads as they free up: neighbouring rays
     // (and their AO rays) visit the same nodes while those are in the core's cache.
-    constexpr uint32_t kTile = 16;
+    constexpr uint32_t kTile = 16, kRays = cpu::Simd8MakeRays::kRays;
     const uint32_t tiles_x = (camera.width + kTile - 1) / kTile, tiles_y = (camera.height + kTile - 1) / kTile;
     cpu::parallel_for_dynamic(int64_t(tiles_x) * tiles_y, 1, [&](int64_t tile) {
         core::TraversalStatus status;
+        const auto occluded = [&](const core::RayData& ray, uint32_t ignore) { return query.occluded(ray, ignore, status); };
         const uint32_t x0 = uint32_t(tile % tiles_x) * kTile, y0 = uint32_t(tile / tiles_x) * kTile;
+        const uint32_t x_end = std::min(x0 + kTile, camera.width);
         for (uint32_t j = y0; j < std::min(y0 + kTile, camera.height); ++j) {
-            for (uint32_t i = x0; i < std::min(x0 + kTile, camera.width); ++i) {
-                const size_t p = static_cast<size_t>(j) * camera.width + i;
-                const core::PixelResult r = core::render_pixel(
-                    camera, i, j, ao_params, query.tris, [&](const core::RayData& ray) { return query.closest(ray, status); },
-                    [&](const core::RayData& ray, uint32_t ignore) { return query.occluded(ray, ignore, status); },
-                    out.normals != nullptr, make_ao_rays);
-                if (out.face_ids) out.face_ids[p] = r.face_id;
-                if (out.t) out.t[p] = r.t;
-                if (out.ao) out.ao[p] = r.ao;
-                if (out.normals) out.normals[p] = r.normal;
+            for (uint32_t i0 = x0; i0 < x_end; i0 += kRays) {
+                const uint32_t n = std::min(kRays, x_end - i0);
+                Ray rays[kRays];
+                core::RayData data[kRays];
+                for (uint32_t a = 0; a < n; ++a) rays[a] = core::primary_ray(camera, i0 + a, j);
+                make_rays(rays, n, data);
+                for (uint32_t a = 0; a < n; ++a) {
+                    const uint32_t i = i0 + a;
+                    const size_t p = static_cast<size_t>(j) * camera.width + i;
+                    const core::PixelResult r =
+                        core::shade_pixel(camera, i, j, rays[a].dir, query.closest(data[a], status), ao_params, query.tris,
+                                          occluded, out.normals != nullptr, make_ao_rays);
+                    if (out.face_ids) out.face_ids[p] = r.face_id;
+                    if (out.t) out.t[p] = r.t;
+                    if (out.ao) out.ao[p] = r.ao;
+                    if (out.normals) out.normals[p] = r.normal;
+                }
             }
         }
         if (status.stack_overflow) overflow = true;
@@ -132,7 +144,7 @@ void render_frame(const Camera& camera, const RenderOptions& options, const Fram
 void render_cpu(const Bvh& bvh, const Camera& camera, const RenderOptions& options, const FramePointers& out) {
     render_frame(camera, options, out, [&](const FramePointers& p) {
         cpu::with_host_query(bvh, options.test, [&](auto query) {
-            render_with(query, camera, core::ao_params(options), p, cpu::Simd8MakeAoRays{});
+            render_with(query, camera, core::ao_params(options), p, cpu::Simd8MakeRays{}, cpu::Simd8MakeAoRays{});
         });
     });
 }
@@ -142,8 +154,9 @@ void render_brute_force_cpu(const std::vector<PackedTriangle>& id_order, const C
     render_frame(camera, options, out, [&](const FramePointers& p) {
         core::with_brute_force_query(id_order.data(), static_cast<uint32_t>(id_order.size()), options.test,
                                      [&](auto query) {
-                                         // core's own AO rays: the oracle shares no code with the SIMD path
-                                         render_with(query, camera, core::ao_params(options), p, core::MakeAoRays{});
+                                         // core's own rays: the oracle shares no code with the SIMD path
+                                         render_with(query, camera, core::ao_params(options), p, core::MakeRays{},
+                                                     core::MakeAoRays{});
                                      });
     });
 }

@@ -86,13 +86,20 @@ struct Simd8Query {
     }
 };
 
-/// core::MakeAoRays in the lanes of SIMD vectors (src/cpu/simd8_ao_rays.cpp), the maker
+/// core::MakeAoRays in the lanes of SIMD vectors (src/cpu/simd8_rays.cpp), the maker
 /// core::ambient_occlusion and core::render_pixel take: the rays of n <= 8 AO samples with
 /// uniforms (u1[a], u2[a]) leaving frame f, each on [kAoTmin, radius], bit for bit core's (the
 /// same IEEE operations in the same order, lane by lane). Without Highway, core's.
 struct Simd8MakeAoRays {
     void operator()(const core::AoFrame& f, const float* u1, const float* u2, uint32_t n, float radius,
                     core::RayData* rays) const;
+};
+
+/// core::MakeRays (make_ray_data of n <= 8 rays) in the lanes of SIMD vectors
+/// (src/cpu/simd8_rays.cpp), bit for bit core's. Without Highway, core's.
+struct Simd8MakeRays {
+    static constexpr uint32_t kRays = 8;
+    void operator()(const Ray* in, uint32_t n, core::RayData* rays) const;
 };
 
 }  // namespace bvhforge::cpu

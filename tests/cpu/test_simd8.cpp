@@ -391,3 +391,33 @@ TEST(Simd8AoRays, AreCoresBitForBit) {
         }
     }
 }
+
+TEST(Simd8Rays, AreMakeRayDatasBitForBit) {
+    SIMD8_OR_SKIP();
+    // Random directions, and those where the axis choice ties or a component is zero, negative
+    // zero, tiny (subnormal) or huge: every field against core::make_ray_data, blocks of 8, 5, 1.
+    std::mt19937 rng(23);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    std::vector<Ray> rays;
+    const auto add = [&](Vec3 dir) {
+        rays.push_back(Ray{Vec3{u(rng), u(rng), 10.0f * u(rng)}, 1e-4f * (u(rng) + 1.0f), dir, 5.0f + u(rng)});
+    };
+    for (int k = 0; k < 2000; ++k) add(Vec3{u(rng), u(rng), u(rng)});
+    const float edge[] = {0.0f, -0.0f, 1.0f, -1.0f, 0.5f, 1e-40f, -1e-40f, 3e38f, std::nextafter(1.0f, 2.0f)};
+    for (const float a : edge)
+        for (const float b : edge)
+            for (const float c : edge)
+                if (a != 0.0f || b != 0.0f || c != 0.0f) add(Vec3{a, b, c});
+    for (const std::string& target : cpu::simd8_targets()) {
+        const TargetScope scope(target);
+        for (const uint32_t n : {8u, 5u, 1u}) {
+            for (size_t first = 0; first + n <= rays.size(); first += n) {
+                core::RayData got[8];
+                cpu::Simd8MakeRays{}(rays.data() + first, n, got);
+                for (uint32_t a = 0; a < n; ++a)
+                    expect_same_ray(got[a], core::make_ray_data(rays[first + a]),
+                                    target + " ray " + std::to_string(first + a) + " n " + std::to_string(n));
+            }
+        }
+    }
+}
