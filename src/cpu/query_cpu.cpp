@@ -15,12 +15,12 @@
 namespace bvhforge {
 namespace {
 
-/// Runs ray(query, i, status) for every ray of the batch on all threads; a traversal stack
-/// overflow (never on a tree within its depth bound) becomes an Error naming the call.
+/// Runs ray(query, i, status) for i in [0, count) on all threads, `grain` at a time; a traversal
+/// stack overflow (never on a tree within its depth bound) becomes an Error naming the call.
 template <class Query, class PerRay>
-void for_each_ray(const char* what, const Query& query, uint64_t count, PerRay&& ray) {
+void for_each_ray(const char* what, const Query& query, uint64_t count, PerRay&& ray, int64_t grain = 256) {
     std::atomic<bool> overflow{false};
-    cpu::parallel_for_dynamic(static_cast<int64_t>(count), 256, [&](int64_t i) {
+    cpu::parallel_for_dynamic(static_cast<int64_t>(count), grain, [&](int64_t i) {
         core::TraversalStatus status;
         ray(query, static_cast<uint64_t>(i), status);
         if (status.stack_overflow) overflow = true;
@@ -28,20 +28,19 @@ void for_each_ray(const char* what, const Query& query, uint64_t count, PerRay&&
     if (overflow) throw Error(std::string(what) + ": traversal stack overflow (tree deeper than its bound)");
 }
 
-/// Runs block(query, first, n, status) for the batch's rays in blocks of n <= Simd8MakeRays::kRays
-/// (first, first + 1, ...), so that a block's rays are set up together (cpu::Simd8MakeRays); the
-/// rest as for_each_ray.
+/// for_each_ray over blocks: block(query, first, n, status) for the batch's rays in blocks of
+/// n <= Simd8MakeRays::kRays, so that a block's rays are set up together (RayBlock); 256 rays a
+/// grain, as for_each_ray.
 template <class Query, class PerBlock>
 void for_each_ray_block(const char* what, const Query& query, uint64_t count, PerBlock&& block) {
     constexpr uint32_t kRays = cpu::Simd8MakeRays::kRays;
-    std::atomic<bool> overflow{false};
-    cpu::parallel_for_dynamic(static_cast<int64_t>((count + kRays - 1) / kRays), 32, [&](int64_t b) {
-        core::TraversalStatus status;
-        const uint64_t first = static_cast<uint64_t>(b) * kRays;
-        block(query, first, static_cast<uint32_t>(count - first < kRays ? count - first : kRays), status);
-        if (status.stack_overflow) overflow = true;
-    });
-    if (overflow) throw Error(std::string(what) + ": traversal stack overflow (tree deeper than its bound)");
+    for_each_ray(
+        what, query, (count + kRays - 1) / kRays,
+        [&](const Query& q, uint64_t b, core::TraversalStatus& status) {
+            const uint64_t first = b * kRays;
+            block(q, first, static_cast<uint32_t>(count - first < kRays ? count - first : kRays), status);
+        },
+        256 / kRays);
 }
 
 /// Rays first .. first + n - 1 of the batch loaded, and their traversal data (core::make_ray_data)
