@@ -319,14 +319,12 @@ HWY_INLINE uint32_t sorted_children(const Simd8Node& node, const float* t_entry,
     return n;
 }
 
-/// Of exactly two entered children `bits`, the lane taken next (the nearer, or with kFarthestNext
-/// the farther; a tie takes the lower lane next for the nearer, the higher for the farther) and
-/// the lane pushed: one compare instead of the gather and sort.
-template <bool kFarthestNext>
+/// Of exactly two entered children `bits`, the lane taken next (the nearer; a tie takes the lower
+/// lane) and the lane pushed: one compare instead of the gather and sort.
 HWY_INLINE void order_two(uint32_t bits, const float* t_entry, uint32_t& next, uint32_t& other) {
     const uint32_t a = static_cast<uint32_t>(__builtin_ctz(bits));
     const uint32_t b = static_cast<uint32_t>(__builtin_ctz(bits & (bits - 1)));
-    const bool a_next = kFarthestNext ? t_entry[a] > t_entry[b] : t_entry[a] <= t_entry[b];
+    const bool a_next = t_entry[a] <= t_entry[b];
     next = a_next ? a : b;
     other = a_next ? b : a;
 }
@@ -381,7 +379,7 @@ void closest_walk(const Simd8Bvh& wide, const core::RayData& ray, core::SlotHit&
                         return;
                     }
                     uint32_t next, other;
-                    order_two<false>(bits, t_entry, next, other);
+                    order_two(bits, t_entry, next, other);
                     stack[sp++] = Entry{node.child[other], node.count[other], t_entry[other]};
                     cur = Entry{node.child[next], node.count[next], t_entry[next]};
                     continue;
@@ -420,13 +418,13 @@ void closest_walk(const Simd8Bvh& wide, const core::RayData& ray, core::SlotHit&
 }
 
 /// Whether the ray hits a triangle other than `ignore`. A node's leaf children are tested as soon
-/// as they are found (as traverse_bvh2 does), its inner children taken farthest first, which on
+/// as they are found (as traverse_bvh2 does), its inner children taken far side first, which on
 /// the standard scenes' AO rays beats nearest first by 1.3-1.5x (the nearest box holds the ray's
 /// own surface, which seldom occludes; docs/performance.md). Few branches per node, since the walk
 /// is bound by its branches and its chain of dependent loads rather than by arithmetic (1.05-1.13x
 /// on AO rays from this shape, docs/performance.md, issue 15): the leaf children come from the
-/// node's child row at once, one entered inner child (40% of visits) is taken as it is, two by one
-/// compare, more sorted (sorted_children, as the closest hit); only inner nodes are pushed.
+/// node's child row at once, one entered inner child (40% of visits) is taken as it is, more in
+/// slot order from the far end (one compare, no sort); only inner nodes are pushed.
 template <core::TestKind kTest, bool kCount = false>
 bool any_walk(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, core::TraversalStatus& status,
               Simd8Counts* counts = nullptr) {
@@ -458,22 +456,28 @@ bool any_walk(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
                 status.stack_overflow = true;
                 return false;
             }
-            if (std::popcount(bits) == 2) {
-                uint32_t next, other;
-                order_two<true>(bits, t_entry, next, other);
-                stack_ref[sp++] = node.child[other];
-                cur = node.child[next];
-                prefetch_node(nodes + cur);
-                prefetch_node(nodes + node.child[other]);
-                continue;
+            // Three or more: the farther of the lowest and the highest slot next and the others in
+            // slot order from it, with no gather and sort: a node's children lie in the BVH2's
+            // order, neighbours in space and in memory, and this beat the full farthest-first sort
+            // by 1.03-1.13x on AO rays (docs/performance.md, issue 15).
+            const uint32_t lo = static_cast<uint32_t>(__builtin_ctz(bits));
+            const uint32_t hi = 31u - static_cast<uint32_t>(__builtin_clz(bits));
+            if (t_entry[lo] > t_entry[hi]) {  // lowest slot next, then ascending: push the rest descending
+                cur = node.child[lo];
+                for (bits &= bits - 1; bits;) {
+                    const uint32_t j = 31u - static_cast<uint32_t>(__builtin_clz(bits));
+                    bits &= ~(1u << j);
+                    stack_ref[sp++] = node.child[j];
+                    prefetch_node(nodes + node.child[j]);
+                }
+            } else {  // highest slot next, then descending: push the rest ascending
+                cur = node.child[hi];
+                for (bits &= ~(1u << hi); bits; bits &= bits - 1) {
+                    const uint32_t j = static_cast<uint32_t>(__builtin_ctz(bits));
+                    stack_ref[sp++] = node.child[j];
+                    prefetch_node(nodes + node.child[j]);
+                }
             }
-            Entry found[kWidth];  // farthest first: the nearest pushed deepest
-            const uint32_t n = sorted_children(node, t_entry, bits, found);
-            for (uint32_t k = 0; k + 1 < n; ++k) {
-                stack_ref[sp++] = found[k].ref;
-                prefetch_node(nodes + found[k].ref);
-            }
-            cur = found[n - 1].ref;
             prefetch_node(nodes + cur);
             continue;
         }

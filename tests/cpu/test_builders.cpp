@@ -6,12 +6,15 @@
 #include <array>
 #include <cstring>
 #include <functional>
+#include <limits>
+#include <utility>
 #include <vector>
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/error.h"
 #include "core/math/vec.h"
 #include "core/morton.h"
+#include "core/sah.h"
 #include "support/synthetic.h"
 #include "support/tree_compare.h"
 #include "support/test_support.h"
@@ -251,4 +254,99 @@ TEST(Builders, HplocBeatsLbvhOnSah) {
     lbvh.builder = Builder::lbvh;
     const double l = bvh_stats(build_bvh_cpu(mesh, lbvh)).sah_cost;
     EXPECT_LT(h, l);
+}
+
+namespace {
+
+/// Wald's binned SAH (IRT 2007, section 3) written plainly, the oracle of the CPU builder: each
+/// node merges its triangles' boxes and centroids, bins the centroids on every axis of non-zero
+/// extent, sweeps each axis (core::sah_sweep), stops where core::sah_prefers_leaf says, and
+/// partitions the ids; coincident centroids are halved by position. Appends the nodes in depth
+/// first order, left first, as bvhf_test::canonical lists them (box and sorted ids under it).
+void reference_sah_node(const Mesh& mesh, const BuildOptions& o, std::vector<uint32_t>& ids, uint32_t begin,
+                        uint32_t end, uint32_t depth, bvhf_test::CanonicalTree& out) {
+    Aabb bounds = core::empty_aabb(), cbounds = core::empty_aabb();
+    std::vector<Aabb> box(end - begin);
+    std::vector<Vec3> centroid(end - begin);
+    for (uint32_t s = begin; s < end; ++s) {
+        const TriangleIndices t = mesh.triangles[ids[s]];
+        const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1], c = mesh.vertices[t.v2];
+        bounds = core::merge(bounds, core::triangle_bounds(a, b, c));
+        cbounds = core::grow(cbounds, core::triangle_centroid(a, b, c));
+    }
+    std::vector<uint32_t> sorted(ids.begin() + begin, ids.begin() + end);
+    std::sort(sorted.begin(), sorted.end());
+    out.sets.push_back(sorted);
+    out.boxes.push_back({bounds.lo.x, bounds.lo.y, bounds.lo.z, bounds.hi.x, bounds.hi.y, bounds.hi.z});
+    const uint32_t n = end - begin, K = o.sah_bins;
+    if (n == 1 || depth + 1 >= 64) return;
+    const auto centroid_of = [&](uint32_t id) {
+        const TriangleIndices t = mesh.triangles[id];
+        return core::triangle_centroid(mesh.vertices[t.v0], mesh.vertices[t.v1], mesh.vertices[t.v2]);
+    };
+    const auto bin_of = [&](uint32_t id, int axis) {
+        const float lo = core::get(cbounds.lo, axis), extent = core::get(cbounds.hi, axis) - lo;
+        return core::sah_bin_index(core::get(centroid_of(id), axis), lo, static_cast<float>(K) / extent, K);
+    };
+    core::SahSplit best{std::numeric_limits<float>::infinity(), 0, 0};
+    int best_axis = -1;
+    for (int axis = 0; axis < 3; ++axis) {
+        if (!(core::get(cbounds.hi, axis) - core::get(cbounds.lo, axis) > 0.0f)) continue;
+        std::vector<core::SahBin> bins(K, core::SahBin{core::empty_aabb(), 0});
+        for (uint32_t s = begin; s < end; ++s) {
+            const TriangleIndices t = mesh.triangles[ids[s]];
+            core::SahBin& bin = bins[bin_of(ids[s], axis)];
+            bin.bounds = core::merge(bin.bounds, core::triangle_bounds(mesh.vertices[t.v0], mesh.vertices[t.v1],
+                                                                       mesh.vertices[t.v2]));
+            bin.count++;
+        }
+        std::vector<float> right_area(K);
+        std::vector<uint32_t> right_count(K);
+        const core::SahSplit split = core::sah_sweep(bins.data(), K, right_area.data(), right_count.data());
+        if (split.cost < best.cost) {
+            best = split;
+            best_axis = axis;
+        }
+    }
+    const double split_cost = best_axis < 0 ? std::numeric_limits<double>::infinity() : double(best.cost);
+    if (n <= o.max_leaf_size && core::sah_prefers_leaf(n, core::surface_area(bounds), split_cost)) return;
+    uint32_t mid = begin + n / 2;
+    if (best_axis >= 0) {
+        mid = static_cast<uint32_t>(
+            std::partition(ids.begin() + begin, ids.begin() + end,
+                           [&](uint32_t id) { return bin_of(id, best_axis) <= best.split_bin; }) -
+            ids.begin());
+    }
+    reference_sah_node(mesh, o, ids, begin, mid, depth + 1, out);
+    reference_sah_node(mesh, o, ids, mid, end, depth + 1, out);
+}
+
+}  // namespace
+
+TEST(Builders, BinnedSahIsTheReferenceAlgorithmNodeForNode) {
+    const std::pair<const char*, Mesh> meshes[] = {
+        {"clustered", bvhf_test::clustered_soup(20000, 4)},
+        {"random", bvhf_test::random_soup(30000, 9, 0.02f)},
+        {"centroids on a line", bvhf_test::centroids_on_a_line(3000)},
+        {"identical", bvhf_test::identical_triangles(300)},
+        {"duplicated and degenerate", bvhf_test::duplicated_and_degenerate(5000, 3)},
+    };
+    BuildOptions standard, fine;
+    standard.builder = fine.builder = Builder::sah;
+    fine.sah_bins = 8;
+    fine.max_leaf_size = 1;
+    for (const auto& [name, mesh] : meshes) {
+        for (const BuildOptions& o : {standard, fine}) {
+            std::vector<uint32_t> ids(mesh.triangles.size());
+            for (uint32_t i = 0; i < ids.size(); ++i) ids[i] = i;
+            bvhf_test::CanonicalTree expected;
+            reference_sah_node(mesh, o, ids, 0, static_cast<uint32_t>(ids.size()), 0, expected);
+            const bvhf_test::CanonicalTree built = bvhf_test::canonical(build_bvh_cpu(mesh, o));
+            ASSERT_EQ(built.sets.size(), expected.sets.size()) << name << ", " << o.sah_bins << " bins";
+            for (size_t k = 0; k < expected.sets.size(); ++k) {
+                ASSERT_EQ(built.sets[k], expected.sets[k]) << name << ", node " << k;
+                ASSERT_EQ(built.boxes[k], expected.boxes[k]) << name << ", node " << k;
+            }
+        }
+    }
 }
