@@ -6,8 +6,10 @@ the primary rays plus the 8 AO rays of every hit pixel, MRays/s).
 Both libraries trace the same rays: the camera's primary rays (bvhforge.primary_rays) and the AO
 rays of the course's sampling from bvhforge's primary hits (bvhforge.ao_rays). bvhforge times
 Accel.render (one call traces both) and Accel.closest_hit; Embree times EmbreeScene.run over the
-rays in one chunk per thread (embreex releases the GIL) for INTERSECT and OCCLUDED. The thread
-count of bvhforge is OMP_NUM_THREADS, so each count runs in its own process.
+rays in one chunk per thread (embreex releases the GIL) for INTERSECT and OCCLUDED. The four
+traces run in turns, round after round, and the paired columns give the median of bvhforge's
+speed over Embree's within a round (fairer than the ratio of medians where the machine's speed
+drifts). The thread count of bvhforge is OMP_NUM_THREADS, so each count runs in its own process.
 
     pip install embreex
     python bench/peers/embree_frame.py --shared ../shared [--scenes sponza,bunny] [--json out.json]
@@ -68,24 +70,36 @@ def run_scenes(shared: str, scenes: list[str], threads: int, repeat: int) -> lis
         pixels = camera.width * camera.height
         frame_rays = pixels * 8
 
-        # bvhforge: build (median of `repeat`), the frame in one call, the primary rays alone.
+        # Builds (median of `repeat`): bvhforge's Accel; Embree's new scene and its first query.
         build = median_time(lambda: bvhforge.Accel(v, f, device="cpu"), repeat)
+        build_embree = median_time(lambda: embree_scene(v, f, o, d), repeat)
         accel = bvhforge.Accel(v, f, device="cpu")
         frame = accel.render(camera)
-        t_frame = median_time(lambda: accel.render(camera), repeat)
-        t_primary = median_time(lambda: accel.closest_hit(o, d, 1e-6), repeat)
         ao_o, ao_d, _ = bvhforge.ao_rays(camera, frame, v, f, 8)
-        rows.append(dict(scene=name, library="bvhforge " + accel.layout, threads=threads, build_ms=build * 1e3,
-                         frame_mrays=frame_rays / t_frame / 1e6, primary_mrays=pixels / t_primary / 1e6))
-
-        # Embree 4: a build is a new scene and its first query.
-        build = median_time(lambda: embree_scene(v, f, o, d), repeat)
         scene = embree_scene(v, f, o, d)
-        t_p = median_time(lambda: embree_trace(scene, o, d, "INTERSECT", threads, pool), repeat)
-        t_ao = median_time(lambda: embree_trace(scene, ao_o, ao_d, "OCCLUDED", threads, pool), repeat)
+
+        # The traces in turns (bvhforge's frame and primary rays, Embree's primary and AO rays, one
+        # warm-up round), so that a machine whose speed drifts slows both alike; each library's
+        # figure is its median, and the paired ratios are the medians of the ratios within a round.
+        calls = [lambda: accel.render(camera), lambda: accel.closest_hit(o, d, 1e-6),
+                 lambda: embree_trace(scene, o, d, "INTERSECT", threads, pool),
+                 lambda: embree_trace(scene, ao_o, ao_d, "OCCLUDED", threads, pool)]
+        times = [[] for _ in calls]
+        for r in range(repeat + 1):
+            for k, call in enumerate(calls):
+                t0 = time.perf_counter()
+                call()
+                if r > 0:
+                    times[k].append(time.perf_counter() - t0)
+        t_frame, t_primary, t_p, t_ao = (float(np.median(t)) for t in times)
+        frame_paired = float(np.median([(p + a) / fr for fr, p, a in zip(times[0], times[2], times[3])]))
+        primary_paired = float(np.median([p / pr for pr, p in zip(times[1], times[2])]))
+        rows.append(dict(scene=name, library="bvhforge " + accel.layout, threads=threads, build_ms=build * 1e3,
+                         frame_mrays=frame_rays / t_frame / 1e6, primary_mrays=pixels / t_primary / 1e6,
+                         frame_ratio_paired=frame_paired, primary_ratio_paired=primary_paired))
         ids = embree_trace(scene, o, d, "INTERSECT", threads, pool)
         agree = float(np.mean(ids == np.asarray(frame.face_ids).reshape(-1)))
-        rows.append(dict(scene=name, library="Embree 4 (embreex)", threads=threads, build_ms=build * 1e3,
+        rows.append(dict(scene=name, library="Embree 4 (embreex)", threads=threads, build_ms=build_embree * 1e3,
                          frame_mrays=frame_rays / (t_p + t_ao) / 1e6, primary_mrays=pixels / t_p / 1e6,
                          face_ids_agreeing=agree))
         print(f"  {name} {threads} thread(s) done", file=sys.stderr)
@@ -126,13 +140,16 @@ def main() -> None:
     commit = checkout_commit()
     print(f"{hardware}; bvhforge {bvhforge.__version__} ({commit}), simd8 on {bvhforge.simd8_supported()}; "
           f"median of {args.repeat}")
-    print(f"{'scene':<14} {'library':<20} {'thr':>3} {'build ms':>9} {'frame MR/s':>11} {'primary MR/s':>13} {'ratio':>6}")
+    print(f"{'scene':<14} {'library':<20} {'thr':>3} {'build ms':>9} {'frame MR/s':>11} {'primary MR/s':>13} {'ratio':>6}"
+          f" {'paired frame':>13} {'paired primary':>15}")
     for k in range(0, len(rows), 2):
         ours, peer = rows[k], rows[k + 1]
         for r in (ours, peer):
             ratio = r["frame_mrays"] / peer["frame_mrays"]
+            paired = (f" {r['frame_ratio_paired']:>13.2f} {r['primary_ratio_paired']:>15.2f}"
+                      if "frame_ratio_paired" in r else "")
             print(f"{r['scene']:<14} {r['library']:<20} {r['threads']:>3} {r['build_ms']:>9.1f} {r['frame_mrays']:>11.2f} "
-                  f"{r['primary_mrays']:>13.2f} {ratio:>6.2f}")
+                  f"{r['primary_mrays']:>13.2f} {ratio:>6.2f}{paired}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"hardware": hardware, "bvhforge": bvhforge.__version__, "commit": commit, "rows": rows}, fh,
