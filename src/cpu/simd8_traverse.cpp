@@ -456,10 +456,10 @@ bool any_walk(const Simd8Bvh& wide, const core::RayData& ray, uint32_t ignore, c
                 status.stack_overflow = true;
                 return false;
             }
-            // Three or more: the farther of the lowest and the highest slot next and the others in
-            // slot order from it, with no gather and sort: a node's children lie in the BVH2's
-            // order, neighbours in space and in memory, and this beat the full farthest-first sort
-            // by 1.03-1.13x on AO rays (docs/performance.md, issue 15).
+            // Two or more: the farther of the lowest and the highest slot next and the others in
+            // slot order from it (for two, the farther first), with no gather and sort: a node's
+            // children lie in the BVH2's order, neighbours in space and in memory, and this beat
+            // the full farthest-first sort by 1.01-1.11x on AO rays (docs/performance.md, issue 15).
             const uint32_t lo = static_cast<uint32_t>(__builtin_ctz(bits));
             const uint32_t hi = 31u - static_cast<uint32_t>(__builtin_clz(bits));
             if (t_entry[lo] > t_entry[hi]) {  // lowest slot next, then ascending: push the rest descending
