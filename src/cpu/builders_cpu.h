@@ -5,6 +5,7 @@
 
 #include "bvhforge/bvh.h"
 #include "bvhforge/mesh.h"
+#include "core/morton.h"
 #include "core/tree.h"
 #include "util/timer.h"
 
@@ -82,6 +83,20 @@ void split_and_build_children(std::vector<BvhNode>& nodes, std::vector<uint8_t>&
         build(left_pos, begin, mid, depth + 1);
         build(right_pos, mid, end, depth + 1);
     }
+}
+
+/// Reference i's box and the point the top-down builders bin and split it by: a triangle's box
+/// and centroid, or a split reference's box and its centre.
+inline void reference_box_and_point(const Mesh& mesh, const References& refs, int64_t i, Aabb& box, Vec3& point) {
+    if (refs.split()) {
+        box = refs.boxes[static_cast<size_t>(i)];
+        point = core::reference_point(box);
+        return;
+    }
+    const TriangleIndices t = mesh.triangles[static_cast<size_t>(i)];
+    const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1], c = mesh.vertices[t.v2];
+    box = core::triangle_bounds(a, b, c);
+    point = core::triangle_centroid(a, b, c);
 }
 
 /// Each reference's box and centroid for the top-down builders: a triangle's box (written to

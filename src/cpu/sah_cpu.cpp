@@ -193,13 +193,11 @@ void build_sah(const Mesh& mesh, const References& refs, const BuildOptions& opt
     const uint32_t n = refs.count(mesh);
     PhaseTimer timer(out.phases);
 
-    std::vector<Aabb> triangle_boxes;
-    std::vector<Vec3> centroids;
-    const std::vector<Aabb>& boxes = triangle_references(mesh, refs, triangle_boxes, centroids);
     std::vector<SahPrim> prims(n);
     parallel_for(static_cast<int64_t>(n), [&](int64_t i) {
-        const Aabb& box = boxes[i];
-        const Vec3& c = centroids[i];
+        Aabb box;
+        Vec3 c;
+        reference_box_and_point(mesh, refs, i, box, c);
         prims[i] = SahPrim{{Float4v{box.lo.x, box.lo.y, box.lo.z, std::bit_cast<float>(static_cast<uint32_t>(i))}},
                            {Float4v{box.hi.x, box.hi.y, box.hi.z, 0.0f}}, {Float4v{c.x, c.y, c.z, 0.0f}}};
     });
@@ -221,22 +219,15 @@ void build_sah(const Mesh& mesh, const References& refs, const BuildOptions& opt
 
 const std::vector<Aabb>& triangle_references(const Mesh& mesh, const References& refs, std::vector<Aabb>& boxes,
                                              std::vector<Vec3>& centroids) {
-    if (refs.split()) {
-        centroids.resize(refs.boxes.size());
-        parallel_for(static_cast<int64_t>(refs.boxes.size()), [&](int64_t i) { centroids[i] = core::reference_point(refs.boxes[i]); });
-        return refs.boxes;
-    }
-    const int64_t n = static_cast<int64_t>(mesh.triangles.size());
-    boxes.resize(static_cast<size_t>(n));
+    const int64_t n = refs.count(mesh);
+    if (!refs.split()) boxes.resize(static_cast<size_t>(n));
     centroids.resize(static_cast<size_t>(n));
-#pragma omp parallel for schedule(static) if (n > kMinParallelWork)
-    for (int64_t i = 0; i < n; ++i) {
-        const TriangleIndices t = mesh.triangles[i];
-        const Vec3 a = mesh.vertices[t.v0], b = mesh.vertices[t.v1], c = mesh.vertices[t.v2];
-        boxes[i] = core::triangle_bounds(a, b, c);
-        centroids[i] = core::triangle_centroid(a, b, c);
-    }
-    return boxes;
+    parallel_for(n, [&](int64_t i) {
+        Aabb box;
+        reference_box_and_point(mesh, refs, i, box, centroids[i]);
+        if (!refs.split()) boxes[i] = box;
+    });
+    return refs.split() ? refs.boxes : boxes;
 }
 
 namespace {
