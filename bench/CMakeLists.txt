@@ -32,7 +32,7 @@ target_compile_options(ao_ray_cost PRIVATE ${BVHF_HOST_FLAGS})
 # two builds (issue 15; bench/peers/embree_frame.py runs Embree on the same rays).
 add_executable(cpu_rays cpu_rays.cpp)
 target_link_libraries(cpu_rays PRIVATE bvhforge_tools)
-target_include_directories(cpu_rays PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
+target_include_directories(cpu_rays PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/apps ${CMAKE_BINARY_DIR}/generated)
 add_dependencies(cpu_rays bvhf_git_version)
 target_compile_definitions(cpu_rays PRIVATE BVHF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_options(cpu_rays PRIVATE ${BVHF_HOST_FLAGS})

@@ -8,12 +8,11 @@
 // two runs. For comparing two builds of the library, run the two binaries in turns.
 // Threads: OMP_NUM_THREADS.
 //   cpu_rays [--shared DIR] [--scenes bunny,dragon] [--repeat 7] [--builder hploc,sah,...]
-//            [--layout simd8|bvh2] [--only primary,ao,frame] [--json FILE]
+//            [--layout auto|simd8|bvh2] [--only primary,ao,frame] [--json FILE]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <functional>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -25,6 +24,7 @@
 #include "bvhforge/tools/camera_io.h"
 #include "bvhforge/tools/output_files.h"
 #include "bvhforge/tools/scene.h"
+#include "cli/args.h"
 #include "report/json.h"
 
 using namespace bvhforge;
@@ -41,14 +41,6 @@ struct Args {
     std::string json;
 };
 
-std::vector<std::string> split_commas(const std::string& s) {
-    std::vector<std::string> out;
-    std::stringstream in(s);
-    for (std::string item; std::getline(in, item, ',');)
-        if (!item.empty()) out.push_back(item);
-    return out;
-}
-
 Args parse(int argc, char** argv) {
     Args a;
     for (int i = 1; i < argc; ++i) {
@@ -58,17 +50,13 @@ Args parse(int argc, char** argv) {
             return argv[++i];
         };
         if (k == "--shared") a.shared = next();
-        else if (k == "--scenes") a.scenes = split_commas(next());
+        else if (k == "--scenes") a.scenes = cli::split_list(next());
         else if (k == "--repeat") a.repeat = std::stoi(next());
         else if (k == "--only") a.only = next();
         else if (k == "--json") a.json = next();
-        else if (k == "--builder") a.builders = split_commas(next());
-        else if (k == "--layout") {
-            const std::string l = next();
-            if (l == "simd8") a.layout = TraceLayout::simd8;
-            else if (l == "bvh2") a.layout = TraceLayout::bvh2;
-            else throw Error("cpu_rays: unknown layout " + l + " (simd8, bvh2)");
-        } else {
+        else if (k == "--builder") a.builders = cli::split_list(next());
+        else if (k == "--layout") a.layout = parse_trace_layout(next());
+        else {
             throw Error("cpu_rays: unknown argument " + k +
                         " (--shared DIR --scenes A,B --repeat N --builder A,B --layout L --only primary,ao,frame --json FILE)");
         }
@@ -134,7 +122,7 @@ void json_rate(JsonWriter& json, const std::string& name, const Rate& r) {
 int main(int argc, char** argv) {
     try {
         const Args args = parse(argc, argv);
-        const std::vector<std::string> only = split_commas(args.only);
+        const std::vector<std::string> only = cli::split_list(args.only);
         const auto wants = [&](const char* what) { return std::find(only.begin(), only.end(), what) != only.end(); };
         const std::string hardware = device_description(Device::cpu());
         std::vector<Row> rows;

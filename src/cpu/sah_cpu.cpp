@@ -68,6 +68,16 @@ struct Bounds4 {
     Aabb box() const { return Aabb{{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}}; }
 };
 
+/// A range of centroids: what a node hands its children (each merges its own box as it bins).
+struct CentroidRange {
+    Float4 lo, hi;
+    static CentroidRange empty() { return CentroidRange{Bounds4::empty().clo, Bounds4::empty().chi}; }
+    void add(const Bounds4& b) {
+        lo = min4(lo, b.clo);
+        hi = max4(hi, b.chi);
+    }
+};
+
 /// A bin: the boxes and centroids of its references and their count. Its centroids give the
 /// children's centroid ranges from the bins of the chosen axis, so that a node's references are
 /// read twice (binned, partitioned), not three times.
@@ -158,7 +168,7 @@ void build_node(SahContext& ctx, uint32_t pos, uint32_t begin, uint32_t end, uin
         return make_leaf(ctx, pos, bounds, begin, end);
 
     uint32_t mid;
-    Bounds4 left = Bounds4::empty(), right = Bounds4::empty();
+    CentroidRange left = CentroidRange::empty(), right = CentroidRange::empty();
     if (best_axis >= 0) {
         const int a = best_axis;
         const float a_lo = clo[a], a_scale = scale[a];
@@ -172,14 +182,14 @@ void build_node(SahContext& ctx, uint32_t pos, uint32_t begin, uint32_t end, uin
     } else {
         // All centroids coincide: any split is as good; halve by position (deterministic).
         mid = begin + n / 2;
-        left = bounds_of(ctx.prims, begin, mid);
-        right = bounds_of(ctx.prims, mid, end);
+        left.add(bounds_of(ctx.prims, begin, mid));
+        right.add(bounds_of(ctx.prims, mid, end));
     }
 
     split_and_build_children(ctx.nodes, ctx.used, pos, bounds, begin, mid, end, depth, n >= kTaskThreshold,
                              [&](uint32_t p, uint32_t b, uint32_t e, uint32_t d) {
-                                 const Bounds4& side = b == begin ? left : right;
-                                 build_node(ctx, p, b, e, d, side.clo, side.chi);
+                                 const CentroidRange& side = b == begin ? left : right;
+                                 build_node(ctx, p, b, e, d, side.lo, side.hi);
                              });
 }
 
